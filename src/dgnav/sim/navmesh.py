@@ -1,0 +1,202 @@
+"""Navigable space of a scene: occupancy grid, navigable mask, geodesic distances, paths.
+
+The floor is rasterised into square cells (default 5 cm). A cell is occupied if the
+footprint of a wall slab or object part that reaches below the agent's height covers its
+centre. A cell is navigable if the agent's disc (radius ``agent_radius_m``) centred on it
+touches no occupied cell (:func:`dgnav.sim.occupancy.erode`).
+
+Geodesic distances solve the eikonal equation |grad d| = 1 on the navigable cells by fast
+marching (scikit-fmm, second order) from the goal; cells the front never reaches (another
+component) are unreachable and get ``inf``. When the straight segment between two points is
+navigable the geodesic is their Euclidean distance, exactly.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+
+import numpy as np
+import skfmm
+
+from dgnav.errors import ConfigError, SceneError
+from dgnav.sim.occupancy import Grid, erode, label_components
+from dgnav.sim.scene_spec import SceneSpec
+
+_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
+
+
+class NavMesh:
+    """Occupancy, navigability and exact-on-the-grid geodesics for one scene."""
+
+    def __init__(self, scene_id: str, grid: Grid, occupied: np.ndarray, agent_radius_m: float,
+                 field_cache_size: int = 32):
+        self.scene_id = scene_id
+        self.grid = grid
+        self.cell_m = grid.cell_m
+        self.agent_radius_m = agent_radius_m
+        self.occupied = occupied
+        self.navigable = erode(~occupied, grid.cell_m, agent_radius_m)
+        self.labels, self.num_components = label_components(self.navigable)
+        self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
+        self._cache_size = field_cache_size
+
+    @classmethod
+    def from_scene(cls, spec: SceneSpec, agent_radius_m: float = 0.1, cell_m: float = 0.05,
+                   agent_height_m: float = 0.88) -> NavMesh:
+        if not 0 < cell_m <= 0.05:
+            raise ConfigError(f"NavMesh cell_m must be in (0, 0.05], got {cell_m}")
+        if agent_radius_m <= 0:
+            raise ConfigError(f"NavMesh agent_radius_m must be positive, got {agent_radius_m}")
+        grid = Grid.covering(spec.bounds, cell_m)
+        occupied = np.zeros(grid.shape, bool)
+        for wall in spec.walls:
+            if wall.z0_m < agent_height_m:
+                grid.fill_rect(occupied, wall.rect)
+        for obj in spec.objects:
+            grid.fill_object(occupied, obj)
+        return cls(spec.scene_id, grid, occupied, agent_radius_m)
+
+    # --- point queries -----------------------------------------------------------------
+
+    def _cells(self, xy) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        i, j = self.grid.cell_of(xy)
+        inside = self.grid.inside(i, j)
+        return np.where(inside, i, 0), np.where(inside, j, 0), inside
+
+    def is_navigable(self, xy) -> bool:
+        """True if the agent can stand at point ``xy`` (2,)."""
+        return bool(self.navigable_many(np.asarray(xy, float).reshape(1, 2))[0])
+
+    def navigable_many(self, xy: np.ndarray) -> np.ndarray:
+        """Vectorised :meth:`is_navigable` over points (N, 2) -> (N,) bool."""
+        i, j, inside = self._cells(xy)
+        return inside & self.navigable[i, j]
+
+    def segment_navigable(self, a_xy, b_xy) -> bool:
+        """True if every point of the straight segment a-b is navigable."""
+        a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
+        n = max(2, int(math.ceil(np.linalg.norm(b - a) / (0.5 * self.cell_m))) + 1)
+        t = np.linspace(0.0, 1.0, n)[:, None]
+        return bool(np.all(self.navigable_many(a + t * (b - a))))
+
+    def component_of(self, xy) -> int:
+        """Label (>= 1) of the navigable component containing ``xy``, 0 if not navigable."""
+        i, j, inside = self._cells(np.asarray(xy, float).reshape(1, 2))
+        return int(self.labels[i[0], j[0]]) if inside[0] else 0
+
+    def sample_navigable(self, rng: np.random.Generator, n: int = 1) -> np.ndarray:
+        """``n`` navigable cell centres (n, 2), uniform over navigable cells."""
+        cells = np.flatnonzero(self.navigable)
+        if cells.size == 0:
+            raise SceneError(f"scene {self.scene_id}: no navigable cell")
+        i, j = np.unravel_index(rng.choice(cells, size=n), self.grid.shape)
+        return self.grid.centers(i, j)
+
+    # --- geodesics ---------------------------------------------------------------------
+
+    def distance_field(self, goal_xy) -> np.ndarray:
+        """Geodesic distance (nx, ny) float32 from every cell to ``goal_xy``; inf if unreachable.
+
+        Cached per goal cell (least recently used first out).
+        """
+        goal = np.asarray(goal_xy, float)
+        if not self.is_navigable(goal):
+            raise SceneError(f"scene {self.scene_id}: goal {goal.tolist()} is not navigable")
+        i, j = self.grid.cell_of(goal)
+        key = (int(i), int(j))
+        if key in self._fields:
+            self._fields.move_to_end(key)
+            return self._fields[key]
+        gx, gy = self.grid.centers(*key)
+        xs = self.grid.origin_x + (np.arange(self.grid.nx) + 0.5) * self.cell_m
+        ys = self.grid.origin_y + (np.arange(self.grid.ny) + 0.5) * self.cell_m
+        r0 = self.cell_m  # zero contour: a circle of one cell around the goal cell centre
+        phi = np.hypot(xs[:, None] - gx, ys[None, :] - gy) - r0
+        try:
+            dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.cell_m)
+            field = np.ma.filled(dist.astype(np.float64) + r0, np.inf)
+        except ValueError:  # an isolated single cell: no front to march
+            field = np.full(self.grid.shape, np.inf)
+            field[key] = 0.0
+        field[~self.navigable] = np.inf
+        field = field.astype(np.float32)
+        self._fields[key] = field
+        if len(self._fields) > self._cache_size:
+            self._fields.popitem(last=False)
+        return field
+
+    def geodesic_distance(self, a_xy, b_xy) -> float:
+        """Shortest navigable path length from a to b in metres; ``math.inf`` if none.
+
+        ``inf`` also when either point is not navigable.
+        """
+        a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
+        if not (self.is_navigable(a) and self.is_navigable(b)):
+            return math.inf
+        if self.segment_navigable(a, b):
+            return float(np.linalg.norm(b - a))
+        if self.component_of(a) != self.component_of(b):
+            return math.inf
+        i, j = self.grid.cell_of(a)
+        centre = self.grid.centers(i, j)
+        return float(self.distance_field(b)[i, j]) + float(np.linalg.norm(a - centre))
+
+    def shortest_path(self, a_xy, b_xy) -> np.ndarray:
+        """Waypoints (K, 2) of a shortest path from a to b, first a and last b.
+
+        Steepest descent on the distance field, then string pulling: consecutive waypoints
+        are joined by navigable straight segments. Raises :class:`SceneError` if b is not
+        reachable from a.
+        """
+        a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
+        if not (self.is_navigable(a) and self.is_navigable(b)):
+            raise SceneError(f"scene {self.scene_id}: path endpoint not navigable "
+                             f"(start {a.tolist()}, goal {b.tolist()})")
+        if self.segment_navigable(a, b):
+            return np.stack([a, b])
+        if self.component_of(a) != self.component_of(b):
+            raise SceneError(f"scene {self.scene_id}: no path from {a.tolist()} to {b.tolist()}")
+        field = self.distance_field(b)
+        cells = [tuple(int(v) for v in self.grid.cell_of(a))]
+        goal_cell = tuple(int(v) for v in self.grid.cell_of(b))
+        for _ in range(self.grid.nx * self.grid.ny):
+            if cells[-1] == goal_cell:
+                break
+            nb = np.array(cells[-1]) + _NEIGHBOURS
+            ok = self.grid.inside(nb[:, 0], nb[:, 1])
+            nb = nb[ok]
+            values = field[nb[:, 0], nb[:, 1]]
+            k = int(np.argmin(values))
+            if not values[k] < field[cells[-1]]:
+                break  # at the bottom of the field: the goal's cell neighbourhood
+            cells.append((int(nb[k, 0]), int(nb[k, 1])))
+        points = [a] + [self.grid.centers(*c) for c in cells[1:]] + [b]
+        return np.stack(self._string_pull(points))
+
+    def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
+        out, anchor, k = [points[0]], 0, 1
+        while k < len(points) - 1:
+            if not self.segment_navigable(points[anchor], points[k + 1]):
+                out.append(points[k])
+                anchor = k
+            k += 1
+        out.append(points[-1])
+        return out
+
+    def snap(self, xy, max_dist_m: float = 0.5) -> np.ndarray | None:
+        """The navigable cell centre nearest ``xy`` within ``max_dist_m``, or None."""
+        r = int(math.ceil(max_dist_m / self.cell_m))
+        i0, j0 = (int(v) for v in self.grid.cell_of(np.asarray(xy, float)))
+        i = np.arange(max(i0 - r, 0), min(i0 + r + 1, self.grid.nx))
+        j = np.arange(max(j0 - r, 0), min(j0 + r + 1, self.grid.ny))
+        if i.size == 0 or j.size == 0:
+            return None
+        ii, jj = np.meshgrid(i, j, indexing="ij")
+        ok = self.navigable[ii, jj]
+        if not ok.any():
+            return None
+        centres = self.grid.centers(ii[ok], jj[ok])
+        d = np.linalg.norm(centres - np.asarray(xy, float), axis=1)
+        k = int(np.argmin(d))
+        return centres[k] if d[k] <= max_dist_m else None

@@ -1,0 +1,1 @@
+"""Figures drawn from saved scene specs and records (matplotlib, Open3D)."""
