@@ -129,25 +129,26 @@ class NavMesh:
     def geodesic_distance(self, a_xy, b_xy) -> float:
         """Shortest navigable path length from a to b in metres; ``math.inf`` if none.
 
-        ``inf`` also when either point is not navigable.
+        Exact when the straight segment is navigable; otherwise the length of the taut path
+        of :meth:`shortest_path` (an upper bound within a few millimetres of the shortest path
+        through the navigable cells). ``inf`` also when either point is not navigable.
+        For many queries to one goal, :meth:`distance_field` is much faster (fast marching,
+        within about 1-3 % of this).
         """
         a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
         if not (self.is_navigable(a) and self.is_navigable(b)):
             return math.inf
-        if self.segment_navigable(a, b):
-            return float(np.linalg.norm(b - a))
         if self.component_of(a) != self.component_of(b):
             return math.inf
-        i, j = self.grid.cell_of(a)
-        centre = self.grid.centers(i, j)
-        return float(self.distance_field(b)[i, j]) + float(np.linalg.norm(a - centre))
+        return path_length_m(self.shortest_path(a, b))
 
     def shortest_path(self, a_xy, b_xy) -> np.ndarray:
         """Waypoints (K, 2) of a shortest path from a to b, first a and last b.
 
-        Steepest descent on the distance field, then string pulling: consecutive waypoints
-        are joined by navigable straight segments. Raises :class:`SceneError` if b is not
-        reachable from a.
+        The route follows steepest descent on the fast-marching field; the polyline is then
+        pulled taut (vertices dropped and slid towards the chord while the segments stay
+        navigable), so consecutive waypoints are joined by navigable straight segments and
+        every bend touches an obstacle. Raises :class:`SceneError` if b is not reachable.
         """
         a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
         if not (self.is_navigable(a) and self.is_navigable(b)):
@@ -164,17 +165,17 @@ class NavMesh:
             if cells[-1] == goal_cell:
                 break
             nb = np.array(cells[-1]) + _NEIGHBOURS
-            ok = self.grid.inside(nb[:, 0], nb[:, 1])
-            nb = nb[ok]
+            nb = nb[self.grid.inside(nb[:, 0], nb[:, 1])]
             values = field[nb[:, 0], nb[:, 1]]
             k = int(np.argmin(values))
             if not values[k] < field[cells[-1]]:
                 break  # at the bottom of the field: the goal's cell neighbourhood
             cells.append((int(nb[k, 0]), int(nb[k, 1])))
         points = [a] + [self.grid.centers(*c) for c in cells[1:]] + [b]
-        return np.stack(self._string_pull(points))
+        return np.stack(self._pull_taut(self._string_pull(points)))
 
     def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
+        """Keep only the points where the line of sight from the last kept point breaks."""
         out, anchor, k = [points[0]], 0, 1
         while k < len(points) - 1:
             if not self.segment_navigable(points[anchor], points[k + 1]):
@@ -183,6 +184,41 @@ class NavMesh:
             k += 1
         out.append(points[-1])
         return out
+
+    def _pull_taut(self, pts: list[np.ndarray], passes: int = 40, tol_m: float = 1e-3) -> list[np.ndarray]:
+        """Shorten a polyline with navigable segments until every bend touches an obstacle.
+
+        Each pass cuts every corner as deeply as the free space allows (vertex v between p and
+        n becomes u on [p, v] and w on [v, n] with the segment u-w navigable), then drops
+        vertices whose neighbours see each other. Lengths only decrease.
+        """
+        pts = list(pts)
+        for _ in range(passes):
+            before = path_length_m(np.stack(pts))
+            out = [pts[0]]
+            for k in range(1, len(pts) - 1):
+                prev, v, nxt = out[-1], pts[k], pts[k + 1]
+                lo, hi = 0.0, 1.0
+                for _ in range(10):  # deepest cut u = v + t (prev - v), w = v + t (nxt - v)
+                    mid = 0.5 * (lo + hi)
+                    if self.segment_navigable(v + mid * (prev - v), v + mid * (nxt - v)):
+                        lo = mid
+                    else:
+                        hi = mid
+                if lo * min(np.linalg.norm(prev - v), np.linalg.norm(nxt - v)) < 0.5 * tol_m:
+                    out.append(v)
+                else:
+                    out += [v + lo * (prev - v), v + lo * (nxt - v)]
+            out.append(pts[-1])
+            pts, k = out, 1
+            while k < len(pts) - 1:  # drop vertices whose neighbours see each other
+                if self.segment_navigable(pts[k - 1], pts[k + 1]):
+                    del pts[k]
+                else:
+                    k += 1
+            if before - path_length_m(np.stack(pts)) < tol_m:
+                break
+        return pts
 
     def snap(self, xy, max_dist_m: float = 0.5) -> np.ndarray | None:
         """The navigable cell centre nearest ``xy`` within ``max_dist_m``, or None."""
@@ -200,3 +236,8 @@ class NavMesh:
         d = np.linalg.norm(centres - np.asarray(xy, float), axis=1)
         k = int(np.argmin(d))
         return centres[k] if d[k] <= max_dist_m else None
+
+
+def path_length_m(points: np.ndarray) -> float:
+    """Length of a polyline (K, 2) in metres."""
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())

@@ -50,23 +50,28 @@ class Grid:
         return np.stack([x, y], axis=-1)
 
     def _span(self, lo: float, hi: float, origin: float, n: int) -> slice:
-        """Cells whose centres lie in [lo, hi]."""
-        a = int(math.ceil((lo - origin) / self.cell_m - 0.5 - 1e-9))
-        b = int(math.floor((hi - origin) / self.cell_m - 0.5 + 1e-9)) + 1
+        """Cells whose extent overlaps the open interval (lo, hi)."""
+        a = int(math.floor((lo - origin) / self.cell_m + 1e-9))
+        b = int(math.ceil((hi - origin) / self.cell_m - 1e-9))
         return slice(max(a, 0), min(max(b, 0), n))
 
     def fill_rect(self, mask: np.ndarray, rect: Rect, value: bool = True) -> None:
-        """Set the cells whose centres lie inside ``rect``."""
+        """Set every cell whose square overlaps the interior of ``rect``."""
         mask[self._span(rect.x0, rect.x1, self.origin_x, self.nx),
              self._span(rect.y0, rect.y1, self.origin_y, self.ny)] = value
 
     def fill_object(self, mask: np.ndarray, obj: SceneObject) -> None:
-        """Set the cells under the footprint of every part of ``obj``."""
+        """Set every cell whose square may overlap the footprint of a part of ``obj``.
+
+        Conservative: the footprint lies inside the union of the cells set (exact for boxes
+        turned by multiples of 90 degrees, a slight over-cover otherwise).
+        """
         c, s = math.cos(obj.yaw_rad), math.sin(obj.yaw_rad)
+        grow = 0.5 * self.cell_m * (abs(c) + abs(s))  # a cell's half-width along a part axis
         for part, wx, wy, ex, ey in part_footprints(obj):
             hx, hy, _ = part.half_extents
-            si = self._span(wx - ex, wx + ex, self.origin_x, self.nx)
-            sj = self._span(wy - ey, wy + ey, self.origin_y, self.ny)
+            si = self._span(wx - ex - grow, wx + ex + grow, self.origin_x, self.nx)
+            sj = self._span(wy - ey - grow, wy + ey + grow, self.origin_y, self.ny)
             if si.start >= si.stop or sj.start >= sj.stop:
                 continue
             px = self.origin_x + (np.arange(si.start, si.stop) + 0.5) * self.cell_m - wx
@@ -74,9 +79,10 @@ class Grid:
             dx, dy = np.meshgrid(px, py, indexing="ij")
             if part.shape == "box":
                 lx, ly = c * dx + s * dy, -s * dx + c * dy  # world offset -> part frame
-                hit = (np.abs(lx) <= hx + 1e-9) & (np.abs(ly) <= hy + 1e-9)
+                hit = (np.abs(lx) < hx + grow - 1e-9) & (np.abs(ly) < hy + grow - 1e-9)
             else:
-                hit = dx * dx + dy * dy <= hx * hx + 1e-9
+                reach = hx + math.sqrt(0.5) * self.cell_m  # disc grown by a cell's half-diagonal
+                hit = dx * dx + dy * dy < reach * reach
             mask[si, sj] |= hit
 
 
@@ -101,13 +107,14 @@ def object_aabb(obj: SceneObject) -> Rect:
 
 
 def erode(free: np.ndarray, cell_m: float, radius_m: float) -> np.ndarray:
-    """Cells where a disc of ``radius_m`` centred on the cell touches no occupied cell.
+    """Cells where a disc of ``radius_m`` centred *anywhere in the cell* touches no occupied cell.
 
-    Conservative: the distance from a cell centre to the nearest occupied cell centre must
-    be at least ``radius_m + cell_m / 2`` (the occupied cell's near edge).
+    Occupied cells cover the geometry (see :meth:`Grid.fill_object`), so this is a guarantee:
+    the distance between cell centres must be at least ``radius_m + sqrt(2) * cell_m`` (half a
+    cell diagonal for the point's offset in its cell, half for the occupied cell's extent).
     """
     clearance_m = ndimage.distance_transform_edt(free) * cell_m
-    return clearance_m >= radius_m + 0.5 * cell_m - 1e-9
+    return clearance_m >= radius_m + math.sqrt(2.0) * cell_m - 1e-9
 
 
 def label_components(mask: np.ndarray) -> tuple[np.ndarray, int]:

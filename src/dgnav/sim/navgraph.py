@@ -1,0 +1,196 @@
+"""Navigation graph of a scene, the analogue of Matterport3D's connectivity graph.
+
+Nodes: door centres and corridor-junction centres first, then points spread over navigable
+space by greedy Poisson-disc sampling (no two closer than ``min_spacing_m``; candidates are
+preferred where the clearance to obstacles is large). Edges join nodes at most
+``max_edge_m`` apart whose straight segment is navigable. If the result is not connected,
+components are joined along geodesic shortest paths (their corners become nodes).
+
+It gives waypoint-predictor ground truth (neighbours within 0.25-3.25 m) and reference paths.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
+from scipy.spatial import cKDTree
+
+from dgnav.errors import ConfigError, SceneError
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.scene_spec import SceneSpec
+
+
+@dataclass(frozen=True)
+class NavGraphConfig:
+    min_spacing_m: float = 1.2
+    max_edge_m: float = 2.6
+    min_clearance_m: float = 0.3
+    candidate_step_m: float = 0.3
+
+    def __post_init__(self):
+        for name in ("min_spacing_m", "max_edge_m", "min_clearance_m", "candidate_step_m"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"NavGraphConfig.{name} must be positive")
+        if self.max_edge_m <= self.min_spacing_m:
+            raise ConfigError("NavGraphConfig.max_edge_m must exceed min_spacing_m")
+
+
+@dataclass(frozen=True)
+class NavGraph:
+    """Nodes (N, 2) in metres, undirected edges (E, 2) with i < j, node kinds (N,)."""
+
+    scene_id: str
+    nodes: np.ndarray
+    edges: np.ndarray
+    kinds: tuple[str, ...]  # "door", "junction", "free" or "link"
+
+    @property
+    def num_nodes(self) -> int:
+        return len(self.nodes)
+
+    def edge_lengths(self) -> np.ndarray:
+        return np.linalg.norm(self.nodes[self.edges[:, 0]] - self.nodes[self.edges[:, 1]], axis=1)
+
+    def adjacency(self):
+        """Symmetric sparse matrix of edge lengths (N, N)."""
+        n, w = self.num_nodes, self.edge_lengths()
+        rows = np.concatenate([self.edges[:, 0], self.edges[:, 1]])
+        cols = np.concatenate([self.edges[:, 1], self.edges[:, 0]])
+        return coo_matrix((np.concatenate([w, w]), (rows, cols)), shape=(n, n)).tocsr()
+
+    def neighbours(self, i: int) -> np.ndarray:
+        mask = (self.edges[:, 0] == i) | (self.edges[:, 1] == i)
+        e = self.edges[mask]
+        return np.where(e[:, 0] == i, e[:, 1], e[:, 0])
+
+    def num_components(self) -> int:
+        return int(connected_components(self.adjacency(), directed=False)[0])
+
+    def shortest_node_path(self, a: int, b: int) -> list[int]:
+        """Node ids of a shortest path on the graph from node a to node b."""
+        _, pred = dijkstra(self.adjacency(), indices=a, return_predecessors=True)
+        if a != b and pred[b] < 0:
+            raise SceneError(f"scene {self.scene_id}: nav graph has no path {a} -> {b}")
+        path = [b]
+        while path[-1] != a:
+            path.append(int(pred[path[-1]]))
+        return path[::-1]
+
+    def nearest_node(self, xy) -> int:
+        return int(np.argmin(np.linalg.norm(self.nodes - np.asarray(xy, float), axis=1)))
+
+    def to_json(self) -> str:
+        return json.dumps({"scene_id": self.scene_id, "nodes": self.nodes.round(4).tolist(),
+                           "edges": self.edges.tolist(), "kinds": list(self.kinds)},
+                          sort_keys=True, separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, text: str) -> NavGraph:
+        d = json.loads(text)
+        return cls(d["scene_id"], np.asarray(d["nodes"], float).reshape(-1, 2),
+                   np.asarray(d["edges"], np.int64).reshape(-1, 2), tuple(d["kinds"]))
+
+
+def build_navgraph(spec: SceneSpec, navmesh: NavMesh, config: NavGraphConfig | None = None) -> NavGraph:
+    """Build the navigation graph of ``spec`` (deterministic from the scene's seed)."""
+    cfg = config or NavGraphConfig()
+    rng = np.random.default_rng([spec.seed, spec.attempt, 7])
+    fixed, kinds = [], []
+    for door in spec.doors:
+        fixed.append(door.center)
+        kinds.append("door")
+    for junction in spec.junctions:
+        fixed.append(junction.position)
+        kinds.append("junction")
+    nodes = []
+    for xy, kind in zip(fixed, kinds):
+        snapped = navmesh.snap(xy, 0.3)
+        if snapped is not None:
+            nodes.append((snapped, kind))
+    nodes = _poisson_fill(navmesh, [n for n, _ in nodes], rng, cfg, [k for _, k in nodes])
+    points = np.array([p for p, _ in nodes])
+    kinds = [k for _, k in nodes]
+    edges = _visible_pairs(navmesh, points, cfg.max_edge_m)
+    points, kinds, edges = _join_components(navmesh, points, kinds, edges)
+    return NavGraph(spec.scene_id, points, edges, tuple(kinds))
+
+
+def _poisson_fill(navmesh: NavMesh, fixed, rng, cfg: NavGraphConfig, fixed_kinds):
+    g = navmesh.grid
+    clearance = ndimage.distance_transform_edt(~navmesh.occupied) * g.cell_m
+    step = max(1, int(round(cfg.candidate_step_m / g.cell_m)))
+    # One candidate per step x step block: the cell with the largest clearance in it.
+    cand = []
+    for i0 in range(0, g.nx, step):
+        for j0 in range(0, g.ny, step):
+            block = np.where(navmesh.navigable[i0:i0 + step, j0:j0 + step],
+                             clearance[i0:i0 + step, j0:j0 + step], -1.0)
+            k = int(np.argmax(block))
+            if block.flat[k] >= cfg.min_clearance_m:
+                di, dj = np.unravel_index(k, block.shape)
+                cand.append((i0 + di, j0 + dj))
+    cand = np.array(cand, np.int64).reshape(-1, 2)
+    pts = g.centers(cand[:, 0], cand[:, 1])
+    # Visit candidates by decreasing clearance, random among equals.
+    order = np.lexsort((rng.random(len(pts)), -clearance[cand[:, 0], cand[:, 1]]))
+    accepted = [np.asarray(p, float) for p in fixed]
+    kinds = list(fixed_kinds)
+    cell = cfg.min_spacing_m
+    buckets: dict[tuple[int, int], list[np.ndarray]] = {}
+
+    def key(p):
+        return (int(p[0] // cell), int(p[1] // cell))
+
+    for p in accepted:
+        buckets.setdefault(key(p), []).append(p)
+    for k in order:
+        p = pts[k]
+        kx, ky = key(p)
+        near = [q for dx in (-1, 0, 1) for dy in (-1, 0, 1) for q in buckets.get((kx + dx, ky + dy), ())]
+        if all(np.hypot(*(p - q)) >= cfg.min_spacing_m for q in near):
+            accepted.append(p)
+            kinds.append("free")
+            buckets.setdefault((kx, ky), []).append(p)
+    return list(zip(accepted, kinds))
+
+
+def _visible_pairs(navmesh: NavMesh, points: np.ndarray, max_edge_m: float) -> np.ndarray:
+    pairs = sorted(cKDTree(points).query_pairs(max_edge_m)) if len(points) > 1 else []
+    keep = [(i, j) for i, j in pairs if navmesh.segment_navigable(points[i], points[j])]
+    return np.array(keep, np.int64).reshape(-1, 2)
+
+
+def _join_components(navmesh: NavMesh, points, kinds, edges):
+    """Join graph components along geodesic paths until the graph is connected."""
+    for _ in range(len(points)):
+        n = len(points)
+        w = np.ones(len(edges))
+        adj = coo_matrix((w, (edges[:, 0], edges[:, 1])), shape=(n, n))
+        n_comp, labels = connected_components(adj, directed=False)
+        if n_comp <= 1:
+            break
+        main = np.bincount(labels).argmax()
+        other = int(np.flatnonzero(labels != main)[0])
+        members = np.flatnonzero(labels == main)
+        field = navmesh.distance_field(points[other])  # geodesics are symmetric
+        i, j = navmesh.grid.cell_of(points[members])
+        d = field[i, j]
+        target = int(members[int(np.argmin(d))])
+        if not np.isfinite(d.min()):
+            raise SceneError(f"scene {navmesh.scene_id}: nav graph node {points[other].tolist()} "
+                             "is unreachable")
+        path = navmesh.shortest_path(points[other], points[target])
+        ids = [other]
+        for p in path[1:-1]:
+            points = np.vstack([points, p])
+            kinds = kinds + ["link"]
+            ids.append(len(points) - 1)
+        ids.append(target)
+        new = np.array([sorted(e) for e in zip(ids[:-1], ids[1:])], np.int64)
+        edges = np.unique(np.vstack([edges, new]), axis=0)
+    return points, kinds, edges

@@ -1,0 +1,108 @@
+import dataclasses
+
+import pytest
+
+from dgnav.errors import ConfigError, SceneError
+from dgnav.sim import semantics
+from dgnav.sim.floorplan import HouseConfig, generate_house, house_summary
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.scene_spec import SceneSpec
+
+
+@pytest.fixture(scope="module")
+def houses():
+    return [generate_house(seed) for seed in range(12)]
+
+
+def test_same_seed_gives_byte_identical_json():
+    assert generate_house(5).to_json() == generate_house(5).to_json()
+    assert generate_house(5).to_json() != generate_house(6).to_json()
+
+
+def test_json_round_trip_is_exact(houses):
+    for spec in houses[:4]:
+        text = spec.to_json()
+        back = SceneSpec.from_json(text)
+        assert back == spec
+        assert back.to_json() == text
+
+
+def test_house_sizes_and_contents(houses):
+    for spec in houses:
+        assert 8.0 <= spec.width_m <= 30.0 and 8.0 <= spec.depth_m <= 30.0
+        assert spec.doors, spec.scene_id
+        assert spec.objects, spec.scene_id
+        for room in spec.rooms:
+            r = room.rect
+            assert 0 <= r.x0 < r.x1 <= spec.width_m and 0 <= r.y0 < r.y1 <= spec.depth_m
+            assert room.room_type in semantics.ROOM_TYPES
+        for obj in spec.objects:
+            assert obj.category in semantics.OBJECT_CATEGORIES
+            assert obj.color in semantics.COLORS
+            assert spec.room(obj.room_id).rect.contains(obj.position)
+
+
+def test_rooms_do_not_overlap(houses):
+    for spec in houses:
+        rooms = [r.rect for r in spec.rooms if r.room_type != "hallway"]
+        for i, a in enumerate(rooms):
+            for b in rooms[i + 1:]:
+                overlap_x = min(a.x1, b.x1) - max(a.x0, b.x0)
+                overlap_y = min(a.y1, b.y1) - max(a.y0, b.y0)
+                assert overlap_x <= 1e-9 or overlap_y <= 1e-9
+
+
+def test_variety_across_seeds(houses):
+    summary = house_summary(houses)
+    assert len(summary["room types"]) >= 7
+    assert {"L", "T"} <= set(summary["junctions"])
+    assert len(summary["categories"]) >= 12
+    assert len(summary["colors"]) >= 8
+    # The same category appears in several colours, so colour words matter.
+    by_category = {}
+    for spec in houses:
+        for obj in spec.objects:
+            by_category.setdefault(obj.category, set()).add(obj.color)
+    assert sum(len(c) >= 3 for c in by_category.values()) >= 8
+
+
+@pytest.mark.slow
+def test_hundred_consecutive_seeds_are_connected():
+    specs = [generate_house(seed) for seed in range(100)]
+    for spec in specs:
+        assert NavMesh.from_scene(spec).num_components == 1, spec.scene_id
+    summary = house_summary(specs)
+    assert set(semantics.ROOM_TYPES) <= set(summary["room types"])
+    assert {"L", "T", "X"} <= set(summary["junctions"])
+    assert set(semantics.OBJECT_CATEGORIES) <= set(summary["categories"])
+    assert {"door", "opening"} <= set(summary["doors"])
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError, match="p_hall"):
+        HouseConfig(p_hall=1.5)
+    with pytest.raises(ConfigError, match="side_min_m"):
+        HouseConfig(side_min_m=20.0, side_max_m=10.0)
+    with pytest.raises(ConfigError, match="door_height_m"):
+        HouseConfig(door_height_m=3.0)
+
+
+def test_impossible_config_gives_scene_error():
+    # Rooms can never be connected if door gaps need more wall than any shared segment has.
+    cfg = HouseConfig(side_min_m=8.0, side_max_m=8.0, door_margin_m=5.0, max_attempts=2)
+    with pytest.raises(SceneError, match="seed 3"):
+        generate_house(3, cfg)
+
+
+def test_from_json_rejects_garbage():
+    with pytest.raises(SceneError):
+        SceneSpec.from_json("{not json")
+    spec = generate_house(1)
+    data = spec.to_json().replace('"width_m"', '"widthm"')
+    with pytest.raises(SceneError, match="width_m"):
+        SceneSpec.from_json(data)
+
+
+def test_config_is_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        HouseConfig().p_hall = 0.1

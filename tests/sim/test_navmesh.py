@@ -1,0 +1,88 @@
+import math
+
+import numpy as np
+import pytest
+
+from dgnav.errors import ConfigError, SceneError
+from dgnav.sim.navmesh import NavMesh
+from tests.conftest import make_box_object, make_scene
+
+
+def test_geodesic_equals_straight_line_in_empty_room(empty_room):
+    nav = NavMesh.from_scene(empty_room)
+    rng = np.random.default_rng(0)
+    pts = nav.sample_navigable(rng, 40)
+    for a, b in zip(pts[::2], pts[1::2]):
+        assert nav.geodesic_distance(a, b) == pytest.approx(np.linalg.norm(a - b), abs=1e-9)
+
+
+def test_distance_field_is_euclidean_in_empty_room(empty_room):
+    nav = NavMesh.from_scene(empty_room)
+    goal = np.array([1.0, 1.0])
+    field = nav.distance_field(goal)
+    i, j = np.nonzero(nav.navigable)
+    centres = nav.grid.centers(i, j)
+    goal_centre = nav.grid.centers(*nav.grid.cell_of(goal))
+    euclid = np.linalg.norm(centres - goal_centre, axis=1)
+    err = field[i, j] - euclid
+    assert np.max(np.abs(err)) < 0.01 * euclid.max() + 0.02
+
+
+def test_geodesic_goes_around_a_wall(room_with_wall):
+    nav = NavMesh.from_scene(room_with_wall)
+    a, b = np.array([2.0, 1.0]), np.array([4.0, 1.0])
+    d = nav.geodesic_distance(a, b)
+    # The path must pass above the wall end (3.0, 3.0) at the agent's clearance (0.1 m radius
+    # plus at most 1.5 grid cells), around a 0.1 m thick wall.
+    low = 2 * np.linalg.norm(np.array([2.95, 3.1]) - a) + 0.1
+    high = 2 * np.linalg.norm(np.array([2.9, 3.2]) - a) + 0.2
+    assert low <= d <= high
+    path = nav.shortest_path(a, b)
+    assert np.allclose(path[0], a) and np.allclose(path[-1], b)
+    assert all(nav.segment_navigable(p, q) for p, q in zip(path[:-1], path[1:]))
+    assert np.linalg.norm(np.diff(path, axis=0), axis=1).sum() == pytest.approx(d)
+    # The fast-marching field agrees to within a few per cent.
+    i, j = nav.grid.cell_of(a)
+    assert nav.distance_field(b)[i, j] == pytest.approx(d, rel=0.04)
+
+
+def test_unreachable_is_inf(split_room):
+    nav = NavMesh.from_scene(split_room)
+    assert nav.num_components == 2
+    a, b = np.array([1.0, 2.0]), np.array([5.0, 2.0])
+    assert nav.geodesic_distance(a, b) == math.inf
+    with pytest.raises(SceneError, match="no path"):
+        nav.shortest_path(a, b)
+
+
+def test_non_navigable_points(empty_room):
+    nav = NavMesh.from_scene(empty_room)
+    assert not nav.is_navigable((0.05, 2.0))  # inside the outer wall's reach
+    assert not nav.is_navigable((-1.0, 2.0))  # outside the house
+    assert nav.geodesic_distance((0.05, 2.0), (3.0, 2.0)) == math.inf
+    with pytest.raises(SceneError, match="not navigable"):
+        nav.distance_field((0.05, 2.0))
+
+
+def test_navigable_keeps_agent_radius_from_obstacles():
+    scene = make_scene(objects=[make_box_object(0, (3.0, 2.0))])
+    nav = NavMesh.from_scene(scene, agent_radius_m=0.1)
+    assert not nav.is_navigable((3.0, 2.0))
+    assert not nav.is_navigable((3.35, 2.0))  # 5 cm from the box face
+    assert nav.is_navigable((3.5, 2.0))
+    bigger = NavMesh.from_scene(scene, agent_radius_m=0.3)
+    assert not bigger.is_navigable((3.5, 2.0))
+
+
+def test_snap(empty_room):
+    nav = NavMesh.from_scene(empty_room)
+    snapped = nav.snap((0.06, 2.0), max_dist_m=0.5)
+    assert snapped is not None and nav.is_navigable(snapped)
+    assert nav.snap((-3.0, 2.0), max_dist_m=0.2) is None
+
+
+def test_config_errors(empty_room):
+    with pytest.raises(ConfigError, match="cell_m"):
+        NavMesh.from_scene(empty_room, cell_m=0.1)
+    with pytest.raises(ConfigError, match="agent_radius_m"):
+        NavMesh.from_scene(empty_room, agent_radius_m=0.0)
