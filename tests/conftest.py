@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from dgnav.sim.scene_spec import Door, Part, Rect, Room, SceneObject, SceneSpec, WallSlab
+from dgnav.sim.scene_spec import Part, Rect, Room, SceneObject, SceneSpec, WallSlab
 
 GREY = (0.5, 0.5, 0.5)
 

@@ -127,8 +127,10 @@ def _shelf(rng, rgb):
     w, d, h = rng.uniform(0.8, 1.6), 0.35, rng.uniform(1.6, 2.0)
     hx, hy = w / 2, d / 2
     parts = [_box(0, 0, 0, hx, hy, 0.08, rgb), _box(0, -hy + 0.01, 0.08, hx, 0.01, h - 0.08, rgb),
-             _box(-hx + 0.02, 0, 0.08, 0.02, hy, h - 0.08, rgb), _box(hx - 0.02, 0, 0.08, 0.02, hy, h - 0.08, rgb)]
-    parts += [_box(0, 0, z, hx - 0.04, hy, 0.025, _shade(rgb, 0.85)) for z in np.linspace(0.5, h - 0.05, 3)]
+             _box(-hx + 0.02, 0, 0.08, 0.02, hy, h - 0.08, rgb),
+             _box(hx - 0.02, 0, 0.08, 0.02, hy, h - 0.08, rgb)]
+    board = _shade(rgb, 0.85)
+    parts += [_box(0, 0, z, hx - 0.04, hy, 0.025, board) for z in np.linspace(0.5, h - 0.05, 3)]
     return parts
 
 
@@ -137,7 +139,8 @@ def _barrier(rng, rgb):
     hx = w / 2
     white = semantics.COLORS["white"]
     return [_box(0, 0, 0, hx, 0.12, 0.05, semantics.COLORS["grey"]),
-            _box(-hx + 0.03, 0, 0.05, 0.03, 0.03, 0.95, white), _box(hx - 0.03, 0, 0.05, 0.03, 0.03, 0.95, white),
+            _box(-hx + 0.03, 0, 0.05, 0.03, 0.03, 0.95, white),
+            _box(hx - 0.03, 0, 0.05, 0.03, 0.03, 0.95, white),
             _box(0, 0, 0.55, hx, 0.03, 0.35, rgb)]
 
 

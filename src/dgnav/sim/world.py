@@ -99,22 +99,18 @@ class World:
         return uid
 
     def _shapes(self, shape, half_extents, rgb, collide):
-        cid, rgba = self.client, list(rgb) + [1.0]
+        """(visual shape id, collision shape id or -1) of a primitive part."""
         if shape == "box":
-            vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half_extents, rgbaColor=rgba, physicsClientId=cid)
-            col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half_extents, physicsClientId=cid) if collide else -1
-        elif shape == "cylinder":
+            vis_kw = {"shapeType": p.GEOM_BOX, "halfExtents": half_extents}
+            col_kw = dict(vis_kw)
+        else:  # low-poly visual mesh, exact collision primitive
             r, hz = half_extents[0], half_extents[2]
-            verts, idx, normals = meshes.prism(r, hz)
-            vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=normals,
-                                      rgbaColor=rgba, physicsClientId=cid)
-            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=r, height=2 * hz, physicsClientId=cid) if collide else -1
-        else:
-            r = half_extents[0]
-            verts, idx, normals = meshes.icosahedron(r)
-            vis = p.createVisualShape(p.GEOM_MESH, vertices=verts, indices=idx, normals=normals,
-                                      rgbaColor=rgba, physicsClientId=cid)
-            col = p.createCollisionShape(p.GEOM_SPHERE, radius=r, physicsClientId=cid) if collide else -1
+            verts, idx, normals = meshes.prism(r, hz) if shape == "cylinder" else meshes.icosahedron(r)
+            vis_kw = {"shapeType": p.GEOM_MESH, "vertices": verts, "indices": idx, "normals": normals}
+            col_kw = ({"shapeType": p.GEOM_CYLINDER, "radius": r, "height": 2 * hz} if shape == "cylinder"
+                      else {"shapeType": p.GEOM_SPHERE, "radius": r})
+        vis = p.createVisualShape(rgbaColor=list(rgb) + [1.0], physicsClientId=self.client, **vis_kw)
+        col = p.createCollisionShape(physicsClientId=self.client, **col_kw) if collide else -1
         return vis, col
 
     def _register(self, uid, category, instance, collide):

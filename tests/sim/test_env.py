@@ -1,0 +1,106 @@
+import math
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from dgnav.errors import ConfigError, SceneError
+from dgnav.sim.env import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, EnvConfig, NavEnv, NavTask
+from dgnav.sim.world import WorldConfig
+from tests.conftest import make_scene
+
+SMALL = EnvConfig(world=WorldConfig(resolution_px=16))
+
+
+@pytest.fixture
+def env():
+    scene = make_scene()
+    e = NavEnv(scene, SMALL)
+    yield e
+    e.close()
+
+
+def start(env, xy=(1.0, 2.0), heading=0.0, goal=None):
+    task = NavTask("test_room", xy, heading, goal, episode_id="ep1")
+    return env.reset(options={"episode": task})
+
+
+@pytest.mark.filterwarnings("ignore:.*environment not having a spec")
+def test_gymnasium_env_checker():
+    e = NavEnv(make_scene(), SMALL, render_mode="rgb_array")
+    check_env(e, skip_render_check=False)
+    e.close()
+
+
+def test_forward_and_turns(env):
+    obs, info = start(env)
+    assert obs["rgb"].shape == (12, 16, 16, 3)
+    assert np.allclose(obs["pose"], [1.0, 2.0, 0.0])
+    env.step(MOVE_FORWARD)
+    assert np.allclose(env.position, [1.25, 2.0])
+    env.step(TURN_LEFT)
+    assert env.heading_rad == pytest.approx(math.radians(15))
+    for _ in range(7):
+        env.act(TURN_LEFT)
+    env.act(TURN_LEFT)  # 9 x 15 = 135 deg
+    env.act(TURN_RIGHT)
+    assert env.heading_rad == pytest.approx(math.radians(120))
+    env.act(MOVE_FORWARD)
+    assert np.allclose(env.position, [1.25 + 0.25 * math.cos(math.radians(120)),
+                                      2.0 + 0.25 * math.sin(math.radians(120))])
+    assert env.steps == 12 and env.collisions == 0
+
+
+def test_collision_stops_the_agent(env):
+    start(env, xy=(5.6, 2.0), heading=0.0)  # facing the wall face at x = 5.95
+    env.act(MOVE_FORWARD)  # to 5.85 would leave 0.1 m: the agent's radius, no margin
+    assert np.allclose(env.position, [5.6, 2.0])
+    _, _, term, trunc, info = env.step(MOVE_FORWARD)
+    assert info["collided"] and info["collisions"] == 2
+    assert np.allclose(env.position, [5.6, 2.0]) and not (term or trunc)
+    assert len(env.trajectory) == 1
+
+
+def test_stop_terminates_and_reward(env):
+    start(env, goal=(4.0, 2.0))
+    _, reward, term, trunc, info = env.step(MOVE_FORWARD)
+    assert reward == pytest.approx(0.25)
+    assert info["distance_to_goal"] == pytest.approx(2.75)
+    _, _, term, trunc, _ = env.step(STOP)
+    assert term and not trunc
+    with pytest.raises(RuntimeError, match="reset"):
+        env.act(MOVE_FORWARD)
+
+
+def test_step_cap_truncates():
+    e = NavEnv(make_scene(), EnvConfig(max_steps=3, world=WorldConfig(resolution_px=16)))
+    start(e)
+    assert e.act(TURN_LEFT) == (False, False, False)
+    e.act(TURN_LEFT)
+    assert e.act(TURN_LEFT) == (False, False, True)
+    e.close()
+
+
+def test_reset_is_deterministic_for_a_seed():
+    e = NavEnv(make_scene(), SMALL)
+    a, _ = e.reset(seed=3)
+    b, _ = e.reset(seed=3)
+    assert np.array_equal(a["pose"], b["pose"]) and np.array_equal(a["depth"], b["depth"])
+    e.close()
+
+
+def test_bad_episodes(env):
+    with pytest.raises(SceneError, match="not navigable"):
+        start(env, xy=(0.05, 2.0))
+    with pytest.raises(SceneError, match="unknown scene_id"):
+        env.reset(options={"episode": NavTask("nowhere", (1.0, 1.0), 0.0)})
+    start(env)
+    with pytest.raises(ValueError):
+        env.act(7)
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError, match="forward_step_m"):
+        EnvConfig(forward_step_m=0)
+    with pytest.raises(ConfigError, match="agent_radius_m"):
+        EnvConfig(agent_radius_m=0.2)

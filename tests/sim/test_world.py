@@ -1,0 +1,78 @@
+import math
+
+import numpy as np
+import pytest
+
+from dgnav.errors import ConfigError
+from dgnav.sim import semantics
+from dgnav.sim.floorplan import generate_house
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.world import World, WorldConfig
+from tests.conftest import make_box_object, make_scene
+
+
+@pytest.fixture(scope="module")
+def room_world():
+    # A 6 x 4 m room (outer walls 5 cm thick inside the bounds) with a box at (1.5, 3.3).
+    scene = make_scene(objects=[make_box_object(0, (1.5, 3.3), half=(0.2, 0.2, 0.6))])
+    world = World(scene, WorldConfig(resolution_px=65))
+    yield world
+    world.close()
+
+
+def test_depth_of_a_wall_at_known_distance(room_world):
+    # Facing +x from x = 2.0: the wall's inner face is at x = 5.95.
+    views = room_world.render_view((2.0, 2.0), 0.0)
+    centre = views.depth[0, 32, 32]
+    assert centre == pytest.approx(3.95, abs=0.02)
+    assert views.category[0, 32, 32] == semantics.CATEGORY_ID["wall"]
+    # z-depth: the same along the image row (a plane perpendicular to the optical axis).
+    assert np.allclose(views.depth[0, 32, 22:43], 3.95, atol=0.02)
+
+
+def test_view_order_and_semantics(room_world):
+    pano = room_world.render_panorama((2.0, 2.0), 0.0)
+    assert pano.rgb.shape == (12, 65, 65, 3) and pano.rgb.dtype == np.uint8
+    assert pano.depth.dtype == np.float32 and not np.isnan(pano.depth).any()
+    assert pano.category.shape == (12, 65, 65)
+    # The box at (1.5, 3.3) is up and to the left (about 111 deg): views 3 and 4, not 9.
+    cabinet = semantics.CATEGORY_ID["cabinet"]
+    hits = [(pano.category[k] == cabinet).sum() for k in range(12)]
+    assert hits[3] + hits[4] > 50 and hits[9] == 0
+    assert set(np.unique(pano.instance[pano.category == cabinet])) == {1}
+    assert np.allclose(pano.headings_rad[:4], [0, math.pi / 6, math.pi / 3, math.pi / 2])
+    # Up is ceiling, down is floor.
+    assert pano.category[0, 0, 32] == semantics.CATEGORY_ID["ceiling"]
+    assert pano.category[0, 64, 32] == semantics.CATEGORY_ID["floor"]
+
+
+def test_same_seed_gives_identical_depth():
+    spec = generate_house(11)
+    nav = NavMesh.from_scene(spec)
+    xy = nav.sample_navigable(np.random.default_rng(0))[0]
+    with World(spec) as a, World(generate_house(11)) as b:
+        pa, pb = a.render_panorama(xy, 0.7), b.render_panorama(xy, 0.7)
+    assert np.array_equal(pa.depth, pb.depth) and np.array_equal(pa.rgb, pb.rgb)
+    assert np.array_equal(pa.category, pb.category)
+
+
+def test_agent_collision(room_world):
+    assert not room_world.agent_collides((3.0, 2.0))
+    assert room_world.agent_collides((0.1, 2.0))  # overlaps the outer wall
+    assert room_world.agent_collides((1.5, 3.05))  # overlaps the box by 5 cm
+    assert not room_world.agent_collides((1.5, 2.7))  # 0.4 m from the box face
+
+
+def test_navigable_points_never_collide():
+    spec = generate_house(4)
+    nav = NavMesh.from_scene(spec)
+    pts = nav.sample_navigable(np.random.default_rng(1), 1500)
+    with World(spec) as world:
+        assert not any(world.agent_collides(q) for q in pts)
+
+
+def test_world_config_validation():
+    with pytest.raises(ConfigError, match="resolution_px"):
+        WorldConfig(resolution_px=4)
+    with pytest.raises(ConfigError, match="near_m"):
+        WorldConfig(near_m=60.0)
