@@ -165,32 +165,52 @@ def _visible_pairs(navmesh: NavMesh, points: np.ndarray, max_edge_m: float) -> n
     return np.array(keep, np.int64).reshape(-1, 2)
 
 
-def _join_components(navmesh: NavMesh, points, kinds, edges):
-    """Join graph components along geodesic paths until the graph is connected."""
+def _join_components(navmesh: NavMesh, points, kinds, edges, reach_m: float = 5.0):
+    """Join graph components until the graph is connected.
+
+    A component is joined to the rest by the shortest navigable straight segment within
+    ``reach_m`` if there is one, else along the geodesic path to the nearest node (whose
+    corners become "link" nodes).
+    """
     for _ in range(len(points)):
         n = len(points)
-        w = np.ones(len(edges))
-        adj = coo_matrix((w, (edges[:, 0], edges[:, 1])), shape=(n, n))
+        adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
         n_comp, labels = connected_components(adj, directed=False)
         if n_comp <= 1:
             break
         main = np.bincount(labels).argmax()
-        other = int(np.flatnonzero(labels != main)[0])
-        members = np.flatnonzero(labels == main)
-        field = navmesh.distance_field(points[other])  # geodesics are symmetric
-        i, j = navmesh.grid.cell_of(points[members])
-        d = field[i, j]
-        target = int(members[int(np.argmin(d))])
-        if not np.isfinite(d.min()):
-            raise SceneError(f"scene {navmesh.scene_id}: nav graph node {points[other].tolist()} "
-                             "is unreachable")
-        path = navmesh.shortest_path(points[other], points[target])
-        ids = [other]
-        for p in path[1:-1]:
-            points = np.vstack([points, p])
-            kinds = kinds + ["link"]
-            ids.append(len(points) - 1)
-        ids.append(target)
-        new = np.array([sorted(e) for e in zip(ids[:-1], ids[1:])], np.int64)
+        smallest = np.bincount(labels).argmin()
+        inside, outside = np.flatnonzero(labels == smallest), np.flatnonzero(labels != smallest)
+        new = _shortest_visible_link(navmesh, points, inside, outside, reach_m)
+        if new is None:
+            field = navmesh.distance_field(points[inside[0]])  # geodesics are symmetric
+            members = np.flatnonzero(labels == main)
+            i, j = navmesh.grid.cell_of(points[members])
+            d = field[i, j]
+            if not np.isfinite(d.min()):
+                raise SceneError(f"scene {navmesh.scene_id}: nav graph node "
+                                 f"{points[inside[0]].tolist()} is unreachable")
+            target = int(members[int(np.argmin(d))])
+            path = navmesh.shortest_path(points[inside[0]], points[target])
+            ids = [int(inside[0])]
+            for q in path[1:-1]:
+                points = np.vstack([points, q])
+                kinds = kinds + ["link"]
+                ids.append(len(points) - 1)
+            ids.append(target)
+            new = np.array([sorted(e) for e in zip(ids[:-1], ids[1:])], np.int64)
         edges = np.unique(np.vstack([edges, new]), axis=0)
     return points, kinds, edges
+
+
+def _shortest_visible_link(navmesh, points, inside, outside, reach_m):
+    """The shortest navigable segment (1, 2) from a node in ``inside`` to one in ``outside``."""
+    tree = cKDTree(points[outside])
+    pairs = []
+    for i in inside:
+        for j in tree.query_ball_point(points[i], reach_m):
+            pairs.append((float(np.linalg.norm(points[i] - points[outside[j]])), int(i), int(outside[j])))
+    for _, i, j in sorted(pairs):
+        if navmesh.segment_navigable(points[i], points[j]):
+            return np.array([sorted((i, j))], np.int64)
+    return None

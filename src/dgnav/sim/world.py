@@ -123,18 +123,12 @@ class World:
     def _build(self) -> None:
         spec, cid = self.spec, self.client
         w, d, top = spec.width_m, spec.depth_m, spec.wall_height_m
-        hall_floor = next((r.floor_rgb for r in spec.rooms if r.room_type == "hallway"),
-                          semantics.ROOM_COLORS["hallway"]["floor"])
-        self._body("box", (w / 2, d / 2, 0.05), hall_floor, (w / 2, d / 2, -0.05), collide=False,
-                   category="floor")
         self._body("box", (w / 2, d / 2, 0.05), semantics.CEILING_RGB, (w / 2, d / 2, top + 0.05),
                    collide=False, category="ceiling")
-        for room in spec.rooms:
-            if room.room_type == "hallway":
-                continue
+        for room in spec.rooms:  # rooms and corridor pieces tile the floor: one layer, no overdraw
             r = room.rect
             self._body("box", (r.width_m / 2, r.depth_m / 2, 0.0015), room.floor_rgb,
-                       (*r.center, 0.0015), collide=False, category="floor")
+                       (*r.center, -0.0015), collide=False, category="floor")
         for wall in spec.walls:
             r = wall.rect
             hz = (wall.z1_m - wall.z0_m) / 2
