@@ -29,7 +29,8 @@ from dgnav.sim.world import World, WorldConfig
 def bench_render(spec, poses, resolution_px: int, rounds: int):
     world = World(spec, WorldConfig(resolution_px=resolution_px))
     cfg = world.config
-    matrices = [[world.view_matrix(xy, h) for h in conventions.view_headings(heading)] for xy, heading in poses]
+    matrices = [[world.view_matrix(xy, h) for h in conventions.view_headings(heading)]
+                for xy, heading in poses]
 
     def bare():
         for views in matrices:

@@ -1,0 +1,46 @@
+import nbformat
+import pytest
+
+from dgnav.cli import main
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.notebook_runner import run_notebooks
+from dgnav.profiles import get_profile
+
+
+def test_house_command_writes_png_and_json(tmp_path, capsys):
+    args = ["house", "--seed", "1", "--out", str(tmp_path / "h.png"), "--json", str(tmp_path / "h.json")]
+    assert main(args) == 0
+    assert (tmp_path / "h.png").stat().st_size > 10_000
+    assert (tmp_path / "h.json").read_text().startswith("{")
+    assert "house_000001" in capsys.readouterr().out
+
+
+def test_survey_command(capsys):
+    assert main(["survey-houses", "--n", "2", "--start", "40"]) == 0
+    out = capsys.readouterr().out
+    assert "2/2 with one navigable component" in out and "junctions" in out
+
+
+def test_profiles(monkeypatch, tmp_path):
+    monkeypatch.setenv("DGNAV_PROFILE", "smoke")
+    assert get_profile().name == "smoke"
+    assert get_profile("full").name == "full"
+    assert get_profile("quick").run_dir(tmp_path) == tmp_path / "quick"
+    monkeypatch.setenv("DGNAV_PROFILE", "huge")
+    with pytest.raises(ConfigError, match="DGNAV_PROFILE"):
+        get_profile()
+
+
+def test_runner_executes_in_order_and_reports_failures(tmp_path):
+    nb_dir = tmp_path / "notebooks"
+    nb_dir.mkdir()
+    good = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1 + 1\nprint(x)")])
+    bad = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("raise ValueError('boom')")])
+    nbformat.write(good, nb_dir / "01_good.ipynb")
+    nbformat.write(bad, nb_dir / "02_bad.ipynb")
+    runs = tmp_path / "runs"
+    done = run_notebooks("smoke", nb_dir, runs_root=runs, cell_timeout_s=60, only=["01"])
+    assert [p.name for p in done] == ["01_good.ipynb"]
+    assert "2" in nbformat.read(done[0], as_version=4).cells[0].outputs[0]["text"]
+    with pytest.raises(DgnavError, match="02_bad.ipynb"):
+        run_notebooks("smoke", nb_dir, runs_root=runs, cell_timeout_s=60)
