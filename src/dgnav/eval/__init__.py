@@ -1,0 +1,1 @@
+"""Evaluation: VLN-CE metrics (pure numpy), evaluation runner, statistics."""

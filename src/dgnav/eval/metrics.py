@@ -1,0 +1,107 @@
+"""VLN-CE metrics, as pure functions of trajectories (numpy only).
+
+Definitions (DESIGN.md 2.5; Anderson et al. 2018, Ilharco et al. 2019), per episode:
+
+* TL, trajectory length: sum of the lengths of the agent's steps.
+* NE, navigation error: geodesic distance from the final position to the goal.
+* SR, success: 1 if the agent called STOP with NE <= d_s (d_s = 3 m), else 0.
+* OSR, oracle success: 1 if any visited position was within d_s of the goal (geodesic).
+* SPL = SR * g / max(g, TL), g the start-goal geodesic distance.
+* nDTW = exp(-DTW(P, R) / (|R| * d_s)), DTW computed exactly by dynamic programming over
+  Euclidean point distances (the reference code uses fastdtw, an approximation).
+* SDTW = SR * nDTW.
+
+Points are (K, 2) or (K, 3) arrays in metres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+SUCCESS_DISTANCE_M = 3.0
+
+
+def path_length(points) -> float:
+    """Total length of the polyline through ``points`` (K, D)."""
+    p = np.asarray(points, float)
+    if len(p) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+
+
+def dtw(pred, ref) -> float:
+    """Exact dynamic time warping distance between two point sequences.
+
+    D(i, j) = |p_i - r_j| + min(D(i-1, j), D(i, j-1), D(i-1, j-1)), D(0, 0) = |p_0 - r_0|;
+    returns D(n-1, m-1).
+    """
+    p, r = np.asarray(pred, float), np.asarray(ref, float)
+    if len(p) == 0 or len(r) == 0:
+        raise ValueError("dtw needs two non-empty point sequences")
+    cost = np.linalg.norm(p[:, None, :] - r[None, :, :], axis=-1)  # (n, m)
+    n, m = cost.shape
+    acc = np.full((n + 1, m + 1), np.inf)
+    acc[0, 0] = 0.0
+    for i in range(1, n + 1):  # rows depend on the row above; columns on the left neighbour
+        row, prev, c = acc[i], acc[i - 1], cost[i - 1]
+        for j in range(1, m + 1):
+            row[j] = c[j - 1] + min(prev[j], row[j - 1], prev[j - 1])
+    return float(acc[n, m])
+
+
+def ndtw(pred, ref, success_distance_m: float = SUCCESS_DISTANCE_M) -> float:
+    """Normalised DTW in (0, 1]: exp(-DTW / (|ref| * d_s))."""
+    return math.exp(-dtw(pred, ref) / (len(ref) * success_distance_m))
+
+
+def sdtw(pred, ref, success: bool, success_distance_m: float = SUCCESS_DISTANCE_M) -> float:
+    """Success-weighted normalised DTW."""
+    return float(success) * ndtw(pred, ref, success_distance_m)
+
+
+def spl(success: bool, shortest_m: float, path_m: float) -> float:
+    """Success weighted by (normalised inverse) path length."""
+    if not success:
+        return 0.0
+    return float(shortest_m / max(shortest_m, path_m)) if shortest_m > 0 else 1.0
+
+
+def dedupe_consecutive(points) -> np.ndarray:
+    """Drop points equal to their predecessor (turns in place), as VLN-CE's nDTW measure does."""
+    p = np.asarray(points, float)
+    if len(p) < 2:
+        return p
+    keep = np.concatenate([[True], np.any(np.abs(np.diff(p, axis=0)) > 1e-9, axis=1)])
+    return p[keep]
+
+
+def episode_metrics(trajectory, called_stop: bool, episode,
+                    geodesic_fn: Callable[[np.ndarray, np.ndarray], float],
+                    success_distance_m: float = SUCCESS_DISTANCE_M) -> dict[str, float]:
+    """All metrics of one episode.
+
+    ``trajectory``: the agent's positions (K, 2) in the floor frame, first the start.
+    ``episode``: has ``goal_xy`` (2,), ``reference_path_xy`` (R, 2) and ``geodesic_distance_m``.
+    ``geodesic_fn(a, b)``: geodesic distance between floor points (``inf`` if unreachable).
+    """
+    traj = np.asarray(trajectory, float).reshape(-1, 2)
+    if len(traj) == 0:
+        raise ValueError("episode_metrics needs at least the start position")
+    goal = np.asarray(episode.goal_xy, float)
+    distances = np.array([geodesic_fn(p, goal) for p in dedupe_consecutive(traj)])
+    ne = float(distances[-1])
+    success = bool(called_stop) and ne <= success_distance_m
+    tl = path_length(traj)
+    nd = ndtw(dedupe_consecutive(traj), episode.reference_path_xy, success_distance_m)
+    return {
+        "TL": tl,
+        "NE": ne,
+        "OSR": float(np.min(distances) <= success_distance_m),
+        "SR": float(success),
+        "SPL": spl(success, float(episode.geodesic_distance_m), tl),
+        "nDTW": nd,
+        "SDTW": float(success) * nd,
+    }
