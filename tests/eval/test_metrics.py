@@ -44,16 +44,16 @@ def test_dtw_matches_brute_force_on_small_cases():
         p, r = rng.normal(size=(3, 2)), rng.normal(size=(4, 2))
         c = np.linalg.norm(p[:, None] - r[None], axis=-1)
 
-        def best(i, j):
+        def best(i, j, c=c):
             if i == 0 and j == 0:
                 return c[0, 0]
             options = []
             if i > 0:
-                options.append(best(i - 1, j))
+                options.append(best(i - 1, j, c))
             if j > 0:
-                options.append(best(i, j - 1))
+                options.append(best(i, j - 1, c))
             if i > 0 and j > 0:
-                options.append(best(i - 1, j - 1))
+                options.append(best(i - 1, j - 1, c))
             return c[i, j] + min(options)
 
         assert metrics.dtw(p, r) == pytest.approx(best(2, 3))
