@@ -1,0 +1,228 @@
+"""What a reference path does in a scene: rooms, doors, turns, landmarks, where it stops.
+
+:func:`analyse_path` walks a floor-frame polyline through a :class:`SceneSpec` and returns
+:class:`PathFacts`, the material the instruction generator turns into words. Positions
+along the path are arc lengths ``at_m`` from the start. Sides are relative to the direction
+of travel ("left" = counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dgnav.sim.conventions import wrap_angle
+from dgnav.sim.occupancy import object_aabb
+from dgnav.sim.scene_spec import Door, SceneSpec
+
+TURN_MIN_DEG = 35.0  # a bend smaller than this is "straight on"
+AROUND_MIN_DEG = 150.0
+LANDMARK_REACH_M = 1.6  # an object this close to the path (footprint to polyline) is passed
+STOP_REACH_M = 2.0
+
+
+@dataclass(frozen=True)
+class RoomVisit:
+    room_type: str
+    room_id: int  # the first room or corridor piece of the visit
+    start_m: float
+    end_m: float
+
+
+@dataclass(frozen=True)
+class DoorCrossing:
+    door_id: int
+    at_m: float
+    from_type: str
+    to_type: str
+    side: str | None = None  # "left" / "right" for a door in a corridor's side wall; "ahead" at its end
+    ordinal: int | None = None  # 1 = the first door on that side since entering the corridor
+
+
+@dataclass(frozen=True)
+class Turn:
+    at_m: float
+    vertex: int
+    angle_deg: float  # signed, counter-clockwise positive
+
+    @property
+    def direction(self) -> str:
+        if abs(self.angle_deg) >= AROUND_MIN_DEG:
+            return "around"
+        return "left" if self.angle_deg > 0 else "right"
+
+
+@dataclass(frozen=True)
+class LandmarkPass:
+    object_id: int
+    category: str
+    color: str
+    side: str
+    at_m: float
+    distance_m: float
+    room_type: str
+
+
+@dataclass(frozen=True)
+class PathFacts:
+    length_m: float
+    initial_turn_deg: float  # from the start heading to the first segment, CCW positive
+    visits: tuple[RoomVisit, ...]
+    crossings: tuple[DoorCrossing, ...]
+    turns: tuple[Turn, ...]
+    landmarks: tuple[LandmarkPass, ...]
+    stop_object: LandmarkPass | None
+    goal_room_type: str
+
+
+def _side(direction: np.ndarray, offset: np.ndarray) -> str:
+    return "left" if direction[0] * offset[1] - direction[1] * offset[0] > 0 else "right"
+
+
+def _project(path: np.ndarray, cum: np.ndarray, q: np.ndarray) -> tuple[float, float, np.ndarray]:
+    """(distance to the polyline, arc length of the closest point, segment direction)."""
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    t = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12), 0, 1)
+    closest = a + t[:, None] * ab
+    d = np.linalg.norm(q - closest, axis=1)
+    k = int(np.argmin(d))
+    seg_len = np.linalg.norm(ab[k])
+    return float(d[k]), float(cum[k] + t[k] * seg_len), ab[k] / max(seg_len, 1e-12)
+
+
+def _segments_cross(p, q, a, b) -> float | None:
+    """Parameter t in [0, 1] along p->q where it crosses segment a-b, else None."""
+    r, s = q - p, b - a
+    denom = r[0] * s[1] - r[1] * s[0]
+    if abs(denom) < 1e-12:
+        return None
+    t = ((a[0] - p[0]) * s[1] - (a[1] - p[1]) * s[0]) / denom
+    u = ((a[0] - p[0]) * r[1] - (a[1] - p[1]) * r[0]) / denom
+    return float(t) if 0 <= t <= 1 and -1e-9 <= u <= 1 + 1e-9 else None
+
+
+def _door_segment(door: Door) -> tuple[np.ndarray, np.ndarray]:
+    c = np.asarray(door.center, float)
+    half = np.array([door.width_m / 2, 0.0]) if door.axis == "x" else np.array([0.0, door.width_m / 2])
+    return c - half, c + half
+
+
+def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFacts:
+    path = np.asarray(path_xy, float).reshape(-1, 2)
+    seg = np.diff(path, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    keep = np.concatenate([[True], seg_len > 1e-6])
+    path = path[keep]
+    seg = np.diff(path, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    headings = np.arctan2(seg[:, 1], seg[:, 0])
+    initial = math.degrees(wrap_angle(headings[0] - start_heading_rad)) if len(seg) else 0.0
+
+    def region(xy):
+        room = spec.room_at(xy)
+        return (room.room_type, room.room_id) if room else ("outside", -1)
+
+    # Rooms: sample every 10 cm, collapse runs of the same room type (corridor pieces join).
+    samples = np.concatenate([np.linspace(0, 1, max(2, int(math.ceil(L / 0.1))), endpoint=False)[:, None] * s + a
+                              for a, s, L in zip(path[:-1], seg, seg_len)] + [path[-1:]])
+    sample_m = np.concatenate([cum[k] + np.linspace(0, 1, max(2, int(math.ceil(L / 0.1))), endpoint=False) * L
+                               for k, L in enumerate(seg_len)] + [cum[-1:]])
+    visits: list[RoomVisit] = []
+    for xy, at in zip(samples, sample_m):
+        rtype, rid = region(xy)
+        if visits and visits[-1].room_type == rtype:
+            visits[-1] = RoomVisit(rtype, visits[-1].room_id, visits[-1].start_m, float(at))
+        else:
+            visits.append(RoomVisit(rtype, rid, float(at), float(at)))
+
+    # Doors the path passes through, with "n-th door on the left" when leaving a corridor.
+    crossings = []
+    for door in spec.doors:
+        a, b = _door_segment(door)
+        for k in range(len(seg)):
+            t = _segments_cross(path[k], path[k + 1], a, b)
+            if t is None:
+                continue
+            at = float(cum[k] + t * seg_len[k])
+            before = region(path[k] + max(t - 0.3 / max(seg_len[k], 1e-9), 0.0) * seg[k])[0]
+            after = region(path[k] + min(t + 0.3 / max(seg_len[k], 1e-9), 1.0) * seg[k])[0]
+            side, ordinal = (_count_door(spec, door, path, cum, at) if before == "hallway" else (None, None))
+            crossings.append(DoorCrossing(door.door_id, at, before, after, side, ordinal))
+            break
+    crossings.sort(key=lambda c: c.at_m)
+
+    turns = []
+    for k in range(1, len(seg)):
+        angle = math.degrees(wrap_angle(headings[k] - headings[k - 1]))
+        if abs(angle) >= TURN_MIN_DEG:
+            turns.append(Turn(float(cum[k]), k, angle))
+
+    landmarks, stop = [], None
+    goal = path[-1]
+    for obj in spec.objects:
+        box = object_aabb(obj)
+        centre = np.array(box.center)
+        dist, at, direction = _project(path, cum, centre)
+        reach = dist - 0.5 * min(box.width_m, box.depth_m)  # roughly footprint to path
+        room = spec.room(obj.room_id).room_type
+        if reach <= LANDMARK_REACH_M and region(path[min(np.searchsorted(cum, at), len(path) - 1)])[0] == room:
+            side = _side(direction, centre - _point_at(path, cum, at))
+            landmarks.append(LandmarkPass(obj.object_id, obj.category, obj.color, side, at, max(reach, 0.0), room))
+        goal_gap = np.linalg.norm(centre - goal) - 0.5 * min(box.width_m, box.depth_m)
+        if goal_gap <= STOP_REACH_M and room == region(goal)[0] and (stop is None or goal_gap < stop.distance_m):
+            stop = LandmarkPass(obj.object_id, obj.category, obj.color, "", float(cum[-1]), float(goal_gap), room)
+    landmarks.sort(key=lambda lm: (lm.at_m, lm.object_id))
+    return PathFacts(float(cum[-1]), initial, tuple(visits), tuple(crossings), tuple(turns), tuple(landmarks),
+                     stop, region(goal)[0])
+
+
+def _point_at(path: np.ndarray, cum: np.ndarray, at: float) -> np.ndarray:
+    k = int(np.clip(np.searchsorted(cum, at) - 1, 0, len(path) - 2))
+    t = (at - cum[k]) / max(cum[k + 1] - cum[k], 1e-12)
+    return path[k] + t * (path[k + 1] - path[k])
+
+
+def _count_door(spec: SceneSpec, door: Door, path, cum, at_m: float) -> tuple[str | None, int | None]:
+    """Side ("left" / "right" / "ahead") and ordinal of ``door`` seen from the corridor piece it opens off.
+
+    The ordinal counts doors in the same wall line, on the same side, whose centres lie between
+    the point where the path entered that corridor piece and this door.
+    """
+    piece = next((spec.room(r) for r in door.rooms if spec.room(r).room_type == "hallway"), None)
+    if piece is None:
+        return None, None
+    r = piece.rect
+    along_x = r.width_m >= r.depth_m  # the corridor's long axis
+    if (door.axis == "x") != along_x:
+        return "ahead", None  # the door closes the corridor's end
+    # Entry into this piece: first path point inside it before the door.
+    entry = None
+    for k in range(len(path)):
+        if cum[k] > at_m:
+            break
+        if r.contains(path[k], margin_m=1e-6):
+            entry = path[k]
+            break
+    if entry is None:
+        entry = _point_at(path, cum, max(at_m - 1.0, 0.0))
+    axis = 0 if along_x else 1
+    c = np.asarray(door.center, float)
+    travel = np.sign(c[axis] - entry[axis]) or 1.0
+    direction = np.zeros(2)
+    direction[axis] = travel
+    side = _side(direction, c - entry)
+    wall = c[1 - axis]
+    ordinal = 1
+    for other in spec.doors:
+        if other.door_id == door.door_id or other.axis != door.axis:
+            continue
+        o = np.asarray(other.center, float)
+        if abs(o[1 - axis] - wall) > 1e-6:
+            continue
+        if 0 < (o[axis] - entry[axis]) * travel < (c[axis] - entry[axis]) * travel:
+            ordinal += 1
+    return side, ordinal
