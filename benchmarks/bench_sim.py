@@ -16,7 +16,6 @@ import statistics
 import time
 
 import numpy as np
-import pybullet as p
 
 from dgnav.sim import conventions
 from dgnav.sim.env import EnvConfig, NavEnv
@@ -28,17 +27,13 @@ from dgnav.sim.world import World, WorldConfig
 
 def bench_render(spec, poses, resolution_px: int, rounds: int):
     world = World(spec, WorldConfig(resolution_px=resolution_px))
-    cfg = world.config
     matrices = [[world.view_matrix(xy, h) for h in conventions.view_headings(heading)]
                 for xy, heading in poses]
 
-    def bare():
+    def bare():  # the bare pybullet call, same arguments as World uses
         for views in matrices:
             for vm in views:
-                p.getCameraImage(resolution_px, resolution_px, vm, world._projection,
-                                 renderer=p.ER_TINY_RENDERER, shadow=0, lightDirection=cfg.light_direction,
-                                 lightAmbientCoeff=cfg.light_ambient, lightDiffuseCoeff=cfg.light_diffuse,
-                                 lightSpecularCoeff=0.0, physicsClientId=world.client)
+                world.camera_image(vm)
 
     def panoramas():
         for xy, heading in poses:
@@ -46,14 +41,11 @@ def bench_render(spec, poses, resolution_px: int, rounds: int):
 
     bare(), panoramas()  # warm up
     t_bare, t_pano = [], []
-    for _ in range(rounds):
-        t0 = time.perf_counter()
-        bare()
-        t1 = time.perf_counter()
-        panoramas()
-        t2 = time.perf_counter()
-        t_bare.append((t1 - t0) / len(poses))
-        t_pano.append((t2 - t1) / len(poses))
+    for k in range(rounds):  # interleaved, alternating which goes first
+        for name in (("bare", "pano") if k % 2 == 0 else ("pano", "bare")):
+            t0 = time.perf_counter()
+            bare() if name == "bare" else panoramas()
+            (t_bare if name == "bare" else t_pano).append((time.perf_counter() - t0) / len(poses))
     world.close()
     ratios = [a / b for a, b in zip(t_pano, t_bare)]
     return statistics.median(t_pano), statistics.median(t_bare), statistics.median(ratios)

@@ -94,13 +94,25 @@ def test_bad_episodes(env):
         start(env, xy=(0.05, 2.0))
     with pytest.raises(SceneError, match="unknown scene_id"):
         env.reset(options={"episode": NavTask("nowhere", (1.0, 1.0), 0.0)})
+    with pytest.raises(SceneError, match="goal"):
+        start(env, goal=(0.02, 1.0))
     start(env)
     with pytest.raises(ValueError):
         env.act(7)
 
 
+def test_unreachable_goal_is_rejected(split_room):
+    e = NavEnv(split_room, SMALL)
+    with pytest.raises(SceneError, match="not reachable"):
+        e.reset(options={"episode": NavTask("test_room", (1.0, 2.0), 0.0, (5.0, 2.0))})
+    with pytest.raises(RuntimeError, match="reset"):
+        NavEnv(split_room, SMALL).render()
+    e.close()
+
+
 def test_config_validation():
     with pytest.raises(ConfigError, match="forward_step_m"):
         EnvConfig(forward_step_m=0)
-    with pytest.raises(ConfigError, match="agent_radius_m"):
-        EnvConfig(agent_radius_m=0.2)
+    assert EnvConfig(world=WorldConfig(agent_radius_m=0.2)).agent_radius_m == 0.2
+    with pytest.raises(ConfigError, match="max_steps"):
+        EnvConfig(max_steps=0)

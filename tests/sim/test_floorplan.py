@@ -106,3 +106,48 @@ def test_from_json_rejects_garbage():
 def test_config_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         HouseConfig().p_hall = 0.1
+
+
+def test_junctions_and_door_centres_are_navigable(houses):
+    for spec in houses:
+        nav = NavMesh.from_scene(spec)
+        for junction in spec.junctions:
+            assert nav.is_navigable(junction.position), (spec.scene_id, junction)
+        for door in spec.doors:
+            assert nav.is_navigable(door.center), (spec.scene_id, door)
+
+
+def test_determinism_does_not_depend_on_hash_seed():
+    import subprocess
+    import sys
+
+    code = ("import hashlib; from dgnav.sim.floorplan import generate_house; "
+            "from dgnav.sim.navmesh import NavMesh; from dgnav.sim.navgraph import build_navgraph; "
+            "s = generate_house(13); g = build_navgraph(s, NavMesh.from_scene(s)); "
+            "print(hashlib.sha256((s.to_json() + g.to_json()).encode()).hexdigest())")
+    outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={"PYTHONHASHSEED": seed, "PATH": ""}).stdout for seed in ("0", "12345")}
+    assert len(outs) == 1
+
+
+def test_hand_built_spec_json_is_exact_with_int_coordinates():
+    from tests.conftest import make_scene
+
+    spec = make_scene(width=6, depth=4)
+    assert SceneSpec.from_json(spec.to_json()).to_json() == spec.to_json()
+
+
+def test_from_json_rejects_unknown_category_and_shape():
+    spec = generate_house(1)
+    cat = spec.objects[0].category
+    with pytest.raises(SceneError, match="unknown category"):
+        SceneSpec.from_json(spec.to_json().replace(f'"category":"{cat}"', '"category":"spaceship"', 1))
+    with pytest.raises(SceneError, match="shape"):
+        SceneSpec.from_json(spec.to_json().replace('"shape":"box"', '"shape":"cone"', 1))
+
+
+def test_bad_seed():
+    with pytest.raises(ConfigError, match="seed"):
+        generate_house(-1)
+    with pytest.raises(ConfigError, match="seed"):
+        generate_house(1.7)

@@ -1,9 +1,11 @@
 import numpy as np
 import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from dgnav.sim.floorplan import generate_house
-from dgnav.sim.navgraph import NavGraph, build_navgraph
+from dgnav.sim.navgraph import NavGraph, _join_components, build_navgraph
 from dgnav.sim.navmesh import NavMesh
 
 
@@ -50,3 +52,18 @@ def test_shortest_node_path(house_graph):
     assert path[0] == 0 and path[-1] == graph.num_nodes - 1
     edges = {tuple(e) for e in graph.edges.tolist()}
     assert all(tuple(sorted(pair)) in edges for pair in zip(path[:-1], path[1:]))
+    length = np.linalg.norm(np.diff(graph.nodes[path], axis=0), axis=1).sum()
+    best = dijkstra(graph.adjacency(), indices=0)[graph.num_nodes - 1]
+    assert length == pytest.approx(best)
+
+
+def test_tied_components_are_joined(room_with_wall):
+    # Two single-node components of equal size: the join must not pick the same component.
+    nav = NavMesh.from_scene(room_with_wall)
+    points, _, edges = _join_components(nav, np.array([[2.0, 1.0], [4.0, 1.0]]), ["free", "free"],
+                                        np.zeros((0, 2), np.int64))
+    n = len(points)
+    assert np.all(edges[:, 0] != edges[:, 1])
+    adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    assert connected_components(adj, directed=False)[0] == 1
+    assert all(nav.segment_navigable(points[a], points[b]) for a, b in edges)

@@ -86,3 +86,15 @@ def test_config_errors(empty_room):
         NavMesh.from_scene(empty_room, cell_m=0.1)
     with pytest.raises(ConfigError, match="agent_radius_m"):
         NavMesh.from_scene(empty_room, agent_radius_m=0.0)
+
+
+def test_shortest_path_segments_are_navigable_everywhere():
+    from dgnav.sim.floorplan import generate_house
+
+    nav = NavMesh.from_scene(generate_house(21))
+    pts = nav.sample_navigable(np.random.default_rng(3), 16)
+    t = np.linspace(0, 1, 3000)[:, None]
+    for a, b in zip(pts[::2], pts[1::2]):
+        path = nav.shortest_path(a, b)
+        for p, q in zip(path[:-1], path[1:]):
+            assert nav.navigable_many(p + t * (q - p)).all()  # dense, independent of the exact check

@@ -66,7 +66,8 @@ def test_agent_collision(room_world):
 def test_navigable_points_never_collide():
     spec = generate_house(4)
     nav = NavMesh.from_scene(spec)
-    pts = nav.sample_navigable(np.random.default_rng(1), 1500)
+    rng = np.random.default_rng(1)
+    pts = nav.sample_navigable(rng, 1500) + rng.uniform(-0.025, 0.025, size=(1500, 2))  # anywhere in the cell
     with World(spec) as world:
         assert not any(world.agent_collides(q) for q in pts)
 

@@ -81,7 +81,13 @@ def choose_corridors(rng, xs, ys, cfg):
     return sorted(chosen)
 
 
-def junctions(chosen) -> list[Junction]:
+def junctions(chosen, corridor_width_m: float) -> list[Junction]:
+    """Corridor nodes where corridors meet at a corner (L), three ways (T) or four (X).
+
+    A T or X is placed at the lattice node. At an L the corridor pieces overlap only on the
+    inside of the turn (the room on the outside keeps its corner), so the junction is placed
+    a quarter corridor width into the turn, where the corridor is free.
+    """
     directions: dict[tuple, set] = {}
     for a, b in chosen:
         axis = "v" if a[0] == b[0] else "h"
@@ -92,6 +98,12 @@ def junctions(chosen) -> list[Junction]:
         kind = {4: "X", 3: "T"}.get(len(dirs))
         if len(dirs) == 2 and {d[0] for d in dirs} == {"v", "h"}:
             kind = "L"
-        if kind:
-            out.append(Junction((node[0], node[1]), kind))
+        if not kind:
+            continue
+        x, y = node
+        if kind == "L":
+            step = corridor_width_m / 4
+            x += step if "h+" in dirs else -step
+            y += step if "v+" in dirs else -step
+        out.append(Junction((round(x, 4), round(y, 4)), kind))
     return out

@@ -39,7 +39,6 @@ class EnvConfig:
     forward_step_m: float = 0.25
     turn_angle_deg: float = 15.0
     max_steps: int = 500
-    agent_radius_m: float = 0.1
     world: WorldConfig = field(default_factory=WorldConfig)
 
     def __post_init__(self):
@@ -49,8 +48,10 @@ class EnvConfig:
             raise ConfigError(f"EnvConfig.turn_angle_deg must be in (0, 180], got {self.turn_angle_deg}")
         if self.max_steps < 1:
             raise ConfigError(f"EnvConfig.max_steps must be >= 1, got {self.max_steps}")
-        if self.agent_radius_m != self.world.agent_radius_m:
-            raise ConfigError("EnvConfig.agent_radius_m must equal EnvConfig.world.agent_radius_m")
+
+    @property
+    def agent_radius_m(self) -> float:
+        return self.world.agent_radius_m
 
 
 @dataclass(frozen=True)
@@ -103,7 +104,10 @@ class NavEnv(gym.Env):
     # --- scenes ------------------------------------------------------------------------
 
     def navmesh(self, scene_id: str | None = None) -> NavMesh:
-        scene_id = scene_id or self.task.scene_id
+        if scene_id is None:
+            if self.task is None:
+                raise RuntimeError("NavEnv has no current scene before reset()")
+            scene_id = self.task.scene_id
         if scene_id not in self.scenes:
             raise SceneError(f"unknown scene_id {scene_id!r} (have {sorted(self.scenes)[:5]}...)")
         if scene_id not in self._navmeshes:
@@ -134,6 +138,11 @@ class NavEnv(gym.Env):
         if not navmesh.is_navigable(task.start_xy):
             raise SceneError(f"episode {task.episode_id}: start {list(task.start_xy)} is not navigable "
                              f"in scene {task.scene_id}")
+        if task.goal_xy is not None and not (
+                navmesh.is_navigable(task.goal_xy)
+                and navmesh.component_of(task.goal_xy) == navmesh.component_of(task.start_xy)):
+            raise SceneError(f"episode {task.episode_id}: goal {list(task.goal_xy)} is not navigable or "
+                             f"not reachable from the start in scene {task.scene_id}")
         self.task = task
         self.position = np.asarray(task.start_xy, float).copy()
         self.heading_rad = conventions.wrap_angle(task.start_heading_rad)
@@ -146,10 +155,12 @@ class NavEnv(gym.Env):
         before = self.distance_to_goal()
         collided, terminated, truncated = self.act(action)
         after = self.distance_to_goal()
-        reward = 0.0 if self.task.goal_xy is None or not math.isfinite(before) else float(before - after)
-        return self.observe(), reward, terminated, truncated, self._info(collided)
+        reward = 0.0 if self.task.goal_xy is None else float(before - after)
+        return self.observe(), reward, terminated, truncated, self._info(collided, after)
 
     def render(self):
+        if self.task is None:
+            raise RuntimeError("NavEnv.render called before reset()")
         if self.render_mode == "rgb_array":
             return self.world.render_view(self.position, self.heading_rad).rgb[0]
         return None
@@ -165,7 +176,7 @@ class NavEnv(gym.Env):
         """Execute one atomic action without rendering: (collided, terminated, truncated)."""
         if self.done:
             raise RuntimeError("NavEnv.act called on a finished episode; call reset() first")
-        action = int(action)
+        action = int(np.asarray(action).reshape(-1)[0]) if np.ndim(action) else int(action)
         if not 0 <= action < 4:
             raise ValueError(f"NavEnv action must be 0..3, got {action}")
         self.steps += 1
@@ -194,9 +205,10 @@ class NavEnv(gym.Env):
         return {"rgb": views.rgb, "depth": views.depth, "semantic": views.category, "pose": pose}
 
     def distance_to_goal(self) -> float:
+        """Geodesic distance to the goal (fast-marching estimate, exact in line of sight)."""
         if self.task is None or self.task.goal_xy is None:
             return math.inf
-        return self.navmesh().geodesic_distance(self.position, self.task.goal_xy)
+        return self.navmesh().distance_to_goal(self.position, self.task.goal_xy)
 
     # --- helpers -----------------------------------------------------------------------
 
@@ -207,7 +219,9 @@ class NavEnv(gym.Env):
         heading = float(self.np_random.uniform(-math.pi, math.pi))
         return NavTask(scene_id, (float(start[0]), float(start[1])), heading)
 
-    def _info(self, collided: bool) -> dict:
+    def _info(self, collided: bool, distance_to_goal: float | None = None) -> dict:
+        if distance_to_goal is None:
+            distance_to_goal = self.distance_to_goal()
         return {"position": self.position.copy(), "heading_rad": self.heading_rad, "steps": self.steps,
                 "collisions": self.collisions, "collided": collided,
-                "distance_to_goal": self.distance_to_goal(), "episode_id": self.task.episode_id}
+                "distance_to_goal": distance_to_goal, "episode_id": self.task.episode_id}

@@ -26,7 +26,7 @@ from dgnav.sim.furnish import FurnishConfig, furnish
 from dgnav.sim.scene_spec import Rect, Room, SceneSpec
 from dgnav.sim.walls import build_walls, doors_connect, place_doors
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,11 @@ def generate_house(seed: int, config: HouseConfig | None = None) -> SceneSpec:
     """
     from dgnav.sim.navmesh import NavMesh  # navmesh depends on scene_spec only
 
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"generate_house: seed must be a non-negative int, got {seed!r}")
     config = config or HouseConfig()
+    if not isinstance(config.furnish, FurnishConfig):
+        raise ConfigError("HouseConfig.furnish must be a FurnishConfig")
     for attempt in range(config.max_attempts):
         rng = np.random.default_rng([int(seed), attempt])
         spec = _layout(int(seed), attempt, rng, config)
@@ -219,7 +223,7 @@ def _layout(seed: int, attempt: int, rng, cfg: HouseConfig) -> SceneSpec | None:
         generator_version=GENERATOR_VERSION, width_m=width, depth_m=depth,
         wall_height_m=cfg.wall_height_m, wall_thickness_m=cfg.wall_thickness_m,
         rooms=tuple(rooms), walls=tuple(walls), doors=tuple(doors), objects=(),
-        junctions=tuple(junctions(chosen)),
+        junctions=tuple(junctions(chosen, c)),
     )
 
 

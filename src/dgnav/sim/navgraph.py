@@ -178,13 +178,12 @@ def _join_components(navmesh: NavMesh, points, kinds, edges, reach_m: float = 5.
         n_comp, labels = connected_components(adj, directed=False)
         if n_comp <= 1:
             break
-        main = np.bincount(labels).argmax()
         smallest = np.bincount(labels).argmin()
         inside, outside = np.flatnonzero(labels == smallest), np.flatnonzero(labels != smallest)
         new = _shortest_visible_link(navmesh, points, inside, outside, reach_m)
         if new is None:
             field = navmesh.distance_field(points[inside[0]])  # geodesics are symmetric
-            members = np.flatnonzero(labels == main)
+            members = outside
             i, j = navmesh.grid.cell_of(points[members])
             d = field[i, j]
             if not np.isfinite(d.min()):
@@ -200,6 +199,10 @@ def _join_components(navmesh: NavMesh, points, kinds, edges, reach_m: float = 5.
             ids.append(target)
             new = np.array([sorted(e) for e in zip(ids[:-1], ids[1:])], np.int64)
         edges = np.unique(np.vstack([edges, new]), axis=0)
+    n = len(points)
+    adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    if connected_components(adj, directed=False)[0] > 1:
+        raise SceneError(f"scene {navmesh.scene_id}: could not connect the navigation graph")
     return points, kinds, edges
 
 

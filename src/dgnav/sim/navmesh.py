@@ -1,9 +1,10 @@
 """Navigable space of a scene: occupancy grid, navigable mask, geodesic distances, paths.
 
 The floor is rasterised into square cells (default 5 cm). A cell is occupied if the
-footprint of a wall slab or object part that reaches below the agent's height covers its
-centre. A cell is navigable if the agent's disc (radius ``agent_radius_m``) centred on it
-touches no occupied cell (:func:`dgnav.sim.occupancy.erode`).
+footprint of a wall slab or object part that reaches below the agent's height overlaps it
+(conservative rasterisation). A cell is navigable if the agent's disc (radius
+``agent_radius_m``) centred anywhere in the cell touches no occupied cell
+(:func:`dgnav.sim.occupancy.erode`), so navigable points never collide with the geometry.
 
 Geodesic distances solve the eikonal equation |grad d| = 1 on the navigable cells by fast
 marching (scikit-fmm, second order) from the goal; cells the front never reaches (another
@@ -30,7 +31,7 @@ class NavMesh:
     """Occupancy, navigability and exact-on-the-grid geodesics for one scene."""
 
     def __init__(self, scene_id: str, grid: Grid, occupied: np.ndarray, agent_radius_m: float,
-                 field_cache_size: int = 32):
+                 field_cache_size: int = 8):
         self.scene_id = scene_id
         self.grid = grid
         self.cell_m = grid.cell_m
@@ -74,11 +75,22 @@ class NavMesh:
         return inside & self.navigable[i, j]
 
     def segment_navigable(self, a_xy, b_xy) -> bool:
-        """True if every point of the straight segment a-b is navigable."""
+        """True if every cell the straight segment a-b passes through is navigable (exact).
+
+        The cells are found from the parameters where the segment crosses grid lines: the
+        midpoint between consecutive crossings lies inside exactly one crossed cell.
+        """
         a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
-        n = max(2, int(math.ceil(np.linalg.norm(b - a) / (0.5 * self.cell_m))) + 1)
-        t = np.linspace(0.0, 1.0, n)[:, None]
-        return bool(np.all(self.navigable_many(a + t * (b - a))))
+        g, d = self.grid, b - a
+        ts = [np.array([0.0, 1.0])]
+        for axis, origin in ((0, g.origin_x), (1, g.origin_y)):
+            if abs(d[axis]) > 1e-12:
+                lo, hi = sorted((a[axis], b[axis]))
+                k = np.arange(math.ceil((lo - origin) / g.cell_m), math.floor((hi - origin) / g.cell_m) + 1)
+                ts.append((origin + k * g.cell_m - a[axis]) / d[axis])
+        t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
+        mids = np.concatenate([[0.0], 0.5 * (t[:-1] + t[1:]), [1.0]])
+        return bool(np.all(self.navigable_many(a + mids[:, None] * d)))
 
     def component_of(self, xy) -> int:
         """Label (>= 1) of the navigable component containing ``xy``, 0 if not navigable."""
@@ -141,6 +153,17 @@ class NavMesh:
         if self.component_of(a) != self.component_of(b):
             return math.inf
         return path_length_m(self.shortest_path(a, b))
+
+    def distance_to_goal(self, xy, goal_xy) -> float:
+        """Fast geodesic estimate for many queries to one goal: exact (Euclidean) with a clear
+        line of sight, else the fast-marching field (within about 1-3 %); inf if unreachable."""
+        a, goal = np.asarray(xy, float), np.asarray(goal_xy, float)
+        if not (self.is_navigable(a) and self.is_navigable(goal)):
+            return math.inf
+        if self.segment_navigable(a, goal):
+            return float(np.linalg.norm(goal - a))
+        i, j = self.grid.cell_of(a)
+        return float(self.distance_field(goal)[i, j]) + float(np.linalg.norm(a - self.grid.centers(i, j)))
 
     def shortest_path(self, a_xy, b_xy) -> np.ndarray:
         """Waypoints (K, 2) of a shortest path from a to b, first a and last b.

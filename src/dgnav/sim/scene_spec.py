@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from dgnav.errors import SceneError
+from dgnav.sim.semantics import OBJECT_CATEGORIES, ROOM_TYPES
 
 RGB = tuple[float, float, float]
 XY = tuple[float, float]
@@ -31,6 +32,8 @@ class Rect:
     y1: float
 
     def __post_init__(self):
+        for name in ("x0", "y0", "x1", "y1"):  # ints become floats: equal specs, equal JSON
+            object.__setattr__(self, name, float(getattr(self, name)))
         if not (self.x1 > self.x0 and self.y1 > self.y0):
             raise SceneError(f"Rect needs x1 > x0 and y1 > y0, got {self}")
 
@@ -67,6 +70,10 @@ class Room:
     floor_rgb: RGB
     wall_rgb: RGB
 
+    def __post_init__(self):
+        if self.room_type not in ROOM_TYPES:
+            raise SceneError(f"Room {self.room_id}: unknown room type {self.room_type!r}")
+
 
 @dataclass(frozen=True)
 class WallSlab:
@@ -101,6 +108,11 @@ class Door:
     rooms: tuple[int, int]
     kind: str = "door"
 
+    def __post_init__(self):
+        if self.axis not in ("x", "y") or self.kind not in ("door", "opening"):
+            raise SceneError(f"Door {self.door_id}: axis must be x/y and kind door/opening, "
+                             f"got {self.axis!r}, {self.kind!r}")
+
 
 @dataclass(frozen=True)
 class Part:
@@ -115,6 +127,12 @@ class Part:
     half_extents: tuple[float, float, float]
     rgb: RGB
 
+    def __post_init__(self):
+        if self.shape not in ("box", "cylinder", "sphere"):
+            raise SceneError(f"Part.shape must be box, cylinder or sphere, got {self.shape!r}")
+        if min(self.half_extents) <= 0:
+            raise SceneError(f"Part.half_extents must be positive, got {self.half_extents}")
+
 
 @dataclass(frozen=True)
 class SceneObject:
@@ -127,6 +145,12 @@ class SceneObject:
     yaw_rad: float
     room_id: int
     parts: tuple[Part, ...]
+
+    def __post_init__(self):
+        if self.category not in OBJECT_CATEGORIES:
+            raise SceneError(f"SceneObject {self.object_id}: unknown category {self.category!r}")
+        if not self.parts:
+            raise SceneError(f"SceneObject {self.object_id}: needs at least one part")
 
     def world_parts(self) -> list[tuple[Part, tuple[float, float, float]]]:
         """Each part with its centre in world coordinates (the part keeps its local axes)."""
@@ -165,6 +189,15 @@ class SceneSpec:
     objects: tuple[SceneObject, ...]
     junctions: tuple[Junction, ...]
 
+    def __post_init__(self):
+        if not isinstance(self.scene_id, str) or not all(
+                isinstance(v, int) and not isinstance(v, bool) for v in (self.seed, self.attempt)):
+            raise SceneError("SceneSpec needs a str scene_id and int seed / attempt")
+        for name in ("width_m", "depth_m", "wall_height_m", "wall_thickness_m"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+            if not getattr(self, name) > 0:
+                raise SceneError(f"SceneSpec {self.scene_id}: {name} must be positive")
+
     @property
     def bounds(self) -> Rect:
         return Rect(0.0, 0.0, self.width_m, self.depth_m)
@@ -195,8 +228,8 @@ class SceneSpec:
             return _build(cls, data)
         except SceneError:
             raise
-        except (ValueError, TypeError, KeyError) as exc:
-            raise SceneError(f"invalid SceneSpec JSON: {exc}") from exc
+        except (ValueError, TypeError, KeyError, AttributeError) as exc:
+            raise SceneError(f"invalid SceneSpec JSON: {type(exc).__name__}: {exc}") from exc
 
 
 def _as_tuple(value, item=float):
@@ -239,5 +272,5 @@ def _build(cls, data: dict[str, Any]):
         if f.name in nested:
             kwargs[f.name] = tuple(_build(nested[f.name], v) for v in value)
         else:
-            kwargs[f.name] = {"int": int, "float": float, "str": str}[f.type](value)
+            kwargs[f.name] = value
     return cls(**kwargs)

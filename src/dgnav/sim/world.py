@@ -39,12 +39,14 @@ class WorldConfig:
     light_diffuse: float = 0.35
 
     def __post_init__(self):
-        if not 8 <= self.resolution_px <= 1024:
-            raise ConfigError(f"WorldConfig.resolution_px must be in [8, 1024], got {self.resolution_px}")
+        if not isinstance(self.resolution_px, int) or not 8 <= self.resolution_px <= 1024:
+            raise ConfigError(f"WorldConfig.resolution_px must be an int in [8, 1024], got {self.resolution_px}")
         if not 0 < self.hfov_deg < 180:
             raise ConfigError(f"WorldConfig.hfov_deg must be in (0, 180), got {self.hfov_deg}")
-        if not 0 < self.near_m < self.far_m:
-            raise ConfigError("WorldConfig needs 0 < near_m < far_m")
+        if not (0 < self.near_m < self.far_m and math.isfinite(self.far_m)):
+            raise ConfigError("WorldConfig needs 0 < near_m < far_m < inf")
+        if self.near_m >= self.agent_radius_m:
+            raise ConfigError("WorldConfig.near_m must be below agent_radius_m (nearer surfaces would vanish)")
         if self.agent_radius_m <= 0 or self.agent_height_m <= 0:
             raise ConfigError("WorldConfig.agent_radius_m and agent_height_m must be positive")
 
@@ -125,7 +127,7 @@ class World:
         w, d, top = spec.width_m, spec.depth_m, spec.wall_height_m
         self._body("box", (w / 2, d / 2, 0.05), semantics.CEILING_RGB, (w / 2, d / 2, top + 0.05),
                    collide=False, category="ceiling")
-        for room in spec.rooms:  # rooms and corridor pieces tile the floor: one layer, no overdraw
+        for room in spec.rooms:  # rooms and corridor pieces tile the floor (overlapping only at junctions)
             r = room.rect
             self._body("box", (r.width_m / 2, r.depth_m / 2, 0.0015), room.floor_rgb,
                        (*r.center, -0.0015), collide=False, category="floor")

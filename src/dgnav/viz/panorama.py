@@ -4,19 +4,17 @@ from __future__ import annotations
 
 import math
 
-import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from dgnav.sim import semantics  # noqa: E402
+from dgnav.sim import semantics
 
 
 def draw_panorama(views, max_depth_m: float = 10.0):
     """Figure with one column per view and rows RGB / depth / semantic category."""
     n = len(views.rgb)
-    fig, axes = plt.subplots(3, n, figsize=(1.6 * n, 5.2), squeeze=False)
+    fig = Figure(figsize=(1.6 * n, 5.2))  # no pyplot: the caller's backend is left alone
+    axes = fig.subplots(3, n, squeeze=False)
     for k in range(n):
         rel = math.degrees(views.headings_rad[k] - views.headings_rad[0]) % 360
         axes[0, k].imshow(views.rgb[k])
@@ -36,4 +34,3 @@ def draw_panorama(views, max_depth_m: float = 10.0):
 def save_panorama_png(views, path, **kwargs) -> None:
     fig = draw_panorama(views, **kwargs)
     fig.savefig(path, dpi=110)
-    plt.close(fig)

@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.patches as mpatches
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.patches as mpatches  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from dgnav.sim.occupancy import part_footprints  # noqa: E402
-from dgnav.sim.scene_spec import SceneSpec  # noqa: E402
+from dgnav.sim.occupancy import part_footprints
+from dgnav.sim.scene_spec import SceneSpec
 
 
 def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bool = True,
@@ -22,7 +19,8 @@ def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bo
     """
     if ax is None:
         scale = 10.0 / max(spec.width_m, spec.depth_m)
-        _, ax = plt.subplots(figsize=(spec.width_m * scale + 1.5, spec.depth_m * scale + 0.5))
+        fig = Figure(figsize=(spec.width_m * scale + 1.5, spec.depth_m * scale + 0.5))  # no pyplot
+        ax = fig.subplots()
     for room in spec.rooms:
         r = room.rect
         ax.add_patch(mpatches.Rectangle((r.x0, r.y0), r.width_m, r.depth_m, color=room.floor_rgb,
@@ -78,4 +76,3 @@ def save_house_png(spec: SceneSpec, path, **kwargs) -> None:
     ax = draw_house(spec, **kwargs)
     ax.figure.tight_layout()
     ax.figure.savefig(path, dpi=130)
-    plt.close(ax.figure)
