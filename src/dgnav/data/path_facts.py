@@ -148,10 +148,12 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
             if t is None:
                 continue
             at = float(cum[k] + t * seg_len[k])
-            before = region(path[k] + max(t - 0.3 / max(seg_len[k], 1e-9), 0.0) * seg[k])[0]
-            after = region(path[k] + min(t + 0.3 / max(seg_len[k], 1e-9), 1.0) * seg[k])[0]
-            side, ordinal = (_count_door(spec, door, path, cum, at) if before == "hallway" else (None, None))
-            crossings.append(DoorCrossing(door.door_id, at, before, after, side, ordinal))
+            before = region(_point_at(path, cum, max(at - 0.35, 0.0)))
+            after = region(_point_at(path, cum, min(at + 0.35, float(cum[-1]))))
+            if before[1] == after[1] or before[0] == after[0] == "hallway":
+                break  # touches the doorway without going through it
+            side, ordinal = _count_door(spec, door, path, cum, at) if before[0] == "hallway" else (None, None)
+            crossings.append(DoorCrossing(door.door_id, at, before[0], after[0], side, ordinal))
             break
     crossings.sort(key=lambda c: c.at_m)
 

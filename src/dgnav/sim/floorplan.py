@@ -100,7 +100,8 @@ def generate_house(seed: int, config: HouseConfig | None = None) -> SceneSpec:
         if spec is None:  # doors could not connect every room
             continue
         spec = furnish(spec, rng, config.furnish)
-        if NavMesh.from_scene(spec, agent_radius_m=config.furnish.agent_radius_m).num_components == 1:
+        nav = NavMesh.from_scene(spec, agent_radius_m=config.furnish.agent_radius_m)
+        if nav.num_components == 1 and nav.with_margin(config.furnish.follow_margin_m).num_components == 1:
             return spec
     raise SceneError(f"seed {seed}: no connected house in {config.max_attempts} attempts")
 

@@ -24,6 +24,7 @@ class FurnishConfig:
     """Furnishing parameters (lengths in metres)."""
 
     agent_radius_m: float = 0.1
+    follow_margin_m: float = 0.1  # rooms stay connected for a radius this much larger, too
     cell_m: float = 0.05
     door_zone_depth_m: float = 1.0
     object_gap_m: float = 0.05
@@ -93,17 +94,19 @@ class _RoomFurnisher:
                        for z in self.door_zones)
 
     def connected_with(self, obj: SceneObject) -> bool:
-        """True if the room stays one navigable component reaching every door."""
+        """True if the room stays one navigable component reaching every door, both for the
+        agent's radius and for the radius plus ``follow_margin_m``."""
         free = self.free.copy()
         occupied = np.zeros_like(free)
         for o in self.objects + [obj]:
             self.grid.fill_object(occupied, o)
-        navigable = erode(free & ~occupied, self.cfg.cell_m, self.cfg.agent_radius_m)
-        labels, n = label_components(navigable)
-        if n != 1:
-            return False
+        free &= ~occupied
         i, j = self.grid.cell_of(np.array([d.center for d in self.doors]).reshape(-1, 2))
-        return bool(np.all(navigable[i, j]))
+        for radius in (self.cfg.agent_radius_m, self.cfg.agent_radius_m + self.cfg.follow_margin_m):
+            navigable = erode(free, self.cfg.cell_m, radius)  # no pockets, and comfortable passages
+            if label_components(navigable)[1] != 1 or not np.all(navigable[i, j]):
+                return False
+        return True
 
     def try_add(self, obj: SceneObject, exempt=None) -> bool:
         if self.fits(obj, exempt) and self.connected_with(obj):

@@ -29,13 +29,16 @@ from dgnav.sim.scene_spec import SceneSpec
 class NavGraphConfig:
     min_spacing_m: float = 1.2
     max_edge_m: float = 2.6
-    min_clearance_m: float = 0.3
+    min_clearance_m: float = 0.35
     candidate_step_m: float = 0.3
+    follow_margin_m: float = 0.1
 
     def __post_init__(self):
         for name in ("min_spacing_m", "max_edge_m", "min_clearance_m", "candidate_step_m"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"NavGraphConfig.{name} must be positive")
+        if self.follow_margin_m < 0:
+            raise ConfigError("NavGraphConfig.follow_margin_m must be >= 0")
         if self.max_edge_m <= self.min_spacing_m:
             raise ConfigError("NavGraphConfig.max_edge_m must exceed min_spacing_m")
 
@@ -97,8 +100,13 @@ class NavGraph:
 
 
 def build_navgraph(spec: SceneSpec, navmesh: NavMesh, config: NavGraphConfig | None = None) -> NavGraph:
-    """Build the navigation graph of ``spec`` (deterministic from the scene's seed)."""
+    """Build the navigation graph of ``spec`` (deterministic from the scene's seed).
+
+    Nodes and edges keep ``config.follow_margin_m`` of extra clearance (a navmesh for a wider
+    agent), so a discrete-action agent can follow every edge despite its 15 deg headings.
+    """
     cfg = config or NavGraphConfig()
+    navmesh = navmesh.with_margin(cfg.follow_margin_m)
     rng = np.random.default_rng([spec.seed, spec.attempt, 7])
     fixed, kinds = [], []
     for door in spec.doors:

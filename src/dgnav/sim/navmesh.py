@@ -58,6 +58,12 @@ class NavMesh:
             grid.fill_object(occupied, obj)
         return cls(spec.scene_id, grid, occupied, agent_radius_m)
 
+    def with_margin(self, margin_m: float) -> NavMesh:
+        """The same scene for an agent ``margin_m`` wider: the space a discrete-action agent
+        (15 deg turns, no sliding) can follow a line through with room for heading error."""
+        return NavMesh(self.scene_id, self.grid, self.occupied, self.agent_radius_m + margin_m,
+                       self._cache_size)
+
     # --- point queries -----------------------------------------------------------------
 
     def _cells(self, xy) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
