@@ -37,6 +37,27 @@ def _cmd_survey(args) -> None:
         raise DgnavError("some houses have more than one navigable component")
 
 
+def _benchmark_dir(profile: str, out: str | None) -> Path:
+    return Path(out) if out else Path("runs") / profile / "benchmark"
+
+
+def _cmd_build_benchmark(args) -> None:
+    from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
+
+    config = BenchmarkConfig.for_profile(args.profile, seed=args.seed)
+    out = _benchmark_dir(args.profile, args.out)
+    manifest = build_benchmark(config, out, workers=args.workers, force=args.force)
+    counts = ", ".join(f"{k} {v}" for k, v in manifest["counts"].items())
+    print(f"benchmark [{args.profile}, seed {args.seed}] in {out}: {counts}; {len(manifest['files'])} files "
+          f"in manifest.json")
+
+
+def _cmd_dataset_stats(args) -> None:
+    from dgnav.data.stats import dataset_stats, format_stats
+
+    print(format_stats(dataset_stats(_benchmark_dir(args.profile, args.root))))
+
+
 def _cmd_notebooks(args) -> None:
     from dgnav.notebook_runner import run_notebooks
 
@@ -58,6 +79,19 @@ def build_parser() -> argparse.ArgumentParser:
     survey.add_argument("--n", type=int, default=100)
     survey.add_argument("--start", type=int, default=0)
     survey.set_defaults(func=_cmd_survey)
+
+    bench = sub.add_parser("build-benchmark", help="generate houses, episodes and splits (VLN-CE format)")
+    bench.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    bench.add_argument("--seed", type=int, default=0)
+    bench.add_argument("--out", help="output folder (default runs/<profile>/benchmark)")
+    bench.add_argument("--workers", type=int, default=2, help="parallel scene builders (same output)")
+    bench.add_argument("--force", action="store_true", help="rebuild even if the manifest matches")
+    bench.set_defaults(func=_cmd_build_benchmark)
+
+    stats = sub.add_parser("dataset-stats", help="per-split counts and distributions of a built benchmark")
+    stats.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    stats.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
+    stats.set_defaults(func=_cmd_dataset_stats)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
     nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,

@@ -41,6 +41,7 @@ PHRASES = {
     "distance": ["walk about {m} meters", "go forward roughly {m} meters", "continue for about {m} meters"],
     "see": ["you will see a {c} {k} on your {s}", "there is a {c} {k} to your {s}",
             "notice the {c} {k} on the {s}"],
+    "start_room": ["you start in the {r}", "you are in the {r}", "begin in the {r}"],
     "arrive": ["that is your goal", "you have arrived", "this is where you stop"],
 }
 
@@ -119,9 +120,9 @@ def _turn_clause(w: _Writer, t: Turn, facts: PathFacts, fine: bool) -> _Clause:
 
 
 def _landmark_clause(w: _Writer, lm: LandmarkPass, see: bool = False) -> _Clause:
-    if see:
+    if see and lm.side:
         text = w.say("see", c=lm.color, k=lm.category, s=lm.side)
-    elif w.rng.random() < 0.5:
+    elif w.rng.random() < 0.5 and lm.side:
         text = w.say("pass_side", c=lm.color, k=lm.category, s=lm.side)
     else:
         text = w.say("pass", c=lm.color, k=lm.category)
@@ -194,8 +195,13 @@ def generate_instruction(facts: PathFacts, rng, style: str = "r2r") -> Generated
     while _count(clauses) < lo and spare:
         clauses.append(_landmark_clause(w, spare.pop(0), see=fine))
         clauses.sort(key=lambda c: c.at_m)
-    if _count(clauses) < lo:
-        clauses.insert(0, _Clause(0.0, 2, w.say("forward"), ("move",)))
+    fillers = [_Clause(facts.length_m - 1e-3, 2, w.say("distance", m=max(1, int(round(facts.length_m)))), ("move",)),
+               _Clause(-1.0, 2, w.say("start_room", r=_room(facts.visits[0].room_type if facts.visits else "room")),
+                       ("start_room",)),
+               _Clause(-0.5, 2, w.say("forward"), ("move",))]
+    while _count(clauses) < lo and fillers:
+        clauses.append(fillers.pop(0))
+        clauses.sort(key=lambda c: c.at_m)
     return GeneratedInstruction(_join(w, clauses), style, tuple(c.fact for c in clauses))
 
 

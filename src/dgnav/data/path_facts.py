@@ -59,7 +59,7 @@ class LandmarkPass:
     object_id: int
     category: str
     color: str
-    side: str
+    side: str  # "left", "right", or "" when the path bends beside the object
     at_m: float
     distance_m: float
     room_type: str
@@ -173,6 +173,11 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
         room = spec.room(obj.room_id).room_type
         if reach <= LANDMARK_REACH_M and region(path[min(np.searchsorted(cum, at), len(path) - 1)])[0] == room:
             side = _side(direction, centre - _point_at(path, cum, at))
+            k = int(np.argmin(np.abs(cum - at)))  # near a bend the side is ambiguous: say none
+            if abs(cum[k] - at) < 0.5 and 0 < k < len(path) - 1:
+                bend = wrap_angle(headings[k] - headings[k - 1])
+                if abs(math.degrees(bend)) >= TURN_MIN_DEG:
+                    side = ""
             landmarks.append(LandmarkPass(obj.object_id, obj.category, obj.color, side, at, max(reach, 0.0), room))
         goal_gap = np.linalg.norm(centre - goal) - 0.5 * min(box.width_m, box.depth_m)
         if goal_gap <= STOP_REACH_M and room == region(goal)[0] and (stop is None or goal_gap < stop.distance_m):
@@ -201,16 +206,9 @@ def _count_door(spec: SceneSpec, door: Door, path, cum, at_m: float) -> tuple[st
     along_x = r.width_m >= r.depth_m  # the corridor's long axis
     if (door.axis == "x") != along_x:
         return "ahead", None  # the door closes the corridor's end
-    # Entry into this piece: first path point inside it before the door.
-    entry = None
-    for k in range(len(path)):
-        if cum[k] > at_m:
-            break
-        if r.contains(path[k], margin_m=1e-6):
-            entry = path[k]
-            break
-    if entry is None:
-        entry = _point_at(path, cum, max(at_m - 1.0, 0.0))
+    # Entry into this piece: where the path first comes inside it (sampled every 2 cm).
+    entry = next((q for q in (_point_at(path, cum, s) for s in np.arange(0.0, at_m, 0.02))
+                  if r.contains(q, margin_m=1e-6)), _point_at(path, cum, max(at_m - 1.0, 0.0)))
     axis = 0 if along_x else 1
     c = np.asarray(door.center, float)
     travel = np.sign(c[axis] - entry[axis]) or 1.0
@@ -225,6 +223,7 @@ def _count_door(spec: SceneSpec, door: Door, path, cum, at_m: float) -> tuple[st
         o = np.asarray(other.center, float)
         if abs(o[1 - axis] - wall) > 1e-6:
             continue
-        if 0 < (o[axis] - entry[axis]) * travel < (c[axis] - entry[axis]) * travel:
+        # Ahead of the entry point (a doorway the path came in through is behind) and before this door.
+        if other.width_m / 2 < (o[axis] - entry[axis]) * travel < (c[axis] - entry[axis]) * travel:
             ordinal += 1
     return side, ordinal

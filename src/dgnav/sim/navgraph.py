@@ -28,7 +28,7 @@ from dgnav.sim.scene_spec import SceneSpec
 @dataclass(frozen=True)
 class NavGraphConfig:
     min_spacing_m: float = 1.2
-    max_edge_m: float = 2.6
+    max_edge_m: float = 3.2
     min_clearance_m: float = 0.35
     candidate_step_m: float = 0.3
     follow_margin_m: float = 0.1
