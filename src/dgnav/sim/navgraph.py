@@ -28,13 +28,14 @@ from dgnav.sim.scene_spec import SceneSpec
 @dataclass(frozen=True)
 class NavGraphConfig:
     min_spacing_m: float = 1.2
+    door_spacing_m: float = 0.6
     max_edge_m: float = 3.2
     min_clearance_m: float = 0.35
     candidate_step_m: float = 0.3
     follow_margin_m: float = 0.1
 
     def __post_init__(self):
-        for name in ("min_spacing_m", "max_edge_m", "min_clearance_m", "candidate_step_m"):
+        for name in ("min_spacing_m", "door_spacing_m", "max_edge_m", "min_clearance_m", "candidate_step_m"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"NavGraphConfig.{name} must be positive")
         if self.follow_margin_m < 0:
@@ -129,41 +130,43 @@ def build_navgraph(spec: SceneSpec, navmesh: NavMesh, config: NavGraphConfig | N
 
 
 def _poisson_fill(navmesh: NavMesh, fixed, rng, cfg: NavGraphConfig, fixed_kinds):
+    """Greedy Poisson-disc sampling: visit candidates by decreasing clearance (random among
+    equals) and keep those at least ``min_spacing_m`` from kept nodes (``door_spacing_m`` from
+    door nodes, so corridors with many doors still get nodes down their middle)."""
     g = navmesh.grid
     clearance = ndimage.distance_transform_edt(~navmesh.occupied) * g.cell_m
+    score = np.where(navmesh.navigable, clearance, -1.0)
     step = max(1, int(round(cfg.candidate_step_m / g.cell_m)))
     # One candidate per step x step block: the cell with the largest clearance in it.
-    cand = []
-    for i0 in range(0, g.nx, step):
-        for j0 in range(0, g.ny, step):
-            block = np.where(navmesh.navigable[i0:i0 + step, j0:j0 + step],
-                             clearance[i0:i0 + step, j0:j0 + step], -1.0)
-            k = int(np.argmax(block))
-            if block.flat[k] >= cfg.min_clearance_m:
-                di, dj = np.unravel_index(k, block.shape)
-                cand.append((i0 + di, j0 + dj))
-    cand = np.array(cand, np.int64).reshape(-1, 2)
-    pts = g.centers(cand[:, 0], cand[:, 1])
-    # Visit candidates by decreasing clearance, random among equals.
-    order = np.lexsort((rng.random(len(pts)), -clearance[cand[:, 0], cand[:, 1]]))
+    bx, by = -(-g.nx // step), -(-g.ny // step)
+    padded = np.full((bx * step, by * step), -1.0)
+    padded[: g.nx, : g.ny] = score
+    blocks = padded.reshape(bx, step, by, step).transpose(0, 2, 1, 3).reshape(bx, by, step * step)
+    best = blocks.argmax(axis=2)  # (bx, by)
+    best_score = np.take_along_axis(blocks, best[..., None], axis=2)[..., 0]
+    bi, bj = np.nonzero(best_score >= cfg.min_clearance_m)
+    ci = bi * step + best[bi, bj] // step
+    cj = bj * step + best[bi, bj] % step
+    pts = g.centers(ci, cj)
+    order = np.lexsort((rng.random(len(pts)), -clearance[ci, cj]))
     accepted = [np.asarray(p, float) for p in fixed]
     kinds = list(fixed_kinds)
     cell = cfg.min_spacing_m
-    buckets: dict[tuple[int, int], list[np.ndarray]] = {}
+    buckets: dict[tuple[int, int], list[tuple[np.ndarray, float]]] = {}
 
     def key(p):
         return (int(p[0] // cell), int(p[1] // cell))
 
-    for p in accepted:
-        buckets.setdefault(key(p), []).append(p)
+    for p, kind in zip(accepted, kinds):
+        buckets.setdefault(key(p), []).append((p, cfg.door_spacing_m if kind == "door" else cfg.min_spacing_m))
     for k in order:
         p = pts[k]
         kx, ky = key(p)
         near = [q for dx in (-1, 0, 1) for dy in (-1, 0, 1) for q in buckets.get((kx + dx, ky + dy), ())]
-        if all(np.hypot(*(p - q)) >= cfg.min_spacing_m for q in near):
+        if all(np.hypot(*(p - q)) >= radius for q, radius in near):
             accepted.append(p)
             kinds.append("free")
-            buckets.setdefault((kx, ky), []).append(p)
+            buckets.setdefault((kx, ky), []).append((p, cfg.min_spacing_m))
     return list(zip(accepted, kinds))
 
 

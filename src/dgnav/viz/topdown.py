@@ -11,11 +11,11 @@ from dgnav.sim.scene_spec import SceneSpec
 
 
 def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bool = True,
-               path: np.ndarray | None = None):
+               route: np.ndarray | None = None):
     """Draw ``spec`` from above on ``ax`` (a new figure if None) and return the axes.
 
     ``navgraph`` (a :class:`dgnav.sim.navgraph.NavGraph`) adds nodes and edges; ``navmesh``
-    shades non-navigable space; ``path`` (K, 2) draws a polyline.
+    shades non-navigable space; ``route`` (K, 2) draws a path from start to goal.
     """
     if ax is None:
         scale = 10.0 / max(spec.width_m, spec.depth_m)
@@ -60,8 +60,11 @@ def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bo
             (x0, y0), (x1, y1) = navgraph.nodes[a], navgraph.nodes[b]
             ax.plot([x0, x1], [y0, y1], color=(0.1, 0.4, 0.9), lw=0.5, alpha=0.6, zorder=4)
         ax.scatter(navgraph.nodes[:, 0], navgraph.nodes[:, 1], s=4, color=(0.1, 0.3, 0.8), zorder=5)
-    if path is not None:
-        ax.plot(path[:, 0], path[:, 1], color=(0.85, 0.1, 0.5), lw=1.5, zorder=7)
+    if route is not None:
+        ax.plot(route[:, 0], route[:, 1], color=(0.85, 0.1, 0.5), lw=1.5, zorder=7)
+        ax.plot(*route[0], marker="^", ms=8, color=(0.1, 0.6, 0.1), zorder=8, label="start")
+        ax.plot(*route[-1], marker="*", ms=11, color=(0.85, 0.1, 0.1), zorder=8, label="goal")
+        ax.legend(loc="upper right", fontsize=7)
     ax.set_xlim(-0.3, spec.width_m + 0.3)
     ax.set_ylim(-0.3, spec.depth_m + 0.3)
     ax.set_aspect("equal")
