@@ -153,12 +153,10 @@ class NavMesh:
         For many queries to one goal, :meth:`distance_field` is much faster (fast marching,
         within about 1-3 % of this).
         """
-        a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
-        if not (self.is_navigable(a) and self.is_navigable(b)):
+        try:
+            return path_length_m(self.shortest_path(a_xy, b_xy))
+        except SceneError:  # an endpoint is not navigable, or b is not reachable from a
             return math.inf
-        if self.component_of(a) != self.component_of(b):
-            return math.inf
-        return path_length_m(self.shortest_path(a, b))
 
     def distance_to_goal(self, xy, goal_xy) -> float:
         """Fast geodesic estimate for many queries to one goal: exact (Euclidean) with a clear

@@ -210,13 +210,7 @@ class SceneSpec:
 
     def room_at(self, xy) -> Room | None:
         """The room containing point ``xy`` (rooms before corridor pieces), or None."""
-        hit = None
-        for room in self.rooms:
-            if room.rect.contains(xy):
-                if room.room_type != "hallway":
-                    return room
-                hit = hit or room
-        return hit
+        return find_room(self.rooms, xy)
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), sort_keys=True, separators=(",", ":"))
@@ -230,6 +224,20 @@ class SceneSpec:
             raise
         except (ValueError, TypeError, KeyError, AttributeError) as exc:
             raise SceneError(f"invalid SceneSpec JSON: {type(exc).__name__}: {exc}") from exc
+
+
+def find_room(rooms, xy, margin_m: float = 0.0) -> Room | None:
+    """The first room (then corridor piece) whose rectangle contains ``xy``.
+
+    ``margin_m`` < 0 requires the point to be that far inside (a strict test on boundaries).
+    """
+    hit = None
+    for room in rooms:
+        if room.rect.contains(xy, margin_m):
+            if room.room_type != "hallway":
+                return room
+            hit = hit or room
+    return hit
 
 
 def _as_tuple(value, item=float):

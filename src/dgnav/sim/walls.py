@@ -12,7 +12,7 @@ import math
 
 from dgnav.sim import semantics
 from dgnav.sim.corridors import UnionFind, quantise
-from dgnav.sim.scene_spec import Door, Rect, Room, WallSlab
+from dgnav.sim.scene_spec import Door, Rect, Room, WallSlab, find_room
 
 _EPS = 1e-6
 
@@ -104,7 +104,7 @@ def build_walls(rooms: list[Room], doors: list[Door], width, depth, cfg) -> list
             outer = coord in ((0.0, depth) if axis == "x" else (0.0, width))
             if room.room_type != "hallway" or outer:  # corridor sides facing rooms are room sides
                 lines.setdefault((axis, coord), []).append((lo, hi))
-    probe_spec = _Probe(rooms)
+    by_id = {r.room_id: r for r in rooms}
     slabs: list[WallSlab] = []
     for (axis, coord), spans in sorted(lines.items()):
         merged = []
@@ -126,16 +126,16 @@ def build_walls(rooms: list[Room], doors: list[Door], width, depth, cfg) -> list
                 for a, b in zip(points[:-1], points[1:]):
                     mid = 0.5 * (a + b)
                     probe = (mid, coord + side * t) if axis == "x" else (coord + side * t, mid)
-                    room = probe_spec.room_at(probe)
+                    room = find_room(rooms, probe, margin_m=-1e-9)
                     rid = room.room_id if room else None
                     if run and run[2] == rid and abs(run[1] - a) < _EPS:
                         run = (run[0], b, rid)
                         continue
                     if run and run[2] is not None:
-                        slabs.append(_slab(axis, coord, side, run, probe_spec, t, cfg))
+                        slabs.append(_slab(axis, coord, side, run, by_id, t, cfg))
                     run = (a, b, rid)
                 if run and run[2] is not None:
-                    slabs.append(_slab(axis, coord, side, run, probe_spec, t, cfg))
+                    slabs.append(_slab(axis, coord, side, run, by_id, t, cfg))
     for door in doors:
         if door.kind != "door":
             continue
@@ -148,25 +148,11 @@ def build_walls(rooms: list[Room], doors: list[Door], width, depth, cfg) -> list
     return slabs
 
 
-def _slab(axis, coord, side, run, probe, t, cfg) -> WallSlab:
+def _slab(axis, coord, side, run, by_id, t, cfg) -> WallSlab:
     lo, hi, rid = run
     n0, n1 = sorted((coord, coord + side * t / 2))
     rect = Rect(lo, n0, hi, n1) if axis == "x" else Rect(n0, lo, n1, hi)
-    return WallSlab(rect, 0.0, cfg.wall_height_m, probe.rooms[rid].wall_rgb, rid)
-
-
-class _Probe:
-    """Point -> room lookup over the layout's rooms (rooms win over corridor pieces)."""
-
-    def __init__(self, rooms: list[Room]):
-        self.rooms = {r.room_id: r for r in rooms}
-        self.order = sorted(rooms, key=lambda r: r.room_type == "hallway")
-
-    def room_at(self, xy):
-        for room in self.order:
-            if room.rect.x0 < xy[0] < room.rect.x1 and room.rect.y0 < xy[1] < room.rect.y1:
-                return room
-        return None
+    return WallSlab(rect, 0.0, cfg.wall_height_m, by_id[rid].wall_rgb, rid)
 
 
 def doors_connect(rooms, doors, region_of) -> bool:
