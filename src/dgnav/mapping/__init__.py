@@ -1,0 +1,1 @@
+"""Topological mapping: waypoint prediction, the TopoGraph with ghost nodes, adaptive gamma."""
