@@ -1,0 +1,215 @@
+"""TopoGraph: the online topological map of visited nodes and ghost (frontier) nodes.
+
+Update rule (DESIGN.md 2.1 step 4), for every predicted waypoint candidate p seen from the
+current visited node c, with merge threshold gamma_t:
+
+1. if the nearest visited node v has |p - v| <= gamma_t, p is *localized* to v: edge c - v;
+2. else if the nearest ghost g has |p - mean(g)| <= gamma_t, p is *merged* into g: g keeps
+   the list of positions, their mean, the feature sum and count, and c joins its fronts;
+3. else p becomes a new ghost whose only front is c.
+
+Choosing a ghost consumes it: it becomes a visited node at the position actually reached.
+Distances for the planner's tokens (DESIGN.md 2.2): node-node = shortest path on the visited
+graph; node-ghost = min over the ghost's fronts f of path(node, f) + |f - ghost|;
+ghost-ghost = min over fronts f1, f2 of |g1 - f1| + path(f1, f2) + |f2 - g2|.
+
+Positions are (x, y) metres in the floor frame. Features are optional numpy vectors (the
+model side fills them); this module imports no torch. Nearest-node queries are vectorised
+over arrays of positions, so an update costs O(V + G) per candidate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from dgnav.errors import DgnavError
+
+
+@dataclass
+class Ghost:
+    ghost_id: int
+    positions: list[np.ndarray]
+    fronts: list[int]  # visited node ids that saw it
+    feature_sum: np.ndarray | None = None
+    count: int = 0
+
+    @property
+    def position(self) -> np.ndarray:
+        return np.mean(self.positions, axis=0)
+
+    @property
+    def feature(self) -> np.ndarray | None:
+        return None if self.feature_sum is None else self.feature_sum / max(self.count, 1)
+
+
+@dataclass
+class UpdateSummary:
+    localized: int = 0
+    merged: int = 0
+    created: int = 0
+    new_ghost_ids: list[int] = field(default_factory=list)
+
+
+class TopoGraph:
+    """Visited nodes (ids 0, 1, ... in visiting order) and ghosts (ids never reused)."""
+
+    def __init__(self):
+        self._visited_pos: list[np.ndarray] = []
+        self.visited_features: list[np.ndarray | None] = []
+        self.stop_probs: list[float] = []
+        self.edges: set[tuple[int, int]] = set()
+        self.ghosts: dict[int, Ghost] = {}
+        self._next_ghost = 0
+
+    # --- sizes and positions -----------------------------------------------------------
+
+    @property
+    def num_visited(self) -> int:
+        return len(self._visited_pos)
+
+    @property
+    def num_ghosts(self) -> int:
+        return len(self.ghosts)
+
+    @property
+    def num_nodes(self) -> int:
+        """N_node: visited plus ghost nodes."""
+        return self.num_visited + self.num_ghosts
+
+    def visited_positions(self) -> np.ndarray:
+        return np.array(self._visited_pos, float).reshape(-1, 2)
+
+    def ghost_ids(self) -> list[int]:
+        return sorted(self.ghosts)
+
+    def ghost_positions(self) -> np.ndarray:
+        return np.array([self.ghosts[g].position for g in self.ghost_ids()], float).reshape(-1, 2)
+
+    # --- building ----------------------------------------------------------------------
+
+    def add_visited(self, position, feature=None, link_to: int | None = None) -> int:
+        """Add the agent's current position as a visited node, linked to ``link_to``."""
+        node = self.num_visited
+        self._visited_pos.append(np.asarray(position, float).reshape(2).copy())
+        self.visited_features.append(None if feature is None else np.asarray(feature, float))
+        self.stop_probs.append(0.0)
+        if link_to is not None:
+            self._link(node, link_to)
+        return node
+
+    def _link(self, a: int, b: int) -> None:
+        if a != b:
+            if not (0 <= a < self.num_visited and 0 <= b < self.num_visited):
+                raise DgnavError(f"TopoGraph: no visited node {a} or {b}")
+            self.edges.add((min(a, b), max(a, b)))
+
+    def update(self, current: int, candidates, gamma_m: float, features=None) -> UpdateSummary:
+        """Insert waypoint candidates (K, 2) seen from visited node ``current`` (see module doc)."""
+        if not 0 <= current < self.num_visited:
+            raise DgnavError(f"TopoGraph.update: no visited node {current}")
+        if gamma_m <= 0:
+            raise DgnavError(f"TopoGraph.update: gamma must be positive, got {gamma_m}")
+        cands = np.asarray(candidates, float).reshape(-1, 2)
+        feats = None if features is None else np.asarray(features, float).reshape(len(cands), -1)
+        summary = UpdateSummary()
+        visited = self.visited_positions()
+        for k, p in enumerate(cands):
+            d_v = np.linalg.norm(visited - p, axis=1)
+            v = int(np.argmin(d_v))
+            if d_v[v] <= gamma_m:
+                self._link(current, v)
+                summary.localized += 1
+                continue
+            ids = self.ghost_ids()
+            if ids:
+                d_g = np.linalg.norm(self.ghost_positions() - p, axis=1)
+                g = int(np.argmin(d_g))
+                if d_g[g] <= gamma_m:
+                    ghost = self.ghosts[ids[g]]
+                    ghost.positions.append(p.copy())
+                    if current not in ghost.fronts:
+                        ghost.fronts.append(current)
+                    if feats is not None:
+                        previous = 0.0 if ghost.feature_sum is None else ghost.feature_sum
+                        ghost.feature_sum = previous + feats[k]
+                        ghost.count += 1
+                    summary.merged += 1
+                    continue
+            gid = self._next_ghost
+            self._next_ghost += 1
+            self.ghosts[gid] = Ghost(gid, [p.copy()], [current],
+                                     None if feats is None else feats[k].copy(), 0 if feats is None else 1)
+            summary.created += 1
+            summary.new_ghost_ids.append(gid)
+        return summary
+
+    def consume_ghost(self, ghost_id: int, reached_position, came_from: int, feature=None) -> int:
+        """Remove a chosen ghost; the position reached becomes a visited node linked to ``came_from``."""
+        if ghost_id not in self.ghosts:
+            raise DgnavError(f"TopoGraph: no ghost {ghost_id}")
+        del self.ghosts[ghost_id]
+        return self.add_visited(reached_position, feature, link_to=came_from)
+
+    def set_stop_prob(self, node: int, prob: float) -> None:
+        self.stop_probs[node] = float(prob)
+
+    # --- paths and distances -----------------------------------------------------------
+
+    def _visited_graph(self):
+        n = self.num_visited
+        if not self.edges:
+            return coo_matrix((n, n)).tocsr()
+        e = np.array(sorted(self.edges))
+        pos = self.visited_positions()
+        w = np.linalg.norm(pos[e[:, 0]] - pos[e[:, 1]], axis=1)
+        w = np.maximum(w, 1e-9)  # zero-length edges would vanish from the sparse matrix
+        return coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
+                                                    np.concatenate([e[:, 1], e[:, 0]]))), shape=(n, n)).tocsr()
+
+    def visited_distances(self) -> np.ndarray:
+        """Shortest-path distances (V, V) on the visited graph (inf if disconnected)."""
+        if self.num_visited == 0:
+            return np.zeros((0, 0))
+        return dijkstra(self._visited_graph(), directed=False)
+
+    def shortest_node_path(self, a: int, b: int) -> list[int]:
+        """Visited node ids along a shortest path from a to b."""
+        _, pred = dijkstra(self._visited_graph(), directed=False, indices=a, return_predecessors=True)
+        if a != b and pred[b] < 0:
+            raise DgnavError(f"TopoGraph: no path between visited nodes {a} and {b}")
+        path = [b]
+        while path[-1] != a:
+            path.append(int(pred[path[-1]]))
+        return path[::-1]
+
+    def distance_matrix(self) -> np.ndarray:
+        """Pairwise distances (V + G, V + G) in token order [visited by id, ghosts by id]."""
+        dvv = self.visited_distances()  # (V, V)
+        ids = self.ghost_ids()
+        v, g = self.num_visited, len(ids)
+        reach = np.full((g, v), np.inf)  # reach[j, f] = |ghost j - front f| for its fronts
+        pos_v = self.visited_positions()
+        for j, gid in enumerate(ids):
+            ghost = self.ghosts[gid]
+            for f in ghost.fronts:
+                reach[j, f] = np.linalg.norm(ghost.position - pos_v[f])
+        dvg = np.min(dvv[:, None, :] + reach[None, :, :], axis=2) if g and v else np.zeros((v, g))  # (V, G)
+        dgg = np.min(dvg.T[:, None, :] + reach[None, :, :], axis=2) if g and v else np.zeros((g, g))  # (G, G)
+        np.fill_diagonal(dgg, 0.0)
+        return np.block([[dvv, dvg], [dvg.T, dgg]])
+
+    # --- snapshot ----------------------------------------------------------------------
+
+    def snapshot(self) -> dict:
+        """A JSON-serialisable picture of the graph (for figures and records)."""
+        return {
+            "visited": self.visited_positions().round(4).tolist(),
+            "edges": [list(e) for e in sorted(self.edges)],
+            "stop_probs": [round(p, 6) for p in self.stop_probs],
+            "ghosts": [{"id": g.ghost_id, "position": g.position.round(4).tolist(), "count": len(g.positions),
+                        "fronts": list(g.fronts)} for g in (self.ghosts[i] for i in self.ghost_ids())],
+        }

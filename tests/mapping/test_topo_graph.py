@@ -1,0 +1,95 @@
+import json
+
+import numpy as np
+import pytest
+
+from dgnav.errors import DgnavError
+from dgnav.mapping.topo_graph import TopoGraph
+
+
+def start_graph():
+    g = TopoGraph()
+    g.add_visited((0.0, 0.0))
+    return g
+
+
+def test_create_merge_localize():
+    g = start_graph()
+    s = g.update(0, [(2.0, 0.0), (0.0, 2.0)], gamma_m=0.5, features=[[1.0], [3.0]])
+    assert (s.created, s.merged, s.localized) == (2, 0, 0) and g.num_ghosts == 2
+    # Within gamma of ghost 0 -> merged; its mean moves and its feature averages.
+    s = g.update(0, [(2.4, 0.0)], gamma_m=0.5, features=[[5.0]])
+    assert s.merged == 1 and g.num_ghosts == 2
+    ghost = g.ghosts[0]
+    assert np.allclose(ghost.position, [2.2, 0.0]) and np.allclose(ghost.feature, [3.0])
+    # Within gamma of the visited node -> localized, nothing new.
+    s = g.update(0, [(0.3, 0.0)], gamma_m=0.5)
+    assert s.localized == 1 and g.num_nodes == 3
+    # A smaller gamma makes a new ghost instead of merging.
+    s = g.update(0, [(2.6, 0.0)], gamma_m=0.25)
+    assert s.created == 1 and g.num_ghosts == 3
+
+
+def test_visited_nodes_win_over_ghosts_and_fronts_accumulate():
+    g = start_graph()
+    g.update(0, [(1.0, 0.0)], 0.5)
+    n1 = g.consume_ghost(0, (1.0, 0.0), came_from=0)
+    assert g.num_ghosts == 0 and g.num_visited == 2 and (0, 1) in g.edges
+    g.update(n1, [(2.0, 0.0)], 0.5)
+    n2 = g.add_visited((1.0, 1.0), link_to=n1)
+    g.update(n2, [(2.1, 0.2), (0.1, 0.1)], 0.5)  # merges into ghost 1, localizes to node 0
+    assert g.ghosts[1].fronts == [n1, n2]
+    assert (0, n2) in g.edges
+
+
+def test_distance_matrix_by_hand():
+    # Visited 0 (0,0) - 1 (2,0) - 2 (2,2); ghost A at (4,0) seen from 1; ghost B at (2,4) from 2.
+    g = TopoGraph()
+    g.add_visited((0, 0))
+    g.add_visited((2, 0), link_to=0)
+    g.add_visited((2, 2), link_to=1)
+    g.update(1, [(4, 0)], 0.5)
+    g.update(2, [(2, 4)], 0.5)
+    d = g.distance_matrix()
+    assert d.shape == (5, 5)
+    expected = np.array([
+        [0, 2, 4, 4, 6],   # node 0: to A via 1 (2 + 2), to B via 2 (4 + 2)
+        [2, 0, 2, 2, 4],
+        [4, 2, 0, 4, 2],
+        [4, 2, 4, 0, 6],   # A - B: |A-1| + path(1, 2) + |2-B| = 2 + 2 + 2
+        [6, 4, 2, 6, 0],
+    ], float)
+    assert np.allclose(d, expected)
+    assert np.allclose(d, d.T)
+    assert g.shortest_node_path(0, 2) == [0, 1, 2]
+
+
+def test_snapshot_is_json_and_errors():
+    g = start_graph()
+    g.update(0, [(1.0, 1.0)], 0.5)
+    g.set_stop_prob(0, 0.3)
+    snap = json.loads(json.dumps(g.snapshot()))
+    assert snap["visited"] == [[0.0, 0.0]] and snap["ghosts"][0]["fronts"] == [0]
+    assert snap["stop_probs"] == [0.3]
+    with pytest.raises(DgnavError, match="no visited node"):
+        g.update(5, [(0, 0)], 0.5)
+    with pytest.raises(DgnavError, match="no ghost"):
+        g.consume_ghost(42, (0, 0), 0)
+    with pytest.raises(DgnavError, match="gamma"):
+        g.update(0, [(3, 3)], 0.0)
+
+
+def test_smaller_gamma_gives_more_nodes():
+    rng = np.random.default_rng(0)
+    counts = []
+    for gamma in (0.25, 0.4, 0.5):
+        g = start_graph()
+        node = 0
+        for step in range(10):
+            here = np.array([step * 1.0, 0.0])
+            cands = here + rng.normal(scale=0.6, size=(5, 2)) + [1.0, 0.0]
+            g.update(node, cands, gamma)
+            node = g.add_visited(here + [1.0, 0.0], link_to=node)
+        counts.append(g.num_nodes)
+        rng = np.random.default_rng(0)
+    assert counts[0] > counts[1] > counts[2]
