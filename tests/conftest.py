@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import pytest
 
 from dgnav.sim.scene_spec import Part, Rect, Room, SceneObject, SceneSpec, WallSlab
@@ -41,3 +43,15 @@ def room_with_wall():
 def split_room():
     # A wall across the whole room: the two halves cannot reach each other.
     return make_scene(walls=[Rect(2.95, 0.0, 3.05, 4.0)])
+
+
+@lru_cache(maxsize=8)
+def built_house(seed: int):
+    """(SceneSpec, NavMesh, NavGraph) of a generated house, built once per test session."""
+    from dgnav.sim.floorplan import generate_house
+    from dgnav.sim.navgraph import build_navgraph
+    from dgnav.sim.navmesh import NavMesh
+
+    spec = generate_house(seed)
+    nav = NavMesh.from_scene(spec)
+    return spec, nav, build_navgraph(spec, nav)

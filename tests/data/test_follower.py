@@ -3,17 +3,13 @@ import pytest
 
 from dgnav.data.follower import follow_path
 from dgnav.sim.env import STOP, EnvConfig, NavEnv, NavTask
-from dgnav.sim.floorplan import generate_house
-from dgnav.sim.navgraph import build_navgraph
-from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
+from tests.conftest import built_house
 
 
 @pytest.fixture(scope="module")
 def house():
-    spec = generate_house(12)
-    nav = NavMesh.from_scene(spec)
-    return spec, nav, build_navgraph(spec, nav)
+    return built_house(12)
 
 
 def test_follower_reaches_most_graph_paths(house):

@@ -5,10 +5,8 @@ import pytest
 
 from dgnav.data.instructions import ORDINALS, generate_instruction
 from dgnav.data.path_facts import LANDMARK_REACH_M, STOP_REACH_M, analyse_path
-from dgnav.sim.floorplan import generate_house
-from dgnav.sim.navgraph import build_navgraph
-from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.occupancy import object_aabb
+from tests.conftest import built_house
 
 
 def dense(path, step=0.02):
@@ -52,9 +50,7 @@ def recount_door(spec, nav, door, pts):
 
 @pytest.mark.parametrize("seed", [3, 7, 12, 21])
 def test_instruction_facts_hold_on_the_path(seed):
-    spec = generate_house(seed)
-    nav = NavMesh.from_scene(spec)
-    graph = build_navgraph(spec, nav)
+    spec, nav, graph = built_house(seed)
     rng = np.random.default_rng(seed)
     objects = {o.object_id: o for o in spec.objects}
     doors = {d.door_id: d for d in spec.doors}
@@ -109,9 +105,7 @@ def test_counted_doors_appear():
     # Across houses, some instructions count doors beyond the first.
     ordinals = set()
     for seed in (7, 12, 21, 30):
-        spec = generate_house(seed)
-        nav = NavMesh.from_scene(spec)
-        graph = build_navgraph(spec, nav)
+        spec, nav, graph = built_house(seed)
         rng = np.random.default_rng(0)
         for _ in range(40):
             a, b = rng.choice(graph.num_nodes, 2, replace=False)
@@ -121,8 +115,7 @@ def test_counted_doors_appear():
 
 
 def test_deterministic_given_the_rng():
-    spec = generate_house(7)
-    graph = build_navgraph(spec, NavMesh.from_scene(spec))
+    spec, _, graph = built_house(7)
     facts = analyse_path(spec, graph.nodes[graph.shortest_node_path(0, graph.num_nodes - 1)], 0.5)
     a = generate_instruction(facts, np.random.default_rng(5), "r2r").text
     b = generate_instruction(facts, np.random.default_rng(5), "r2r").text

@@ -4,16 +4,14 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
-from dgnav.sim.floorplan import generate_house
 from dgnav.sim.navgraph import NavGraph, _join_components, build_navgraph
 from dgnav.sim.navmesh import NavMesh
+from tests.conftest import built_house
 
 
 @pytest.fixture(scope="module")
 def house_graph():
-    spec = generate_house(3)
-    nav = NavMesh.from_scene(spec)
-    return spec, nav, build_navgraph(spec, nav)
+    return built_house(3)
 
 
 def test_graph_is_connected_and_edges_navigable(house_graph):

@@ -123,7 +123,7 @@ class _PathRecord:
     hub: int
 
 
-def _sample_paths(nav: NavMesh, graph, spec, rng, n_paths: int, dist_range, paths_per_hub: int,
+def _sample_paths(nav: NavMesh, graph, rng, n_paths: int, dist_range, paths_per_hub: int,
                   exclude: set, max_follow_steps: int):
     """Up to ``n_paths`` (start node, goal node, follow result) with geodesic in range."""
     free = [k for k, kind in enumerate(graph.kinds) if kind in ("free", "junction")]
@@ -172,7 +172,7 @@ def _build_scene(args) -> tuple[dict, list[_PathRecord]]:
         rng = np.random.default_rng([cfg.seed, seed, SPLITS.index(split), 0 if style == "r2r" else 1])
         dist = cfg.r2r_geodesic_m if style == "r2r" else cfg.rxr_geodesic_m
         for start, _, geo, heading, path, follow in _sample_paths(
-                nav, graph, spec, rng, n, dist, cfg.paths_per_hub, used[style], cfg.max_follow_steps):
+                nav, graph, rng, n, dist, cfg.paths_per_hub, used[style], cfg.max_follow_steps):
             facts = analyse_path(spec, path, heading)
             n_instr = cfg.r2r_instructions_per_path if style == "r2r" else 1
             texts = tuple(generate_instruction(facts, rng, style).text for _ in range(n_instr))
