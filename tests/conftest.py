@@ -55,3 +55,12 @@ def built_house(seed: int):
     spec = generate_house(seed)
     nav = NavMesh.from_scene(spec)
     return spec, nav, build_navgraph(spec, nav)
+
+
+@pytest.fixture(scope="session")
+def smoke_benchmark(tmp_path_factory):
+    """(folder, manifest) of the smoke-profile benchmark, built once per test session."""
+    from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
+
+    out = tmp_path_factory.mktemp("bench")
+    return out, build_benchmark(BenchmarkConfig.for_profile("smoke"), out, workers=2, progress=False)

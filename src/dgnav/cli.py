@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
 from dgnav.errors import DgnavError
+from dgnav.io import json_safe, write_json
 
 
 def _cmd_house(args) -> None:
@@ -58,6 +60,58 @@ def _cmd_dataset_stats(args) -> None:
     print(format_stats(dataset_stats(_benchmark_dir(args.profile, args.root))))
 
 
+def _cmd_teacher_agent(args) -> None:
+    from dgnav.agent.teacher_eval import format_table, gamma_sweep, oracle_factory
+    from dgnav.data.store import Benchmark
+
+    bench = Benchmark(_benchmark_dir(args.profile, args.root))
+    if args.waypoints == "oracle":
+        waypoints_for = oracle_factory(bench)
+    else:
+        from dgnav.mapping.waypoints import load_predictor
+
+        predictor = load_predictor(args.waypoints)
+        waypoints_for = lambda scene_id: predictor  # noqa: E731 (one predictor for every scene)
+    steps = args.planning_steps or (25 if args.dataset == "RxR_CE" else 15)
+    stats, summaries = gamma_sweep(bench, waypoints_for, args.dataset, args.split, args.max_episodes, args.seed,
+                                   steps)
+    print(f"sigma calibrated on {args.dataset} val_seen ({stats.n} steps): median {stats.sigma_med:.3f} rad, "
+          f"q{stats.max_quantile:g} {stats.sigma_max:.3f} rad")
+    print(f"teacher agent, {args.waypoints} waypoints, {args.dataset} {args.split} "
+          f"({next(iter(summaries.values()))['episodes']} paths, seed {args.seed}):")
+    print(format_table(summaries))
+    name = "oracle" if args.waypoints == "oracle" else "learned"
+    out = Path("runs") / args.profile / "teacher_agent" / f"{args.dataset}_{args.split}_{name}.json"
+    write_json(out, json_safe({"sigma_stats": json.loads(stats.to_json()), "summaries": summaries,
+                               "seed": args.seed, "waypoints": args.waypoints}))
+    print(f"-> {out}")
+
+
+def _cmd_train_waypoints(args) -> None:
+    from dgnav.mapping.waypoint_data import WaypointDataConfig, generate_pairs
+    from dgnav.train.waypoints import WaypointTrainConfig, oracle_metrics, train_waypoint_predictor
+
+    bench_dir = _benchmark_dir(args.profile, args.root)
+    out = Path(args.out or Path("runs") / args.profile / "waypoints")
+    poses = args.poses or {"smoke": 16, "quick": 200, "full": 300}[args.profile]
+    pairs = {split: generate_pairs(bench_dir, split, out / f"pairs_{split}.npz",
+                                   WaypointDataConfig(poses_per_scene=poses if split == "train" else max(poses // 4, 8),
+                                                      seed=args.seed), workers=args.workers)
+             for split in ("train", "val_unseen")}
+    config = WaypointTrainConfig.for_profile(args.profile, seed=args.seed,
+                                             **({"epochs": args.epochs} if args.epochs else {}))
+    history = train_waypoint_predictor(pairs["train"], pairs["val_unseen"], out, config)
+    learned = {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")}
+    oracle = oracle_metrics(pairs["val_unseen"], config.model.nms_threshold)
+    keys = ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints")
+    print(f"waypoint predictor on val_unseen ({learned['poses']} poses, match radius 0.5 m):")
+    print(f"{'':<10}" + "".join(f"{k:>19}" for k in keys))
+    for name, m in (("learned", learned), ("oracle", oracle)):
+        print(f"{name:<10}" + "".join(f"{m[k]:>19.3f}" for k in keys))
+    write_json(out / "metrics.json", json_safe({"learned": learned, "oracle": oracle, "seed": args.seed}))
+    print(f"-> {out / 'predictor.pt'}")
+
+
 def _cmd_notebooks(args) -> None:
     from dgnav.notebook_runner import run_notebooks
 
@@ -92,6 +146,27 @@ def build_parser() -> argparse.ArgumentParser:
     stats.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
     stats.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
     stats.set_defaults(func=_cmd_dataset_stats)
+
+    teach = sub.add_parser("teacher-agent", help="teacher-driven map agent per gamma strategy (Table IV shape)")
+    teach.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    teach.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
+    teach.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
+    teach.add_argument("--split", default="val_unseen")
+    teach.add_argument("--waypoints", default="oracle", help="'oracle' or a waypoint-predictor checkpoint")
+    teach.add_argument("--max-episodes", type=int, default=None, help="paths to run (default all)")
+    teach.add_argument("--planning-steps", type=int, default=None, help="default 15 (R2R) / 25 (RxR)")
+    teach.add_argument("--seed", type=int, default=0)
+    teach.set_defaults(func=_cmd_teacher_agent)
+
+    wp = sub.add_parser("train-waypoints", help="generate depth/heatmap pairs; train and evaluate the predictor")
+    wp.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    wp.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
+    wp.add_argument("--out", help="run folder (default runs/<profile>/waypoints)")
+    wp.add_argument("--poses", type=int, help="training poses per train scene (val_unseen: a quarter)")
+    wp.add_argument("--epochs", type=int)
+    wp.add_argument("--workers", type=int, default=2)
+    wp.add_argument("--seed", type=int, default=0)
+    wp.set_defaults(func=_cmd_train_waypoints)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
     nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,

@@ -6,6 +6,7 @@ import gzip
 import hashlib
 import io
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -33,6 +34,17 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
 def dumps_json(obj) -> str:
     """Canonical JSON: sorted keys, compact separators (equal objects give equal bytes)."""
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
+
+
+def json_safe(obj):
+    """A copy for JSON with NaN / inf floats replaced by None (metrics can be undefined)."""
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
 
 
 def gzip_bytes(data: bytes) -> bytes:

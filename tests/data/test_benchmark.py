@@ -15,10 +15,9 @@ from dgnav.sim.scene_spec import SceneSpec
 SMOKE = BenchmarkConfig.for_profile("smoke")
 
 
-@pytest.fixture(scope="module")
-def built(tmp_path_factory):
-    out = tmp_path_factory.mktemp("bench")
-    return out, build_benchmark(SMOKE, out, workers=2, progress=False)
+@pytest.fixture
+def built(smoke_benchmark):
+    return smoke_benchmark
 
 
 def load_scenes(out):

@@ -80,12 +80,15 @@ def dedupe_consecutive(points) -> np.ndarray:
 
 def episode_metrics(trajectory, called_stop: bool, episode,
                     geodesic_fn: Callable[[np.ndarray, np.ndarray], float],
-                    success_distance_m: float = SUCCESS_DISTANCE_M) -> dict[str, float]:
+                    success_distance_m: float = SUCCESS_DISTANCE_M, reference_xy=None) -> dict[str, float]:
     """All metrics of one episode.
 
     ``trajectory``: the agent's positions (K, 2) in the floor frame, first the start.
     ``episode``: has ``goal_xy`` (2,), ``reference_path_xy`` (R, 2) and ``geodesic_distance_m``.
     ``geodesic_fn(a, b)``: geodesic distance between floor points (``inf`` if unreachable).
+    ``reference_xy``: the path nDTW compares with; VLN-CE uses the dense ground-truth
+    ``locations`` of ``{split}_gt.json.gz`` (one point per action). Default: the episode's
+    (sparse) ``reference_path_xy``, which makes nDTW much lower for a dense trajectory.
     """
     traj = np.asarray(trajectory, float).reshape(-1, 2)
     if len(traj) == 0:
@@ -95,7 +98,8 @@ def episode_metrics(trajectory, called_stop: bool, episode,
     ne = float(distances[-1])
     success = bool(called_stop) and ne <= success_distance_m
     tl = path_length(traj)
-    nd = ndtw(dedupe_consecutive(traj), episode.reference_path_xy, success_distance_m)
+    ref = episode.reference_path_xy if reference_xy is None else dedupe_consecutive(reference_xy)
+    nd = ndtw(dedupe_consecutive(traj), ref, success_distance_m)
     return {
         "TL": tl,
         "NE": ne,

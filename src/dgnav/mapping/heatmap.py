@@ -160,9 +160,31 @@ class OracleWaypoints:
         self.navmesh, self.graph, self.config = navmesh, graph, config or HeatmapConfig()
         self.threshold = threshold_frac * self.config.peak
 
-    def candidates(self, position, heading_rad: float, **_) -> tuple[np.ndarray, np.ndarray]:
+    needs_observation = False
+
+    def candidates(self, position, heading_rad: float, observation=None) -> tuple[np.ndarray, np.ndarray]:
         heat = ground_truth_heatmap(self.navmesh, self.graph, position, heading_rad, self.config)
-        peaks = circular_nms(heat, self.config, threshold=self.threshold)
-        a = np.array([p[0] for p in peaks], float)
-        d = np.array([p[1] for p in peaks], float)
-        return self.config.bin_to_polar(a, d)
+        return peaks_to_polar(circular_nms(heat, self.config, threshold=self.threshold), self.config)
+
+
+def peaks_to_polar(peaks, config: HeatmapConfig | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """NMS peaks [(a, d, value), ...] -> relative angles (rad) and distances (m)."""
+    c = config or HeatmapConfig()
+    return c.bin_to_polar(np.array([p[0] for p in peaks], float), np.array([p[1] for p in peaks], float))
+
+
+def match_waypoints(pred_xy, true_xy, radius_m: float = 0.5) -> tuple[int, list[float]]:
+    """Optimal one-to-one matching of predicted to true waypoints (Hungarian on distance).
+
+    Returns (number of pairs within ``radius_m``, their distances in metres)."""
+    from scipy.optimize import linear_sum_assignment
+
+    p = np.asarray(pred_xy, float).reshape(-1, 2)
+    t = np.asarray(true_xy, float).reshape(-1, 2)
+    if len(p) == 0 or len(t) == 0:
+        return 0, []
+    cost = np.linalg.norm(p[:, None, :] - t[None, :, :], axis=2)  # (P, T)
+    rows, cols = linear_sum_assignment(cost)
+    d = cost[rows, cols]
+    d = d[d <= radius_m]
+    return int(len(d)), d.tolist()

@@ -1,0 +1,1 @@
+"""The agent side: low-level controller, geodesic teacher, the per-episode map-agent loop."""

@@ -1,0 +1,138 @@
+"""The per-episode loop of a topological-map agent (DESIGN.md 2.1).
+
+Per planning step t, at visited node c:
+
+1. waypoint candidates (relative angles, distances) from a *waypoint source* (the learned
+   predictor or :class:`~dgnav.mapping.heatmap.OracleWaypoints`);
+2. sigma_t = angular_dispersion(angles) and gamma_t = gamma_from_sigma(sigma_t) (eqs. 1-3);
+3. ``TopoGraph.update`` with threshold gamma_t;
+4. the *policy* decides: ``policy.decide(graph, c, position, observation)`` returns
+   ``(ghost_id or None for STOP, stop_prob)``; the stop probability is stored on c;
+5. a ghost is executed by the :class:`~dgnav.agent.controller.Controller` and consumed: the
+   position reached becomes a new visited node linked to the front the agent left from.
+
+On STOP the agent stops where it is. At the last planning step (as in ETPNav), or when no ghost
+is left, it walks to the visited node with the highest stored stop probability and stops there. If the
+low-level step cap ends the episode first, STOP was never called (the episode fails).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from dgnav.agent.controller import Controller, ControllerConfig
+from dgnav.errors import ConfigError
+from dgnav.eval.metrics import episode_metrics
+from dgnav.mapping.adaptive import GammaConfig, angular_dispersion, gamma_from_sigma
+from dgnav.mapping.heatmap import polar_to_xy
+from dgnav.mapping.topo_graph import TopoGraph
+from dgnav.sim.env import STOP, NavEnv
+
+
+@dataclass(frozen=True)
+class MapAgentConfig:
+    max_planning_steps: int = 15  # R2R; RxR uses 25
+    gamma: GammaConfig = field(default_factory=GammaConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    keep_snapshot: bool = False  # store the final graph in the record (for figures)
+
+    def __post_init__(self):
+        if self.max_planning_steps < 1:
+            raise ConfigError(f"MapAgentConfig.max_planning_steps must be >= 1, got {self.max_planning_steps}")
+
+
+@dataclass
+class EpisodeRecord:
+    episode_id: str
+    scene_id: str
+    metrics: dict  # TL, NE, OSR, SR, SPL, nDTW, SDTW
+    num_nodes: int  # N_node: visited + ghosts at the end
+    num_visited: int
+    num_ghosts: int
+    steps: int  # low-level actions
+    collisions: int
+    planning_steps: int
+    called_stop: bool
+    end_reason: str  # "stop", "budget", "no_ghost", "step_cap"
+    sigmas: list[float]
+    gammas: list[float]
+    trajectory: list[list[float]]
+    snapshot: dict | None = None
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig | None = None,
+                rng: np.random.Generator | None = None, reference_xy=None) -> EpisodeRecord:
+    """Run one episode (an :class:`~dgnav.data.episode.Episode`) and measure it.
+
+    ``reference_xy``: the dense ground-truth path for nDTW (see :func:`episode_metrics`)."""
+    cfg = config or MapAgentConfig()
+    rng = rng if rng is not None else np.random.default_rng(0)
+    controller = Controller(env, cfg.controller, rng)
+    needs_obs = bool(getattr(waypoints, "needs_observation", False))
+    obs, _ = env.reset(options={"episode": episode})
+    graph = TopoGraph()
+    current = graph.add_visited(env.position)
+    sigmas, gammas = [], []
+    end_reason, called_stop, t = "budget", False, 0
+    for t in range(1, cfg.max_planning_steps + 1):
+        angles, dists = waypoints.candidates(env.position, env.heading_rad, observation=obs)
+        sigma = angular_dispersion(angles, cfg.gamma.dispersion_mode)
+        gamma = gamma_from_sigma(sigma, cfg.gamma, rng)
+        sigmas.append(sigma)
+        gammas.append(gamma)
+        graph.update(current, polar_to_xy(env.position, env.heading_rad, angles, dists), gamma)
+        ghost, stop_prob = policy.decide(graph, current, env.position, obs)
+        graph.set_stop_prob(current, stop_prob)
+        if ghost is None:
+            end_reason = "stop" if graph.num_ghosts else "no_ghost"
+            break
+        if t == cfg.max_planning_steps:  # the last step scores the current node, then stops
+            break
+        front, move = controller.execute_ghost(graph, current, ghost, render=needs_obs)
+        obs = move.observation
+        current = graph.consume_ghost(ghost, env.position, came_from=front)
+        if env.done:
+            end_reason = "step_cap"
+            break
+    if end_reason == "stop":
+        env.act(STOP)
+        called_stop = True
+    elif end_reason != "step_cap":
+        called_stop = controller.go_to_node_and_stop(graph, current, int(np.argmax(graph.stop_probs)))
+    nav = env.navmesh()
+    metrics = episode_metrics(np.array(env.trajectory), called_stop, episode, nav.geodesic_distance,
+                              reference_xy=reference_xy)
+    return EpisodeRecord(
+        episode_id=str(episode.episode_id), scene_id=episode.scene_id, metrics=metrics,
+        num_nodes=graph.num_nodes, num_visited=graph.num_visited, num_ghosts=graph.num_ghosts,
+        steps=env.steps, collisions=env.collisions, planning_steps=t, called_stop=called_stop,
+        end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas,
+        trajectory=np.round(np.array(env.trajectory), 4).tolist(),
+        snapshot=graph.snapshot() if cfg.keep_snapshot else None)
+
+
+SUMMARY_KEYS = ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")
+
+
+def summarise(records: list[EpisodeRecord]) -> dict[str, float]:
+    """Means over episodes (success rates in %, as papers report them), N_node, steps."""
+    if not records:
+        return {}
+    out = {}
+    for k in SUMMARY_KEYS:
+        v = float(np.mean([r.metrics[k] for r in records]))
+        out[k] = 100 * v if k in ("OSR", "SR", "SPL", "nDTW", "SDTW") else v
+    out["N_node"] = float(np.mean([r.num_nodes for r in records]))
+    out["steps"] = float(np.mean([r.steps for r in records]))
+    out["collisions"] = float(np.mean([r.collisions for r in records]))
+    sig = [s for r in records for s in r.sigmas if math.isfinite(s)]
+    out["sigma_mean"] = float(np.mean(sig)) if sig else math.nan
+    out["gamma_mean"] = float(np.mean([g for r in records for g in r.gammas]))
+    out["episodes"] = len(records)
+    return out

@@ -1,0 +1,88 @@
+"""Read a built benchmark: scenes, navigation graphs, navmeshes and episode splits.
+
+``Benchmark(root)`` opens the folder :func:`dgnav.data.benchmark.build_benchmark` wrote
+(it must hold a ``manifest.json``: a build without one is incomplete). Scenes, graphs and
+navmeshes are loaded on first use and cached.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from dgnav.data import coords
+from dgnav.data.episode import Episode, load_dataset, load_gt
+from dgnav.errors import DatasetError
+from dgnav.sim.navgraph import NavGraph
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.scene_spec import SceneSpec
+
+DATASETS = ("R2R_CE", "RxR_CE")
+
+
+class Benchmark:
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        if not (self.root / "manifest.json").exists():
+            raise DatasetError(f"{self.root}: no manifest.json (build the benchmark first: "
+                               f"dgnav build-benchmark --profile ...)")
+        self._scenes: dict[str, SceneSpec] = {}
+        self._graphs: dict[str, NavGraph] = {}
+        self._navmeshes: dict[str, NavMesh] = {}
+
+    @cached_property
+    def manifest(self) -> dict:
+        return json.loads((self.root / "manifest.json").read_text())
+
+    def scene_ids(self, split: str) -> list[str]:
+        """Scene ids of a split (val_seen shares the train scenes)."""
+        key = "train" if split == "val_seen" else split
+        if key not in self.manifest["scenes"]:
+            raise DatasetError(f"{self.root}: unknown split {split!r}")
+        return list(self.manifest["scenes"][key])
+
+    def _read(self, name: str) -> str:
+        path = self.root / "scenes" / name
+        if not path.exists():
+            raise DatasetError(f"{path}: missing from the benchmark")
+        return gzip.decompress(path.read_bytes()).decode()
+
+    def scene(self, scene_id: str) -> SceneSpec:
+        if scene_id not in self._scenes:
+            self._scenes[scene_id] = SceneSpec.from_json(self._read(f"{scene_id}.json.gz"))
+        return self._scenes[scene_id]
+
+    def scenes(self, scene_ids) -> dict[str, SceneSpec]:
+        return {s: self.scene(s) for s in scene_ids}
+
+    def navgraph(self, scene_id: str) -> NavGraph:
+        if scene_id not in self._graphs:
+            self._graphs[scene_id] = NavGraph.from_json(self._read(f"{scene_id}.navgraph.json.gz"))
+        return self._graphs[scene_id]
+
+    def navmesh(self, scene_id: str, agent_radius_m: float = 0.1) -> NavMesh:
+        key = f"{scene_id}@{agent_radius_m}"
+        if key not in self._navmeshes:
+            self._navmeshes[key] = NavMesh.from_scene(self.scene(scene_id), agent_radius_m)
+        return self._navmeshes[key]
+
+    def split_path(self, dataset: str, split: str) -> Path:
+        if dataset not in DATASETS:
+            raise DatasetError(f"unknown dataset {dataset!r}; choose from {DATASETS}")
+        return self.root / dataset / split / f"{split}.json.gz"
+
+    def episodes(self, dataset: str, split: str) -> list[Episode]:
+        episodes, _ = load_dataset(self.split_path(dataset, split))
+        return episodes
+
+    def gt_locations(self, dataset: str, split: str) -> dict[str, np.ndarray]:
+        """str(episode_id) -> the ground-truth follower's positions (K, 2), floor frame."""
+        path = self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
+        return {eid: coords.from_habitat_path(v["locations"]) for eid, v in load_gt(path).items()}
+
+    def vocab(self, dataset: str) -> dict | None:
+        return load_dataset(self.split_path(dataset, "train"))[1]

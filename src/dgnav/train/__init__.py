@@ -1,0 +1,1 @@
+"""Training: checkpoints, the waypoint predictor, (later) the planner and DAgger loop."""

@@ -1,0 +1,53 @@
+"""Self-describing checkpoints, written atomically (DESIGN.md 4).
+
+A checkpoint is a dict with at least ``kind``, ``model`` (state dict), ``model_config``,
+``optimizer``, ``step`` and ``rng`` (torch, numpy, python states); it is saved to a temp
+file in the same folder, fsynced and moved into place, so a killed run never leaves a
+half-written checkpoint.
+"""
+
+from __future__ import annotations
+
+import io
+import random
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dgnav.errors import DgnavError
+from dgnav.io import atomic_write_bytes
+
+
+def rng_state(np_rng: np.random.Generator | None = None) -> dict:
+    return {"torch": torch.get_rng_state(), "python": random.getstate(),
+            "numpy": None if np_rng is None else np_rng.bit_generator.state}
+
+
+def restore_rng(state: dict, np_rng: np.random.Generator | None = None) -> None:
+    torch.set_rng_state(state["torch"])
+    random.setstate(state["python"])
+    if np_rng is not None and state.get("numpy") is not None:
+        np_rng.bit_generator.state = state["numpy"]
+
+
+def save_checkpoint(path: str | Path, checkpoint: dict) -> None:
+    missing = {"kind", "model", "model_config", "step"} - set(checkpoint)
+    if missing:
+        raise DgnavError(f"save_checkpoint: missing keys {sorted(missing)}")
+    buf = io.BytesIO()
+    torch.save(checkpoint, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path: str | Path, kind: str | None = None) -> dict:
+    path = Path(path)
+    if not path.exists():
+        raise DgnavError(f"{path}: no checkpoint")
+    try:
+        ckpt = torch.load(io.BytesIO(path.read_bytes()), map_location="cpu", weights_only=False)
+    except Exception as exc:  # torch raises several types for a corrupt file
+        raise DgnavError(f"{path}: unreadable checkpoint ({exc})") from exc
+    if kind is not None and ckpt.get("kind") != kind:
+        raise DgnavError(f"{path}: a {ckpt.get('kind')!r} checkpoint, expected {kind!r}")
+    return ckpt

@@ -1,0 +1,82 @@
+import math
+
+import numpy as np
+import pytest
+
+from dgnav.agent.map_agent import MapAgentConfig, run_episode, summarise
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import ConfigError
+from dgnav.mapping.adaptive import GammaConfig
+from dgnav.sim.env import EnvConfig, NavEnv
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.world import WorldConfig
+from tests.conftest import make_scene
+
+
+class FanWaypoints:
+    """Four candidates 1.5 m away: ahead, left, right and behind (relative to the heading)."""
+
+    needs_observation = False
+
+    def candidates(self, position, heading_rad, observation=None):
+        return np.array([0.0, math.pi / 2, -math.pi / 2, math.pi]), np.full(4, 1.5)
+
+
+class Episode:
+    """The fields run_episode and episode_metrics use."""
+
+    episode_id, scene_id = "e1", "test_room"
+    start_xy, start_heading_rad = (1.0, 2.0), 0.0
+    goal_xy = (5.0, 2.0)
+    reference_path_xy = np.array([[1.0, 2.0], [5.0, 2.0]])
+    geodesic_distance_m = 4.0
+
+    def to_task(self):
+        from dgnav.sim.env import NavTask
+
+        return NavTask(self.scene_id, self.start_xy, self.start_heading_rad, self.goal_xy, self.episode_id)
+
+
+def run(gamma=0.5, steps=15, goal=(5.0, 2.0)):
+    scene = make_scene()
+    env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
+    ep = Episode()
+    ep.goal_xy = goal
+    nav = NavMesh.from_scene(scene)
+    cfg = MapAgentConfig(max_planning_steps=steps, gamma=GammaConfig(gamma_fix=gamma), keep_snapshot=True)
+    rec = run_episode(env, ep, FanWaypoints(), GeodesicTeacher(nav, goal), cfg, np.random.default_rng(0))
+    env.close()
+    return rec
+
+
+def test_teacher_walks_to_the_goal_and_stops():
+    rec = run()
+    assert rec.end_reason == "stop" and rec.called_stop
+    assert rec.metrics["SR"] == 1.0 and rec.metrics["NE"] < 1.5
+    # hops along +x to each ghost 1.5 m ahead, stopping one 0.25 m step short of it:
+    # (1, 2) -> 2.25 -> 3.5 -> 4.75, which is within 1.5 m of the goal: STOP at step 4
+    assert rec.planning_steps == 4 and rec.num_visited == 4
+    assert np.allclose(rec.trajectory[-1], [4.75, 2.0]) and rec.metrics["TL"] == pytest.approx(3.75)
+    assert rec.num_nodes == rec.num_visited + rec.num_ghosts == len(rec.snapshot["visited"]) + len(
+        rec.snapshot["ghosts"])
+    assert rec.steps == len(rec.trajectory) - 1 + 1  # forward moves + STOP, no turns needed
+    assert all(g == 0.5 for g in rec.gammas)
+
+
+def test_budget_exhausted_goes_to_the_best_visited_node():
+    rec = run(steps=2)
+    assert rec.end_reason == "budget" and rec.called_stop
+    # one hop, then the last step scores node 1 (the nearest the goal) and stops there
+    assert rec.planning_steps == 2 and rec.num_visited == 2
+    assert np.allclose(rec.trajectory[-1], [2.25, 2.0])
+
+
+def test_summary_reports_percentages_and_nodes():
+    s = summarise([run(), run(steps=1)])
+    assert s["episodes"] == 2 and 0 <= s["SR"] <= 100
+    assert s["N_node"] > 0 and s["steps"] > 0
+
+
+def test_config_validation():
+    with pytest.raises(ConfigError, match="max_planning_steps"):
+        MapAgentConfig(max_planning_steps=0)
