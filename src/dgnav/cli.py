@@ -102,7 +102,7 @@ def _cmd_train_waypoints(args) -> None:
                                              **({"epochs": args.epochs} if args.epochs else {}))
     history = train_waypoint_predictor(pairs["train"], pairs["val_unseen"], out, config)
     learned = {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")}
-    oracle = oracle_metrics(pairs["val_unseen"], config.model.nms_threshold)
+    oracle = oracle_metrics(pairs["val_unseen"])  # the oracle source's threshold: half the peak
     keys = ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints")
     print(f"waypoint predictor on val_unseen ({learned['poses']} poses, match radius 0.5 m):")
     print(f"{'':<10}" + "".join(f"{k:>19}" for k in keys))

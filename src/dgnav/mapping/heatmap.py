@@ -126,13 +126,14 @@ def ground_truth_heatmap(navmesh: NavMesh, graph: NavGraph, position, heading_ra
                           free_range_m(navmesh, position, heading_rad, c), c)
 
 
-def circular_nms(heat: np.ndarray, config: HeatmapConfig | None = None, threshold: float = 0.0):
+def circular_nms(heat: np.ndarray, config: HeatmapConfig | None = None, threshold: float | None = 0.0):
     """Up to ``max_candidates`` peaks (angle bin, distance bin, value), strongest first.
 
     After taking a peak, the box of +-nms_angle_bins (wrapping) x +-nms_distance_bins is
-    suppressed. Peaks must exceed ``threshold``.
+    suppressed. Peaks must exceed ``threshold`` (None: no threshold).
     """
     c = config or HeatmapConfig()
+    threshold = -np.inf if threshold is None else threshold
     h = np.array(heat, float, copy=True)
     na, nd = h.shape
     peaks = []

@@ -15,7 +15,8 @@ ghost-ghost = min over fronts f1, f2 of |g1 - f1| + path(f1, f2) + |f2 - g2|.
 
 Positions are (x, y) metres in the floor frame. Features are optional numpy vectors (the
 model side fills them); this module imports no torch. Nearest-node queries are vectorised
-over arrays of positions, so an update costs O(V + G) per candidate.
+over arrays of positions, so an update costs O(V + G) per candidate; the distance matrix costs
+O((V + G) * F) beyond the visited graph's Dijkstra, F the total number of ghost fronts.
 """
 
 from __future__ import annotations
@@ -116,7 +117,9 @@ class TopoGraph:
         cands = np.asarray(candidates, float).reshape(-1, 2)
         feats = None if features is None else np.asarray(features, float).reshape(len(cands), -1)
         summary = UpdateSummary()
-        visited = self.visited_positions()
+        visited = self.visited_positions()  # (V, 2); update() adds no visited node
+        ids = self.ghost_ids()
+        ghost_pos = self.ghost_positions()  # (G, 2), kept in step with merges and creations
         for k, p in enumerate(cands):
             d_v = np.linalg.norm(visited - p, axis=1)
             v = int(np.argmin(d_v))
@@ -124,13 +127,13 @@ class TopoGraph:
                 self._link(current, v)
                 summary.localized += 1
                 continue
-            ids = self.ghost_ids()
             if ids:
-                d_g = np.linalg.norm(self.ghost_positions() - p, axis=1)
+                d_g = np.linalg.norm(ghost_pos - p, axis=1)
                 g = int(np.argmin(d_g))
                 if d_g[g] <= gamma_m:
                     ghost = self.ghosts[ids[g]]
                     ghost.positions.append(p.copy())
+                    ghost_pos[g] = ghost.position
                     if current not in ghost.fronts:
                         ghost.fronts.append(current)
                     if feats is not None:
@@ -143,6 +146,8 @@ class TopoGraph:
             self._next_ghost += 1
             self.ghosts[gid] = Ghost(gid, [p.copy()], [current],
                                      None if feats is None else feats[k].copy(), 0 if feats is None else 1)
+            ids.append(gid)  # ghost ids only grow, so the list stays sorted
+            ghost_pos = np.vstack([ghost_pos, p])
             summary.created += 1
             summary.new_ghost_ids.append(gid)
         return summary
@@ -191,14 +196,19 @@ class TopoGraph:
         dvv = self.visited_distances()  # (V, V)
         ids = self.ghost_ids()
         v, g = self.num_visited, len(ids)
-        reach = np.full((g, v), np.inf)  # reach[j, f] = |ghost j - front f| for its fronts
         pos_v = self.visited_positions()
+        dvg = np.full((v, g), np.inf)  # (V, G): node -> ghost via its nearest front
+        fronts, reach = [], []  # per ghost: its fronts (F,) and |ghost - front| (F,)
         for j, gid in enumerate(ids):
             ghost = self.ghosts[gid]
-            for f in ghost.fronts:
-                reach[j, f] = np.linalg.norm(ghost.position - pos_v[f])
-        dvg = np.min(dvv[:, None, :] + reach[None, :, :], axis=2) if g and v else np.zeros((v, g))  # (V, G)
-        dgg = np.min(dvg.T[:, None, :] + reach[None, :, :], axis=2) if g and v else np.zeros((g, g))  # (G, G)
+            f = np.array(ghost.fronts)
+            r = np.linalg.norm(pos_v[f] - ghost.position, axis=1)
+            fronts.append(f)
+            reach.append(r)
+            dvg[:, j] = np.min(dvv[:, f] + r[None, :], axis=1)
+        dgg = np.full((g, g), np.inf)  # (G, G): ghost -> front1 -> ... -> front2 -> ghost
+        for j in range(g):
+            dgg[:, j] = np.min(dvg.T[:, fronts[j]] + reach[j][None, :], axis=1)
         np.fill_diagonal(dgg, 0.0)
         return np.block([[dvv, dvg], [dvg.T, dgg]])
 

@@ -15,18 +15,15 @@ NaN padding), ``pose`` (N, 3) float32 [x, y, heading], ``scene`` (N,) int16 inde
 
 from __future__ import annotations
 
-import io
 import math
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm.auto import tqdm
 
+from dgnav.data.scene_jobs import is_current, load_npz, run_scene_jobs, save_npz, scene_meta
 from dgnav.data.store import Benchmark
-from dgnav.errors import ConfigError, DatasetError
-from dgnav.io import atomic_write_bytes
+from dgnav.errors import ConfigError
 from dgnav.mapping.heatmap import HeatmapConfig, free_range_m, render_heatmap, target_waypoints
 from dgnav.sim.world import World, WorldConfig
 
@@ -101,61 +98,29 @@ def generate_pairs(bench_root: str | Path, split: str, out_path: str | Path, con
 
     An existing file with the same config is kept (delete it to regenerate)."""
     out_path = Path(out_path)
-    meta = _meta(bench_root, split, config)
-    if out_path.exists():
-        with np.load(out_path) as f:
-            if str(f["meta"]) == meta:
-                return out_path
+    meta = scene_meta(bench_root, split, config)
+    if is_current(out_path, meta):
+        return out_path
     bench = Benchmark(bench_root)
     scene_ids = bench.scene_ids(split)
     jobs = [(str(bench.root), s, k, config) for k, s in enumerate(scene_ids)]
-    bar = tqdm(total=len(jobs), desc=f"waypoint pairs [{split}]", disable=not progress)
-    parts = []
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for res in pool.map(_scene_pairs, jobs):
-                parts.append(res)
-                bar.update()
-    else:
-        for job in jobs:
-            parts.append(_scene_pairs(job))
-            bar.update()
-    bar.close()
-    buf = io.BytesIO()
-    np.savez(buf, depth=np.concatenate([p[0] for p in parts]), heatmap=np.concatenate([p[1] for p in parts]),
-             targets=np.concatenate([p[2] for p in parts]), pose=np.concatenate([p[3] for p in parts]),
-             scene=np.repeat(np.arange(len(parts), dtype=np.int16), [len(p[0]) for p in parts]),
-             scene_ids=np.array(scene_ids), meta=np.array(meta))
-    atomic_write_bytes(out_path, buf.getvalue())
-    return out_path
-
-
-def _meta(bench_root, split: str, config: WaypointDataConfig) -> str:
-    import json
-
-    manifest = Path(bench_root) / "manifest.json"
-    if not manifest.exists():
-        raise DatasetError(f"{bench_root}: no manifest.json (build the benchmark first)")
-    return json.dumps({"split": split, "config": asdict(config),
-                       "benchmark": json.loads(manifest.read_text())["config"]}, sort_keys=True)
+    parts = run_scene_jobs(_scene_pairs, jobs, workers, f"waypoint pairs [{split}]", progress)
+    arrays = {name: np.concatenate([p[k] for p in parts]) for k, name in enumerate(("depth", "heatmap", "targets",
+                                                                                      "pose"))}
+    arrays["scene"] = np.repeat(np.arange(len(parts), dtype=np.int16), [len(p[0]) for p in parts])
+    arrays["scene_ids"] = np.array(scene_ids)
+    return save_npz(out_path, arrays, meta)
 
 
 def load_pairs(path: str | Path) -> dict[str, np.ndarray]:
-    path = Path(path)
-    if not path.exists():
-        raise DatasetError(f"{path}: no waypoint pairs (generate them first)")
-    try:
-        with np.load(path) as f:
-            return {k: f[k] for k in ("depth", "heatmap", "targets", "pose", "scene", "scene_ids")}
-    except (OSError, KeyError, ValueError) as exc:
-        raise DatasetError(f"{path}: not a waypoint-pair file ({exc})") from exc
+    return load_npz(path, ("depth", "heatmap", "targets", "pose", "scene", "scene_ids"), "waypoint pairs")
 
 
 def heatmap_metrics(heats: np.ndarray, targets: np.ndarray, config: HeatmapConfig | None = None,
-                    threshold: float = 5.0, radius_m: float = 0.5) -> dict[str, float]:
+                    threshold: float | None = 5.0, radius_m: float = 0.5) -> dict[str, float]:
     """Waypoint metrics of heatmaps (N, 120, 12) against ground-truth targets (N, T, 2).
 
-    Candidates are the circular-NMS peaks above ``threshold``; they are matched one-to-one to
+    Candidates are the circular-NMS peaks above ``threshold`` (None: the top 5); they are matched one-to-one to
     the true waypoints within ``radius_m`` (Hungarian). ``matched_frac`` = matched / true,
     ``matched_frac_top5`` = matched / min(true, 5) (NMS keeps at most 5), ``precision`` =
     matched / candidates, ``error_m`` = mean distance of matched pairs.

@@ -14,7 +14,10 @@ For a 12-view depth panorama d (B, 12, H, W) in metres:
    so the (B, 12, 10, 12) output is reshaped to (B, 120, 12) and rolled by -5 bins.
 
 It is trained with MSE against :func:`~dgnav.mapping.heatmap.ground_truth_heatmap` (peak
-10). At inference, circular NMS keeps at most 5 peaks above ``nms_threshold``.
+10). At inference, circular NMS keeps the 5 strongest peaks, as ETPNav does (it takes the top
+peaks of a softmax over the map, with no height threshold); ``nms_threshold`` optionally drops
+peaks below a height. An MSE-trained map is smooth, so its peaks stay well below the
+ground truth's 10: an absolute threshold of 5 keeps almost nothing.
 """
 
 from __future__ import annotations
@@ -40,7 +43,7 @@ class WaypointPredictorConfig:
     layers: int = 2
     heads: int = 4
     dropout: float = 0.1
-    nms_threshold: float = 5.0  # heatmap units (ground-truth peak 10)
+    nms_threshold: float | None = None  # None: the 5 strongest NMS peaks, whatever their height (ETPNav)
     heatmap: HeatmapConfig = field(default_factory=HeatmapConfig)
 
     def __post_init__(self):
