@@ -112,6 +112,28 @@ def _cmd_train_waypoints(args) -> None:
     print(f"-> {out / 'predictor.pt'}")
 
 
+def _cmd_train_view_encoder(args) -> None:
+    from dgnav.data.view_labels import ViewDataConfig, generate_views
+    from dgnav.train.view_encoder import ViewTrainConfig, train_view_encoder
+
+    bench_dir = _benchmark_dir(args.profile, args.root)
+    out = Path(args.out or Path("runs") / args.profile / "view_encoder")
+    poses = args.poses or {"smoke": 4, "quick": 40, "full": 60}[args.profile]
+    views = {split: generate_views(bench_dir, split, out / f"views_{split}.npz",
+                                   ViewDataConfig(poses_per_scene=poses if split == "train" else max(poses // 4, 2),
+                                                  seed=args.seed), workers=args.workers)
+             for split in ("train", "val_unseen")}
+    config = ViewTrainConfig.for_profile(args.profile, seed=args.seed,
+                                         **({"epochs": args.epochs} if args.epochs else {}))
+    history = train_view_encoder(views["train"], views["val_unseen"], out, config)
+    last = {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")}
+    print("view encoder on val_unseen views (threshold 0.5):")
+    for k, v in last.items():
+        print(f"  {k:<36} {v:.3f}")
+    write_json(out / "metrics.json", json_safe({"val_unseen": last, "seed": args.seed}))
+    print(f"-> {out / 'view_encoder.pt'}")
+
+
 def _cmd_notebooks(args) -> None:
     from dgnav.notebook_runner import run_notebooks
 
@@ -167,6 +189,16 @@ def build_parser() -> argparse.ArgumentParser:
     wp.add_argument("--workers", type=int, default=2)
     wp.add_argument("--seed", type=int, default=0)
     wp.set_defaults(func=_cmd_train_waypoints)
+
+    ve = sub.add_parser("train-view-encoder", help="render labelled views; pretrain and evaluate the view encoder")
+    ve.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    ve.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
+    ve.add_argument("--out", help="run folder (default runs/<profile>/view_encoder)")
+    ve.add_argument("--poses", type=int, help="panoramas per train scene (val_unseen: a quarter)")
+    ve.add_argument("--epochs", type=int)
+    ve.add_argument("--workers", type=int, default=2)
+    ve.add_argument("--seed", type=int, default=0)
+    ve.set_defaults(func=_cmd_train_view_encoder)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
     nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,

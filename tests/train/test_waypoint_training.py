@@ -64,7 +64,7 @@ def test_train_checkpoints_resume_and_reload(pairs, tmp_path):
     cfg = WaypointTrainConfig(epochs=2, batch_size=4, model=MODEL)
     history = train_waypoint_predictor(train_path, val_path, tmp_path, cfg, progress=False)
     assert [r["epoch"] for r in history["epochs"]] == [1, 2]
-    assert {"val_matched_frac", "val_error_m", "val_candidates", "train_mse"} <= set(history["epochs"][-1])
+    assert {"val_matched_frac", "val_error_m", "val_candidates", "train_loss"} <= set(history["epochs"][-1])
     assert (tmp_path / "history.json").exists() and (tmp_path / "predictor.pt").exists()
     # another config in the same folder is refused
     with pytest.raises(ConfigError, match="another training config"):
@@ -81,7 +81,7 @@ def test_a_killed_run_resumes_to_the_same_model(pairs, tmp_path, monkeypatch):
     cfg = WaypointTrainConfig(epochs=3, batch_size=4, model=MODEL)
     straight = train_waypoint_predictor(train_path, val_path, tmp_path / "a", cfg, progress=False)
 
-    import dgnav.train.waypoints as tw
+    import dgnav.train.checkpoint as tw
 
     real, calls = tw.save_checkpoint, []
 
@@ -98,7 +98,7 @@ def test_a_killed_run_resumes_to_the_same_model(pairs, tmp_path, monkeypatch):
     assert load_checkpoint(tmp_path / "b" / "last.pt")["step"] == 2
     resumed = train_waypoint_predictor(train_path, val_path, tmp_path / "b", cfg, progress=False)
     assert [r["epoch"] for r in resumed["epochs"]] == [1, 2, 3]
-    assert resumed["epochs"][-1]["train_mse"] == pytest.approx(straight["epochs"][-1]["train_mse"])
+    assert resumed["epochs"][-1]["train_loss"] == pytest.approx(straight["epochs"][-1]["train_loss"])
     a = load_checkpoint(tmp_path / "a" / "predictor.pt")["model"]
     b = load_checkpoint(tmp_path / "b" / "predictor.pt")["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)

@@ -1,9 +1,8 @@
 """Train the waypoint predictor on (depth panorama, heatmap) pairs; evaluate on unseen scenes.
 
-Loss: MSE between predicted and ground-truth heatmaps (DESIGN.md 2.5). Adam, cosine learning
-rate decay over ``epochs``. After every epoch the run folder gets ``last.pt`` (a
-self-describing checkpoint with optimizer and RNG states) and ``history.json``; a run that is
-killed resumes from ``last.pt`` at the next epoch. The final model is ``predictor.pt``.
+Loss: MSE between predicted and ground-truth heatmaps (DESIGN.md 2.5), through the resumable
+loop of :mod:`dgnav.train.loop` (Adam, cosine decay, ``last.pt`` after every epoch). The
+final model is ``predictor.pt``.
 Validation metrics (:func:`~dgnav.mapping.waypoint_data.heatmap_metrics`) are for reporting
 only: no epoch is selected on them.
 """
@@ -16,14 +15,12 @@ from pathlib import Path
 import numpy as np
 import torch
 import torch.nn.functional as F
-from tqdm.auto import tqdm
 
 from dgnav.errors import ConfigError, DgnavError
-from dgnav.io import json_safe, write_json
 from dgnav.mapping.heatmap import HeatmapConfig
 from dgnav.mapping.waypoint_data import heatmap_metrics, load_pairs
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig
-from dgnav.train.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
+from dgnav.train.loop import FitSpec, fit
 
 KIND = "waypoint_predictor"
 
@@ -72,61 +69,22 @@ def evaluate_predictor(model: WaypointPredictor, pairs: dict, batch_size: int = 
 
 def train_waypoint_predictor(train_pairs: str | Path, val_pairs: str | Path, out_dir: str | Path,
                              config: WaypointTrainConfig | None = None, progress: bool = True) -> dict:
-    """Train (or resume) into ``out_dir``; returns the history with the final validation metrics."""
+    """Train (or resume) into ``out_dir``; returns the history with per-epoch validation metrics."""
     cfg = config or WaypointTrainConfig()
-    out_dir = Path(out_dir)
     train, val = load_pairs(train_pairs), load_pairs(val_pairs)
     if len(train["depth"]) == 0:
         raise DgnavError(f"{train_pairs}: no training pairs")
     torch.manual_seed(cfg.seed)
-    rng = np.random.default_rng(cfg.seed)
     model = WaypointPredictor(cfg.model)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=cfg.epochs)
-    history, start = {"config": cfg.to_dict(), "epochs": []}, 0
-    last = out_dir / "last.pt"
-    if last.exists():
-        ckpt = load_checkpoint(last, KIND)
-        if ckpt["train_config"] != cfg.to_dict():
-            raise ConfigError(f"{last}: written with another training config; use a new run folder or delete it")
-        model.load_state_dict(ckpt["model"])
-        opt.load_state_dict(ckpt["optimizer"])
-        sched.load_state_dict(ckpt["scheduler"])
-        restore_rng(ckpt["rng"], rng)
-        history, start = ckpt["history"], ckpt["step"]
     depth = torch.from_numpy(train["depth"].astype(np.float32))
     heat = torch.from_numpy(train["heatmap"].astype(np.float32))
-    n = len(depth)
-    for epoch in range(start, cfg.epochs):
-        model.train()
-        order = rng.permutation(n)
-        losses = []
-        bar = tqdm(range(0, n, cfg.batch_size), desc=f"waypoints epoch {epoch + 1}/{cfg.epochs}",
-                   disable=not progress, leave=False)
-        for i in bar:
-            idx = torch.from_numpy(order[i:i + cfg.batch_size])
-            loss = F.mse_loss(model(depth[idx]), heat[idx])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            losses.append(loss.item())
-            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
-        sched.step()
-        row = {"epoch": epoch + 1, "train_mse": float(np.mean(losses)),
-               **{f"val_{k}": v for k, v in evaluate_predictor(model, val, cfg.eval_batch_size).items()}}
-        history["epochs"].append(row)
-        if progress:
-            tqdm.write(f"epoch {epoch + 1}: train mse {row['train_mse']:.3f}, val mse {row['val_mse']:.3f}, "
-                       f"matched {row['val_matched_frac_top5']:.3f} (top-5), error {row['val_error_m']:.3f} m")
-        save_checkpoint(last, {"kind": KIND, "model": model.state_dict(), "model_config": cfg.model.to_dict(),
-                               "train_config": cfg.to_dict(), "optimizer": opt.state_dict(),
-                               "scheduler": sched.state_dict(), "step": epoch + 1, "rng": rng_state(rng),
-                               "history": history})
-        write_json(out_dir / "history.json", json_safe(history))
-    final = load_checkpoint(last, KIND)
-    save_checkpoint(out_dir / "predictor.pt", {k: final[k] for k in ("kind", "model", "model_config", "step")}
-                    | {"history": history})
-    return history
+    spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict(), cfg.epochs, cfg.batch_size, cfg.lr, cfg.weight_decay,
+                   cfg.seed, "predictor.pt")
+    return fit(model, len(depth), lambda idx: F.mse_loss(model(depth[idx]), heat[idx]),
+               lambda: {f"val_{k}": v for k, v in evaluate_predictor(model, val, cfg.eval_batch_size).items()},
+               out_dir, spec, progress,
+               summary=lambda r: (f"val mse {r['val_mse']:.3f}, matched {r['val_matched_frac_top5']:.3f} (top-5), "
+                                  f"error {r['val_error_m']:.3f} m"))
 
 
 def oracle_metrics(pairs: str | Path, threshold: float = 5.0) -> dict[str, float]:

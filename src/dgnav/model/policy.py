@@ -1,0 +1,138 @@
+"""The DGNav planner: instruction + panoramas + topological map -> scores over STOP and ghosts.
+
+Token layout per sample (N = 1 + P + G): ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``,
+padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 padding).
+
+1. Text: frozen MiniLM word features (B, L, 384) -> Linear + LN -> ``text_layers``
+   transformer layers -> W (B, L, D); W_L = masked mean of W.
+2. Panoramas: :class:`~dgnav.model.panorama.PanoramaEncoder` over cached view features;
+   visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
+3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
+   features (DESIGN.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
+   path distance / 30, step id / 10 -- computed on the agent side.
+4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
+5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
+   STOP and ghosts can be chosen.
+
+``PlannerConfig.preset("baseline")`` (E_sem and E_inst off) is ETPNav's planner.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+import torch
+from torch import nn
+
+from dgnav.errors import ConfigError
+from dgnav.model.graph_transformer import DynamicGraphTransformer
+from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
+
+NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
+POS_FEATURES = 7
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    hidden: int = 256
+    heads: int = 4
+    graph_layers: int = 4
+    text_layers: int = 2
+    pano_layers: int = 2
+    text_dim: int = 384  # MiniLM
+    view_dim: int = 256  # the view encoder's feature_dim
+    dropout: float = 0.1
+    use_esem: bool = True
+    use_einst: bool = True
+    omega_init: float = 0.1
+    node_gating: bool = False
+    geo_dropout_p: float = 0.0
+
+    def __post_init__(self):
+        if self.hidden % self.heads or self.hidden % 2:
+            raise ConfigError(f"PlannerConfig.hidden ({self.hidden}) must be even and divide by heads ({self.heads})")
+        if min(self.graph_layers, self.text_dim, self.view_dim) < 1 or min(self.text_layers, self.pano_layers) < 0:
+            raise ConfigError("PlannerConfig needs graph_layers, text_dim, view_dim >= 1 and text/pano layers >= 0")
+        if not 0 <= self.geo_dropout_p <= 1 or not 0 <= self.dropout < 1:
+            raise ConfigError("PlannerConfig needs geo_dropout_p in [0, 1] and dropout in [0, 1)")
+
+    @classmethod
+    def preset(cls, name: str, **overrides) -> PlannerConfig:
+        """"dgnav" (CPU size), "baseline" (ETPNav: no E_sem / E_inst), "paper" (hidden 768, for GPUs)."""
+        presets = {"dgnav": {}, "baseline": {"use_esem": False, "use_einst": False},
+                   "paper": {"hidden": 768, "heads": 12, "text_layers": 3}}
+        if name not in presets:
+            raise ConfigError(f"unknown planner preset {name!r}; choose from {sorted(presets)}")
+        return replace(cls(), **{**presets[name], **overrides})
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class PlannerInputs:
+    words: torch.Tensor  # (B, L, text_dim)
+    word_valid: torch.Tensor  # (B, L) bool
+    views: torch.Tensor  # (B, P, 12, view_dim)
+    ghost_sources: torch.Tensor  # (B, G, S) long, into the flattened P * 12 views
+    ghost_source_valid: torch.Tensor  # (B, G, S) bool
+    node_type: torch.Tensor  # (B, 1 + P + G) long
+    pos_features: torch.Tensor  # (B, 1 + P + G, 7)
+    dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
+
+
+def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    w = valid.float()[..., None]
+    return (x * w).sum(1) / w.sum(1).clamp(min=1.0)
+
+
+class DGNavPlanner(nn.Module):
+    def __init__(self, config: PlannerConfig | None = None):
+        super().__init__()
+        self.config = c = config or PlannerConfig()
+        self.text_proj = nn.Sequential(nn.Linear(c.text_dim, c.hidden), nn.LayerNorm(c.hidden))
+        block = nn.TransformerEncoderLayer(c.hidden, c.heads, 4 * c.hidden, c.dropout, batch_first=True)
+        self.text = nn.TransformerEncoder(block, c.text_layers, enable_nested_tensor=False) if c.text_layers else None
+        self.panorama = PanoramaEncoder(c.view_dim, c.hidden, c.heads, c.pano_layers, c.dropout)
+        self.stop_token = nn.Parameter(torch.zeros(c.hidden))
+        self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
+        self.type_emb = nn.Embedding(4, c.hidden)
+        self.token_norm = nn.LayerNorm(c.hidden)
+        self.drop = nn.Dropout(c.dropout)
+        self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
+                                             c.omega_init, c.node_gating, c.geo_dropout_p)
+        self.head = nn.Sequential(nn.Linear(c.hidden, c.hidden), nn.ReLU(), nn.LayerNorm(c.hidden),
+                                  nn.Linear(c.hidden, 1))
+
+    def encode_text(self, words: torch.Tensor, word_valid: torch.Tensor):
+        w = self.text_proj(words)
+        if self.text is not None:
+            w = self.text(w, src_key_padding_mask=~word_valid)
+        return w, masked_mean(w, word_valid)  # (B, L, D), (B, D)
+
+    def forward(self, x: PlannerInputs, return_maps: bool = False) -> dict:
+        b = x.words.shape[0]
+        words, pooled = self.encode_text(x.words, x.word_valid)
+        pano = self.panorama(x.views)  # (B, P, 12, D)
+        tokens = torch.cat([self.stop_token.expand(b, 1, -1), visited_tokens(pano),
+                            ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
+        if tokens.shape[1] != x.node_type.shape[1]:
+            raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
+        v = self.drop(self.token_norm(tokens + self.pos_proj(x.pos_features) + self.type_emb(x.node_type)))
+        valid = x.node_type != NODE_PAD
+        v, maps = self.graph(v, valid, x.dist_m, words, x.word_valid, pooled, return_maps)
+        logits = self.head(v).squeeze(-1)  # (B, N)
+        choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
+        out = {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
+        if return_maps:
+            out["maps"] = maps
+        return out
+
+    def param_groups(self, lr: float, omega_lr: float) -> list[dict]:
+        """Optimizer groups: the omegas get their own learning rate (DESIGN.md 2.2)."""
+        omega_ids = {id(p) for p in self.graph.omegas()}
+        rest = [p for p in self.parameters() if id(p) not in omega_ids and p.requires_grad]
+        return [{"params": rest, "lr": lr}, {"params": self.graph.omegas(), "lr": omega_lr}]
+
+    def num_parameters(self) -> int:
+        return sum(p.numel() for p in self.parameters())

@@ -1,0 +1,85 @@
+"""A resumable epoch loop that knows nothing of the model (after minGPT's trainer).
+
+``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
+steps Adam with cosine decay, then calls ``evaluate()`` for the epoch's report. After every
+epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
+``history.json`` are written atomically; a killed run restarts from ``last.pt`` and ends with
+the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from dgnav.errors import ConfigError
+from dgnav.io import json_safe, write_json
+from dgnav.train import checkpoint as ckpt_io
+
+
+@dataclass(frozen=True)
+class FitSpec:
+    kind: str  # checkpoint kind, e.g. "waypoint_predictor"
+    model_config: dict
+    train_config: dict  # must match on resume
+    epochs: int
+    batch_size: int
+    lr: float
+    weight_decay: float
+    seed: int
+    final_name: str
+
+
+def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
+        evaluate: Callable[[], dict], out_dir: str | Path, spec: FitSpec, progress: bool = True,
+        summary: Callable[[dict], str] | None = None) -> dict:
+    out_dir = Path(out_dir)
+    torch.manual_seed(spec.seed)
+    rng = np.random.default_rng(spec.seed)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=spec.lr,
+                           weight_decay=spec.weight_decay)
+    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=spec.epochs)
+    history, start = {"config": spec.train_config, "epochs": []}, 0
+    last = out_dir / "last.pt"
+    if last.exists():
+        state = ckpt_io.load_checkpoint(last, spec.kind)
+        if state["train_config"] != spec.train_config:
+            raise ConfigError(f"{last}: written with another training config; use a new run folder or delete it")
+        model.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        sched.load_state_dict(state["scheduler"])
+        ckpt_io.restore_rng(state["rng"], rng)
+        history, start = state["history"], state["step"]
+    for epoch in range(start, spec.epochs):
+        model.train()
+        order = rng.permutation(n_samples)
+        losses = []
+        bar = tqdm(range(0, n_samples, spec.batch_size), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
+                   disable=not progress, leave=False)
+        for i in bar:
+            loss = batch_loss(torch.from_numpy(order[i:i + spec.batch_size]))
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            losses.append(loss.item())
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+        sched.step()
+        row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), **evaluate()}
+        history["epochs"].append(row)
+        if progress and summary is not None:
+            tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
+        ckpt_io.save_checkpoint(last, {
+            "kind": spec.kind, "model": model.state_dict(), "model_config": spec.model_config,
+            "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+            "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
+        write_json(out_dir / "history.json", json_safe(history))
+    final = ckpt_io.load_checkpoint(last, spec.kind)
+    ckpt_io.save_checkpoint(out_dir / spec.final_name,
+                            {k: final[k] for k in ("kind", "model", "model_config", "step", "history")})
+    model.load_state_dict(final["model"])
+    return history

@@ -1,0 +1,99 @@
+"""Pretrain the view encoder on simulator labels; report its accuracy on unseen scenes.
+
+Labels and views come from :mod:`dgnav.data.view_labels`; the loss is
+:func:`~dgnav.model.view_encoder.pretraining_loss`; training runs through the resumable loop
+of :mod:`dgnav.train.loop` (``last.pt`` after each epoch; final ``view_encoder.pt``).
+
+Reported on a view set (no epoch is selected on it): room-type accuracy; for categories and
+colours, per-label accuracy, F1 of the positive labels (micro-averaged) and exact-set
+accuracy, each at probability 0.5; plus the majority-class baselines of the same set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dgnav.data.view_labels import load_views
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, pretraining_loss
+from dgnav.train.loop import FitSpec, fit
+
+KIND = "view_encoder"
+
+
+@dataclass(frozen=True)
+class ViewTrainConfig:
+    epochs: int = 12
+    batch_size: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 1e-4
+    seed: int = 0
+    model: ViewEncoderConfig = field(default_factory=ViewEncoderConfig)
+
+    def __post_init__(self):
+        if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0:
+            raise ConfigError("ViewTrainConfig needs epochs >= 1, batch_size >= 1 and lr > 0")
+
+    @classmethod
+    def for_profile(cls, profile: str, **overrides) -> ViewTrainConfig:
+        epochs = {"smoke": 1, "quick": 12, "full": 20}
+        if profile not in epochs:
+            raise ConfigError(f"unknown profile {profile!r}")
+        return cls(**{"epochs": epochs[profile], **overrides})
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _multilabel(pred: np.ndarray, true: np.ndarray, name: str) -> dict[str, float]:
+    tp = float(np.sum(pred & true))
+    f1 = 2 * tp / max(float(pred.sum() + true.sum()), 1.0)
+    return {f"{name}_label_acc": float(np.mean(pred == true)), f"{name}_f1": f1,
+            f"{name}_exact": float(np.mean(np.all(pred == true, axis=1)))}
+
+
+def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256) -> dict[str, float]:
+    model.eval()
+    outs = {"categories": [], "colors": [], "room": []}
+    with torch.no_grad():
+        for i in range(0, len(views["room"]), batch_size):
+            o = model.heads(model(torch.from_numpy(views["rgb"][i:i + batch_size]),
+                                  torch.from_numpy(views["depth"][i:i + batch_size].astype(np.float32))))
+            for k in outs:
+                outs[k].append(o[k].numpy())
+    out = {k: np.concatenate(v) for k, v in outs.items()}
+    room = views["room"].astype(int)
+    metrics = {"room_acc": float(np.mean(out["room"].argmax(1) == room)),
+               "room_majority": float(np.bincount(room).max() / len(room))}
+    for name in ("categories", "colors"):
+        true = views[name].astype(bool)
+        metrics |= _multilabel(out[name] > 0, true, name)
+        metrics[f"{name}_label_acc_all_negative"] = float(np.mean(~true))
+    return metrics
+
+
+def train_view_encoder(train_views: str | Path, val_views: str | Path, out_dir: str | Path,
+                       config: ViewTrainConfig | None = None, progress: bool = True) -> dict:
+    cfg = config or ViewTrainConfig()
+    train, val = load_views(train_views), load_views(val_views)
+    if len(train["room"]) == 0:
+        raise DgnavError(f"{train_views}: no labelled views")
+    torch.manual_seed(cfg.seed)
+    model = ViewEncoder(cfg.model)
+    rgb, depth = torch.from_numpy(train["rgb"]), torch.from_numpy(train["depth"].astype(np.float32))
+    cats, cols = torch.from_numpy(train["categories"]), torch.from_numpy(train["colors"])
+    room = torch.from_numpy(train["room"].astype(np.int64))
+
+    def batch_loss(idx):
+        return pretraining_loss(model.heads(model(rgb[idx], depth[idx])), cats[idx], cols[idx], room[idx])
+
+    spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict(), cfg.epochs, cfg.batch_size, cfg.lr, cfg.weight_decay,
+                   cfg.seed, "view_encoder.pt")
+    return fit(model, len(room), batch_loss,
+               lambda: {f"val_{k}": v for k, v in evaluate_view_encoder(model, val).items()}, out_dir, spec, progress,
+               summary=lambda r: (f"val room acc {r['val_room_acc']:.3f}, category F1 {r['val_categories_f1']:.3f}, "
+                                  f"colour F1 {r['val_colors_f1']:.3f}"))

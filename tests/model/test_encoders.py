@@ -1,0 +1,51 @@
+import numpy as np
+import pytest
+import torch
+
+from dgnav.errors import ConfigError
+from dgnav.model.encoders import InstructionCache, InstructionEncoder, InstructionEncoderConfig, bundled_minilm_path
+
+TEXTS = ["Walk past the red sofa and stop at the second door on the left.", "Turn right.",
+         "Go down the hallway, enter the kitchen and wait by the white fridge."]
+
+
+@pytest.fixture(scope="module")
+def encoder():
+    return InstructionEncoder()
+
+
+@pytest.mark.slow
+def test_minilm_features_equal_a_direct_transformers_call(encoder):
+    from transformers import AutoModel, AutoTokenizer
+
+    path = bundled_minilm_path()
+    tok = AutoTokenizer.from_pretrained(path, local_files_only=True)
+    model = AutoModel.from_pretrained(path, local_files_only=True).eval()
+    ours = encoder.encode(TEXTS)
+    for text, enc in zip(TEXTS, ours):
+        batch = tok(text, return_tensors="pt")
+        with torch.no_grad():
+            ref = model(**batch).last_hidden_state[0].numpy()
+        assert enc.words.shape == ref.shape == (batch["input_ids"].shape[1], 384)
+        assert np.allclose(enc.words, ref, atol=1e-4)  # padding in our batch changes nothing
+    assert encoder.feature_dim == 384
+    assert not any(p.requires_grad for p in encoder.model.parameters())
+
+
+@pytest.mark.slow
+def test_cache_encodes_each_text_once(encoder, tmp_path, monkeypatch):
+    cache = InstructionCache(encoder, tmp_path)
+    first = cache.get_many(TEXTS + TEXTS[:1])
+    assert len(list(tmp_path.rglob("*.npy"))) == 3
+    monkeypatch.setattr(encoder, "encode", lambda *a, **k: pytest.fail("re-encoded a cached instruction"))
+    again = cache.get_many(TEXTS)
+    for a, b in zip(first, again):
+        assert np.array_equal(a.words, b.words) and a.mask.all()
+    assert np.allclose(first[0].words, encoder.__class__.encode(encoder, TEXTS[:1])[0].words, atol=2e-2)
+
+
+def test_config_validation(tmp_path):
+    with pytest.raises(ConfigError, match="not a folder"):
+        InstructionEncoderConfig(model_path=str(tmp_path / "missing"))
+    with pytest.raises(ConfigError, match="max_tokens"):
+        InstructionEncoderConfig(max_tokens=2)

@@ -1,0 +1,94 @@
+import math
+
+import pytest
+import torch
+
+from dgnav.model.edge_fusion import DynamicEdgeFusion, InstructionEdge, SemanticEdge
+from dgnav.model.graph_transformer import (
+    DynamicGraphTransformer,
+    GraphAwareSelfAttention,
+    NodeGate,
+    annealed_geo_dropout,
+)
+
+
+def test_gasa_equals_biased_attention_by_hand_on_three_nodes():
+    torch.manual_seed(0)
+    att = GraphAwareSelfAttention(hidden=4, heads=1, dropout=0.0)
+    x = torch.randn(1, 3, 4)
+    bias = torch.tensor([[[0.0, -1.0, 2.0], [0.5, 0.0, -0.5], [1.0, 1.0, 0.0]]])
+    out, attn = att(x, bias, torch.ones(1, 3, dtype=torch.bool))
+    w, bvec = att.qkv.weight, att.qkv.bias
+    q, k, v = (x[0] @ w[i * 4:(i + 1) * 4].T + bvec[i * 4:(i + 1) * 4] for i in range(3))
+    expected_attn = torch.softmax(q @ k.T / math.sqrt(4) + bias[0], dim=-1)
+    expected = (expected_attn @ v) @ att.out.weight.T + att.out.bias
+    assert torch.allclose(attn[0, 0], expected_attn, atol=1e-6)
+    assert torch.allclose(out[0], expected, atol=1e-5)
+
+
+def test_with_both_terms_off_the_bias_is_e_geo_only():
+    fusion = DynamicEdgeFusion(hidden=8, use_esem=False, use_einst=False)
+    e_geo = torch.randn(2, 3, 3)
+    e, terms = fusion(torch.randn(2, 3, 8), torch.randn(2, 8), e_geo)
+    assert torch.equal(e, e_geo) and set(terms) == {"E_geo"}
+
+
+def test_omegas_zero_removes_esem_and_einst():
+    torch.manual_seed(1)
+    fusion = DynamicEdgeFusion(hidden=8, omega_init=0.0)
+    e_geo = torch.randn(1, 4, 4)
+    e, terms = fusion(torch.randn(1, 4, 8), torch.randn(1, 8), e_geo)
+    assert torch.allclose(e, e_geo) and set(terms) == {"E_geo", "E_sem", "E_inst"}
+
+
+def test_e_inst_is_the_outer_product_of_w():
+    torch.manual_seed(2)
+    edge = InstructionEdge(hidden=8)
+    v, t = torch.randn(2, 5, 8), torch.randn(2, 8)
+    w = edge.relevance(v, t)
+    assert torch.allclose(edge(v, t), torch.einsum("bi,bj->bij", w, w))
+    assert torch.all(w.abs() <= 1)
+
+
+def test_e_sem_matches_the_mlp_on_concatenated_pairs():
+    torch.manual_seed(3)
+    edge = SemanticEdge(hidden=6)
+    v = torch.randn(1, 3, 6)
+    got = edge(v)
+    for i in range(3):
+        for j in range(3):
+            w_full = torch.cat([edge.left.weight, edge.right.weight], dim=1)  # the 2D -> D first layer
+            h = torch.cat([v[0, i], v[0, j]]) @ w_full.T + edge.left.bias
+            assert torch.allclose(got[0, i, j], torch.tanh(edge.rest(h)).squeeze(), atol=1e-6)
+
+
+def test_node_gate_starts_near_identity():
+    v = torch.randn(3, 5, 16)
+    assert torch.allclose(NodeGate(16)(v), v, rtol=1e-3, atol=1e-4)
+
+
+def test_geometric_dropout_only_in_training():
+    torch.manual_seed(4)
+    args = dict(hidden=16, heads=2, layers=2, dropout=0.0)
+    with_drop = DynamicGraphTransformer(**args, geo_dropout_p=1.0)
+    without = DynamicGraphTransformer(**args, geo_dropout_p=0.0)
+    without.load_state_dict(with_drop.state_dict())
+    v, valid = torch.randn(1, 4, 16), torch.ones(1, 4, dtype=torch.bool)
+    dist = torch.rand(1, 4, 4) * 30
+    text = (torch.randn(1, 3, 16), torch.ones(1, 3, dtype=torch.bool), torch.randn(1, 16))
+    with_drop.eval()
+    without.eval()
+    assert torch.allclose(with_drop(v, valid, dist, *text)[0], without(v, valid, dist, *text)[0])
+    with_drop.train()
+    without.train()
+    out_drop = with_drop(v, valid, dist, *text)[0]
+    assert not torch.allclose(out_drop, without(v, valid, dist, *text)[0])
+    # p = 1 in training is the same as a distance matrix that E_geo maps to zero everywhere
+    zero_geo = -without.geo.affine.bias.detach() / without.geo.affine.weight.detach() * 30.0
+    assert torch.allclose(out_drop, without(v, valid, torch.full_like(dist, float(zero_geo)), *text)[0], atol=1e-5)
+
+
+def test_annealing_schedule():
+    assert annealed_geo_dropout(0, 100, 0.3) == 0.0
+    assert annealed_geo_dropout(50, 100, 0.3) == pytest.approx(0.15)
+    assert annealed_geo_dropout(500, 100, 0.3) == pytest.approx(0.3)

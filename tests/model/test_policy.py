@@ -1,0 +1,95 @@
+import pytest
+import torch
+
+from dgnav.errors import ConfigError
+from dgnav.model.policy import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, DGNavPlanner, PlannerConfig, PlannerInputs
+
+SMALL = PlannerConfig(hidden=32, heads=4, graph_layers=2, text_layers=1, pano_layers=1, text_dim=12, view_dim=10,
+                      dropout=0.0)
+
+
+def make_inputs(b=2, p=3, g=4, s=2, pad_ghosts=0, seed=0):
+    gen = torch.Generator().manual_seed(seed)
+    n = 1 + p + g
+    node_type = torch.tensor([NODE_STOP] + [NODE_VISITED] * p + [NODE_GHOST] * (g - pad_ghosts)
+                             + [NODE_PAD] * pad_ghosts).repeat(b, 1)
+    dist = torch.rand(b, n, n, generator=gen) * 20
+    dist = (dist + dist.transpose(1, 2)) / 2
+    return PlannerInputs(torch.randn(b, 6, 12, generator=gen), torch.ones(b, 6, dtype=torch.bool),
+                         torch.randn(b, p, 12, 10, generator=gen), torch.randint(0, p * 12, (b, g, s), generator=gen),
+                         torch.ones(b, g, s, dtype=torch.bool), node_type, torch.randn(b, n, 7, generator=gen), dist)
+
+
+def permute(x: PlannerInputs, perm: torch.Tensor) -> PlannerInputs:
+    """Reorder the ghosts (tokens 1 + P ...) by ``perm``."""
+    p = x.views.shape[1]
+    order = torch.cat([torch.arange(1 + p), 1 + p + perm])
+    return PlannerInputs(x.words, x.word_valid, x.views, x.ghost_sources[:, perm], x.ghost_source_valid[:, perm],
+                         x.node_type[:, order], x.pos_features[:, order], x.dist_m[:, order][:, :, order])
+
+
+def test_only_stop_and_ghosts_can_be_chosen():
+    torch.manual_seed(0)
+    x = make_inputs(pad_ghosts=1)
+    logits = DGNavPlanner(SMALL).eval()(x)["logits"]
+    assert torch.isfinite(logits[:, 0]).all()
+    assert torch.isinf(logits[:, 1:4]).all()  # visited
+    assert torch.isfinite(logits[:, 4:7]).all() and torch.isinf(logits[:, 7]).all()  # ghosts, padding
+
+
+@pytest.mark.parametrize("preset", ["dgnav", "baseline"])
+def test_permutation_equivariance_over_ghost_order(preset):
+    torch.manual_seed(1)
+    model = DGNavPlanner(PlannerConfig.preset(preset, **{k: v for k, v in SMALL.to_dict().items()
+                                                          if k not in ("use_esem", "use_einst")})).eval()
+    x = make_inputs()
+    perm = torch.tensor([2, 0, 3, 1])
+    a = model(x)["logits"]
+    b = model(permute(x, perm))["logits"]
+    assert torch.allclose(b[:, 4:], a[:, 4:][:, perm], atol=1e-5)
+    assert torch.allclose(b[:, 0], a[:, 0], atol=1e-5)
+
+
+def test_padding_never_receives_attention_and_does_not_change_outputs():
+    torch.manual_seed(2)
+    model = DGNavPlanner(SMALL).eval()
+    x = make_inputs(pad_ghosts=2)
+    out = model(x, return_maps=True)
+    for layer in out["maps"]:
+        assert torch.all(layer["attention"][..., -2:] == 0)
+        assert torch.allclose(layer["attention"].sum(-1), torch.ones(()))
+        assert set(layer) == {"attention", "E_geo", "E_sem", "E_inst"}
+    y = make_inputs(pad_ghosts=2)
+    y.pos_features[:, -2:] += 100.0  # garbage in the padding slots
+    y.dist_m[:, -2:, :] = 1e3
+    y.dist_m[:, :, -2:] = 1e3
+    assert torch.allclose(model(y)["logits"][:, :-2], out["logits"][:, :-2], atol=1e-5)
+
+
+def test_omegas_have_their_own_parameter_group():
+    model = DGNavPlanner(SMALL)
+    groups = model.param_groups(1e-4, 1e-3)
+    assert [g["lr"] for g in groups] == [1e-4, 1e-3]
+    assert len(groups[1]["params"]) == SMALL.graph_layers
+    n = sum(p.numel() for g in groups for p in g["params"])
+    assert n == model.num_parameters()
+    assert all(torch.allclose(o, torch.full((2,), 0.1)) for o in model.graph.omegas())
+
+
+def test_gradients_reach_every_trainable_part():
+    model = DGNavPlanner(SMALL)
+    out = model(make_inputs())["logits"]
+    torch.log_softmax(out, -1)[:, 4].sum().neg().backward()
+    for name in ("text_proj.0.weight", "panorama.view_proj.weight", "graph.geo.affine.weight", "head.3.weight"):
+        assert model.get_parameter(name).grad is not None, name
+    assert model.graph.omegas()[0].grad is not None
+
+
+def test_presets_and_validation():
+    assert PlannerConfig.preset("paper").hidden == 768
+    base = PlannerConfig.preset("baseline")
+    assert not base.use_esem and not base.use_einst
+    with pytest.raises(ConfigError, match="hidden"):
+        PlannerConfig(hidden=30, heads=4)
+    with pytest.raises(ConfigError, match="preset"):
+        PlannerConfig.preset("huge")
