@@ -38,6 +38,7 @@ lint: setup
 bench: setup
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_mapping.py
+	$(PY) benchmarks/bench_planner.py
 
 house: setup
 	$(PY) -m dgnav.cli house --seed 7 --out runs/figures/house_7.png --shade

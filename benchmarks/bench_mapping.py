@@ -47,9 +47,13 @@ def bench_graph(sizes, rounds: int, seed: int):
     for n in sizes:
         g = make_graph(n, rng)
         cands = rng.uniform(0, 30, (5, 2))
-        copies = [copy.deepcopy(g) for _ in range(rounds)]
-        it = iter(copies)
-        t_update = time_it(lambda: next(it).update(g.num_visited - 1, cands, 0.5), rounds)
+        copies = iter([copy.deepcopy(g) for _ in range(rounds)])
+        current = g.num_visited - 1
+
+        def one_update(copies=copies, current=current, cands=cands):
+            next(copies).update(current, cands, 0.5)
+
+        t_update = time_it(one_update, rounds)
         t_matrix = time_it(g.distance_matrix, rounds)
         rows.append((n, t_update, t_matrix))
         print(f"N = {n:4d}: update (5 candidates) {1e3 * t_update:7.3f} ms, "
