@@ -1,6 +1,7 @@
 """Planner benchmark: forward latency vs number of graph tokens, DGNav vs the ETPNav baseline.
 
 Run: .venv/bin/python benchmarks/bench_planner.py [--sizes 10 25 50 100 200] [--batch 1] [--rounds 20]
+     [--size dgnav|paper]
 
 For N graph tokens (1 STOP, a third visited, the rest ghosts; 40 instruction words), prints the
 median forward time (eval mode, no grad) of the default DGNav planner and of the baseline
@@ -14,6 +15,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 import torch
 
@@ -48,11 +50,12 @@ def time_pair(models: dict, x: PlannerInputs, rounds: int, device) -> dict[str, 
     return {k: statistics.median(v) for k, v in times.items()}
 
 
-def run(device, sizes, batch: int, rounds: int):
+def run(device, sizes, batch: int, rounds: int, size: str = "dgnav"):
     torch.manual_seed(0)
-    models = {"dgnav": DGNavPlanner(PlannerConfig.preset("dgnav")).to(device).eval(),
-              "baseline": DGNavPlanner(PlannerConfig.preset("baseline")).to(device).eval()}
-    print(f"[{device}] batch {batch}, threads {torch.get_num_threads()}")
+    base = PlannerConfig.preset(size)
+    models = {"dgnav": DGNavPlanner(base).to(device).eval(),
+              "baseline": DGNavPlanner(replace(base, use_esem=False, use_einst=False)).to(device).eval()}
+    print(f"[{device}] {size} size (hidden {base.hidden}), batch {batch}, threads {torch.get_num_threads()}")
     print(f"{'N':>5} {'dgnav ms':>10} {'baseline ms':>12} {'ratio':>7}")
     at25 = None
     for n in sizes:
@@ -70,12 +73,13 @@ def main():
     parser.add_argument("--sizes", type=int, nargs="+", default=[10, 25, 50, 100, 200])
     parser.add_argument("--batch", type=int, default=1)
     parser.add_argument("--rounds", type=int, default=20)
+    parser.add_argument("--size", choices=("dgnav", "paper"), default="dgnav", help="model size preset")
     args = parser.parse_args()
     for name in ("dgnav", "baseline", "paper"):
         print(f"parameters [{name}]: {DGNavPlanner(PlannerConfig.preset(name)).num_parameters() / 1e6:.2f} M")
-    run(torch.device("cpu"), args.sizes, args.batch, args.rounds)
+    run(torch.device("cpu"), args.sizes, args.batch, args.rounds, args.size)
     if torch.cuda.is_available():
-        run(torch.device("cuda"), args.sizes, args.batch, args.rounds)
+        run(torch.device("cuda"), args.sizes, args.batch, args.rounds, args.size)
 
 
 if __name__ == "__main__":
