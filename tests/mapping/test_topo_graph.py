@@ -93,3 +93,12 @@ def test_smaller_gamma_gives_more_nodes():
         counts.append(g.num_nodes)
         rng = np.random.default_rng(0)
     assert counts[0] > counts[1] > counts[2]
+
+
+def test_ghosts_keep_the_sources_of_their_candidates():
+    g = TopoGraph()
+    g.add_visited((0.0, 0.0))
+    g.update(0, [(2.0, 0.0), (0.0, 2.0)], gamma_m=0.5, sources=[(0, 0), (0, 3)])
+    g.add_visited((1.0, 0.0), link_to=0)
+    g.update(1, [(2.2, 0.1)], gamma_m=0.5, sources=[(1, 0)])
+    assert g.ghosts[0].sources == [(0, 0), (1, 0)] and g.ghosts[1].sources == [(0, 3)]

@@ -5,11 +5,15 @@ Per planning step t, at visited node c:
 1. waypoint candidates (relative angles, distances) from a *waypoint source* (the learned
    predictor or :class:`~dgnav.mapping.heatmap.OracleWaypoints`);
 2. sigma_t = angular_dispersion(angles) and gamma_t = gamma_from_sigma(sigma_t) (eqs. 1-3);
-3. ``TopoGraph.update`` with threshold gamma_t;
-4. the *policy* decides: ``policy.decide(graph, c, position, observation)`` returns
+3. ``TopoGraph.update`` with threshold gamma_t; each candidate's source is (c, the view it
+   lies in), so a ghost knows which view tokens produced it;
+4. the *policy* decides: ``policy.decide(graph, c, position, heading, observation)`` returns
    ``(ghost_id or None for STOP, stop_prob)``; the stop probability is stored on c;
 5. a ghost is executed by the :class:`~dgnav.agent.controller.Controller` and consumed: the
    position reached becomes a new visited node linked to the front the agent left from.
+
+A policy may define ``on_visit(graph, node, observation)`` (called for every new visited node,
+e.g. to encode its panorama) and ``needs_observation`` (render a panorama after every move).
 
 On STOP the agent stops where it is. At the last planning step (as in ETPNav), or when no ghost
 is left, it walks to the visited node with the highest stored stop probability and stops there. If the
@@ -29,6 +33,7 @@ from dgnav.eval.metrics import episode_metrics
 from dgnav.mapping.adaptive import GammaConfig, angular_dispersion, gamma_from_sigma
 from dgnav.mapping.heatmap import polar_to_xy
 from dgnav.mapping.topo_graph import TopoGraph
+from dgnav.sim import conventions
 from dgnav.sim.env import STOP, NavEnv
 
 
@@ -57,8 +62,11 @@ class EpisodeRecord:
     planning_steps: int
     called_stop: bool
     end_reason: str  # "stop", "budget", "no_ghost", "step_cap"
-    sigmas: list[float]
+    sigmas: list[float]  # per planning step
     gammas: list[float]
+    node_counts: list[int]  # N_node after each step's update
+    actions: list[int]  # chosen ghost id per step, -1 for STOP
+    stop_probs: list[float]
     trajectory: list[list[float]]
     snapshot: dict | None = None
 
@@ -74,11 +82,14 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
     cfg = config or MapAgentConfig()
     rng = rng if rng is not None else np.random.default_rng(0)
     controller = Controller(env, cfg.controller, rng)
-    needs_obs = bool(getattr(waypoints, "needs_observation", False))
+    needs_obs = bool(getattr(waypoints, "needs_observation", False) or getattr(policy, "needs_observation", False))
+    on_visit = getattr(policy, "on_visit", None)
     obs, _ = env.reset(options={"episode": episode})
     graph = TopoGraph()
     current = graph.add_visited(env.position)
-    sigmas, gammas = [], []
+    if on_visit:
+        on_visit(graph, current, obs)
+    sigmas, gammas, node_counts, actions, stop_probs = [], [], [], [], []
     end_reason, called_stop, t = "budget", False, 0
     for t in range(1, cfg.max_planning_steps + 1):
         angles, dists = waypoints.candidates(env.position, env.heading_rad, observation=obs)
@@ -86,9 +97,14 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         gamma = gamma_from_sigma(sigma, cfg.gamma, rng)
         sigmas.append(sigma)
         gammas.append(gamma)
-        graph.update(current, polar_to_xy(env.position, env.heading_rad, angles, dists), gamma)
-        ghost, stop_prob = policy.decide(graph, current, env.position, obs)
+        views = [candidate_view(a) for a in angles]
+        graph.update(current, polar_to_xy(env.position, env.heading_rad, angles, dists), gamma,
+                     sources=[(current, k) for k in views])
+        node_counts.append(graph.num_nodes)
+        ghost, stop_prob = policy.decide(graph, current, env.position, env.heading_rad, obs)
         graph.set_stop_prob(current, stop_prob)
+        actions.append(-1 if ghost is None else int(ghost))
+        stop_probs.append(float(stop_prob))
         if ghost is None:
             end_reason = "stop" if graph.num_ghosts else "no_ghost"
             break
@@ -97,6 +113,8 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         front, move = controller.execute_ghost(graph, current, ghost, render=needs_obs)
         obs = move.observation
         current = graph.consume_ghost(ghost, env.position, came_from=front)
+        if on_visit:
+            on_visit(graph, current, obs)
         if env.done:
             end_reason = "step_cap"
             break
@@ -112,9 +130,15 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         episode_id=str(episode.episode_id), scene_id=episode.scene_id, metrics=metrics,
         num_nodes=graph.num_nodes, num_visited=graph.num_visited, num_ghosts=graph.num_ghosts,
         steps=env.steps, collisions=env.collisions, planning_steps=t, called_stop=called_stop,
-        end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas,
+        end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas, node_counts=node_counts,
+        actions=actions, stop_probs=stop_probs,
         trajectory=np.round(np.array(env.trajectory), 4).tolist(),
         snapshot=graph.snapshot() if cfg.keep_snapshot else None)
+
+
+def candidate_view(angle_rad: float) -> int:
+    """The panorama view (0..11) whose 30-degree sector contains a relative angle."""
+    return int(round(angle_rad / conventions.VIEW_SPACING_RAD)) % conventions.NUM_VIEWS
 
 
 SUMMARY_KEYS = ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")

@@ -50,6 +50,7 @@ class GeodesicTeacher:
             return None
         return min(reachable, key=lambda g: (reachable[g], g))
 
-    def decide(self, graph: TopoGraph, current: int, position, observation=None) -> tuple[int | None, float]:
+    def decide(self, graph: TopoGraph, current: int, position, heading_rad: float = 0.0,
+               observation=None) -> tuple[int | None, float]:
         """The map agent's policy interface: (ghost id or None for STOP, stop score of ``current``)."""
         return self.choose(graph, position), self.stop_score(position)

@@ -37,6 +37,7 @@ class Ghost:
     fronts: list[int]  # visited node ids that saw it
     feature_sum: np.ndarray | None = None
     count: int = 0
+    sources: list = field(default_factory=list)  # per merged candidate, what produced it (e.g. (node, view))
 
     @property
     def position(self) -> np.ndarray:
@@ -108,8 +109,11 @@ class TopoGraph:
                 raise DgnavError(f"TopoGraph: no visited node {a} or {b}")
             self.edges.add((min(a, b), max(a, b)))
 
-    def update(self, current: int, candidates, gamma_m: float, features=None) -> UpdateSummary:
-        """Insert waypoint candidates (K, 2) seen from visited node ``current`` (see module doc)."""
+    def update(self, current: int, candidates, gamma_m: float, features=None, sources=None) -> UpdateSummary:
+        """Insert waypoint candidates (K, 2) seen from visited node ``current`` (see module doc).
+
+        ``features`` (K, F) are summed into the ghosts; ``sources`` (K items, e.g. (node, view)
+        pairs) are appended to the ghosts' ``sources`` lists."""
         if not 0 <= current < self.num_visited:
             raise DgnavError(f"TopoGraph.update: no visited node {current}")
         if gamma_m <= 0:
@@ -134,6 +138,8 @@ class TopoGraph:
                     ghost = self.ghosts[ids[g]]
                     ghost.positions.append(p.copy())
                     ghost_pos[g] = ghost.position
+                    if sources is not None:
+                        ghost.sources.append(sources[k])
                     if current not in ghost.fronts:
                         ghost.fronts.append(current)
                     if feats is not None:
@@ -145,7 +151,8 @@ class TopoGraph:
             gid = self._next_ghost
             self._next_ghost += 1
             self.ghosts[gid] = Ghost(gid, [p.copy()], [current],
-                                     None if feats is None else feats[k].copy(), 0 if feats is None else 1)
+                                     None if feats is None else feats[k].copy(), 0 if feats is None else 1,
+                                     [] if sources is None else [sources[k]])
             ids.append(gid)  # ghost ids only grow, so the list stays sorted
             ghost_pos = np.vstack([ghost_pos, p])
             summary.created += 1
