@@ -134,6 +134,57 @@ def _cmd_train_view_encoder(args) -> None:
     print(f"-> {out / 'view_encoder.pt'}")
 
 
+def _planner_config(args):
+    from dgnav.model.policy import PlannerConfig
+
+    return PlannerConfig.preset(args.preset, node_gating=args.gating, geo_dropout_p=args.geo_dropout)
+
+
+def _cmd_train_planner(args) -> None:
+    from dgnav.train.pipeline import SIZES, RunPaths, stage_a_samples
+    from dgnav.train.planner import PlannerTrainConfig, train_planner
+
+    paths = RunPaths(args.profile)
+    train, val = stage_a_samples(paths, args.dataset, args.workers, args.seed)
+    print(f"Stage A: {len(train)} labelled steps from {len(train.rollouts)} train rollouts, "
+          f"{len(val)} val_seen steps")
+    config = PlannerTrainConfig(epochs=args.epochs or SIZES[args.profile]["epochs"], seed=args.seed,
+                                geo_anneal=args.anneal, planner=_planner_config(args))
+    history = train_planner(train, val, paths.planner_dir(args.name), config)
+    last = history["epochs"][-1]
+    print(f"{args.name}: val_seen teacher agreement {last['val_accuracy']:.3f}, loss {last['val_loss']:.3f} "
+          f"-> {paths.planner_dir(args.name) / 'planner.pt'}")
+
+
+def _cmd_eval(args) -> None:
+    from dgnav.eval.evaluate import EvalConfig, Models, evaluate, format_summary
+    from dgnav.mapping.adaptive import GammaConfig, SigmaStats
+    from dgnav.mapping.waypoints import load_predictor
+    from dgnav.train.pipeline import RunPaths, words_lookup
+
+    paths = RunPaths(args.profile)
+    if args.gamma in ("fixed", "random"):
+        gamma = GammaConfig(strategy=args.gamma, gamma_fix=args.gamma_fix)
+    else:
+        if not args.sigma_stats:
+            raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
+        gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
+    config = EvalConfig(dataset=args.dataset, split=args.split, policy=args.policy, gamma=gamma,
+                        shuffle_instructions=args.shuffle, max_episodes=args.max_episodes, seed=args.seed)
+    models = Models(load_predictor(paths.predictor))
+    if args.policy == "planner":
+        from dgnav.model.view_encoder import load_view_encoder
+        from dgnav.train.planner import load_planner
+
+        models = Models(models.waypoints, load_view_encoder(paths.view_encoder), load_planner(paths.planner(args.name)),
+                        words_lookup(paths))
+    tag = args.tag or f"{args.dataset}_{args.split}_{args.policy}_{args.gamma}{'_shuffled' if args.shuffle else ''}"
+    out = paths.eval_dir(args.name if args.policy == "planner" else args.policy, tag)
+    summary = evaluate(paths.benchmark, out, config, models)
+    write_json(out / "summary.json", json_safe(summary))
+    print(f"{args.policy} [{tag}]: {format_summary(summary)} -> {out}")
+
+
 def _cmd_notebooks(args) -> None:
     from dgnav.notebook_runner import run_notebooks
 
@@ -199,6 +250,35 @@ def build_parser() -> argparse.ArgumentParser:
     ve.add_argument("--workers", type=int, default=2)
     ve.add_argument("--seed", type=int, default=0)
     ve.set_defaults(func=_cmd_train_view_encoder)
+
+    tp = sub.add_parser("train-planner", help="Stage A: record teacher rollouts once, train a planner offline")
+    tp.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    tp.add_argument("--name", default="dgnav", help="run name under runs/<profile>/planners/")
+    tp.add_argument("--preset", choices=("dgnav", "baseline", "paper"), default="dgnav")
+    tp.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
+    tp.add_argument("--gating", action="store_true", help="node gating (Table VI)")
+    tp.add_argument("--geo-dropout", type=float, default=0.0, help="geometric dropout probability (Table VI)")
+    tp.add_argument("--anneal", action="store_true", help="raise geometric dropout linearly to --geo-dropout")
+    tp.add_argument("--epochs", type=int)
+    tp.add_argument("--workers", type=int, default=2)
+    tp.add_argument("--seed", type=int, default=0)
+    tp.set_defaults(func=_cmd_train_planner)
+
+    ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
+    ev.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    ev.add_argument("--name", default="dgnav", help="planner run name (policy planner)")
+    ev.add_argument("--policy", choices=("planner", "random", "teacher"), default="planner")
+    ev.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
+    ev.add_argument("--split", default="val_unseen")
+    ev.add_argument("--gamma", choices=("fixed", "random", "global_linear", "conditional_linear", "sigmoid",
+                                        "exponential"), default="fixed")
+    ev.add_argument("--gamma-fix", type=float, default=0.5)
+    ev.add_argument("--sigma-stats", help="SigmaStats JSON for the adaptive strategies")
+    ev.add_argument("--shuffle", action="store_true", help="give each episode another episode's instruction")
+    ev.add_argument("--max-episodes", type=int)
+    ev.add_argument("--tag", help="name of the evaluation folder")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.set_defaults(func=_cmd_eval)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
     nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,

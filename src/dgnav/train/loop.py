@@ -1,8 +1,8 @@
 """A resumable epoch loop that knows nothing of the model (after minGPT's trainer).
 
 ``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
-steps Adam with cosine decay, then calls ``evaluate()`` for the epoch's report. After every
-epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
+steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls ``evaluate()``
+for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
 ``history.json`` are written atomically; a killed run restarts from ``last.pt`` and ends with
 the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``.
 """
@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from dgnav.errors import ConfigError
+from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.train import checkpoint as ckpt_io
 
@@ -33,16 +33,28 @@ class FitSpec:
     weight_decay: float
     seed: int
     final_name: str
+    grad_clip: float | None = None  # max global gradient norm
+    max_bad_batches: int = 5  # consecutive non-finite losses before the run stops
+    optimizer: str = "adam"  # or "adamw" (decoupled weight decay)
 
 
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
         evaluate: Callable[[], dict], out_dir: str | Path, spec: FitSpec, progress: bool = True,
-        summary: Callable[[dict], str] | None = None) -> dict:
+        summary: Callable[[dict], str] | None = None, param_groups: list[dict] | None = None,
+        describe_batch: Callable[[torch.Tensor], str] | None = None,
+        on_epoch_start: Callable[[int], None] | None = None) -> dict:
+    """Train ``model`` (see the module doc). ``param_groups`` (optional) gives optimizer groups with
+    their own learning rates; a batch with a non-finite loss is skipped and counted, and
+    ``spec.max_bad_batches`` in a row stop the run with a :class:`DgnavError` naming the batch
+    (``describe_batch``)."""
     out_dir = Path(out_dir)
     torch.manual_seed(spec.seed)
     rng = np.random.default_rng(spec.seed)
-    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=spec.lr,
-                           weight_decay=spec.weight_decay)
+    groups = param_groups or [{"params": [p for p in model.parameters() if p.requires_grad]}]
+    if spec.optimizer not in ("adam", "adamw"):
+        raise ConfigError(f"FitSpec.optimizer must be 'adam' or 'adamw', got {spec.optimizer!r}")
+    opt_class = torch.optim.AdamW if spec.optimizer == "adamw" else torch.optim.Adam
+    opt = opt_class(groups, lr=spec.lr, weight_decay=spec.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=spec.epochs)
     history, start = {"config": spec.train_config, "epochs": []}, 0
     last = out_dir / "last.pt"
@@ -56,20 +68,33 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         ckpt_io.restore_rng(state["rng"], rng)
         history, start = state["history"], state["step"]
     for epoch in range(start, spec.epochs):
+        if on_epoch_start is not None:
+            on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
         model.train()
         order = rng.permutation(n_samples)
-        losses = []
+        losses, bad, bad_in_row = [], 0, 0
         bar = tqdm(range(0, n_samples, spec.batch_size), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
                    disable=not progress, leave=False)
         for i in bar:
-            loss = batch_loss(torch.from_numpy(order[i:i + spec.batch_size]))
+            idx = torch.from_numpy(order[i:i + spec.batch_size])
+            loss = batch_loss(idx)
             opt.zero_grad()
+            if not torch.isfinite(loss):
+                bad, bad_in_row = bad + 1, bad_in_row + 1
+                if bad_in_row >= spec.max_bad_batches:
+                    what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
+                    raise DgnavError(f"{spec.kind}: {bad_in_row} non-finite losses in a row (last batch: {what})")
+                continue
+            bad_in_row = 0
             loss.backward()
+            if spec.grad_clip:
+                torch.nn.utils.clip_grad_norm_(model.parameters(), spec.grad_clip)
             opt.step()
             losses.append(loss.item())
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
         sched.step()
-        row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)), **evaluate()}
+        row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
+               "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
         if progress and summary is not None:
             tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")

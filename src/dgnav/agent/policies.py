@@ -1,0 +1,101 @@
+"""Policies for the map agent that see the panoramas: the learned planner, the recording teacher
+(offline training data) and the random-ghost baseline.
+
+All keep the frozen view encoder's features of every visited node's panorama
+(:class:`ViewMemory`), which is what the planner's panorama encoder consumes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dgnav.agent.graph_inputs import label_of, step_record
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import DgnavError
+from dgnav.mapping.topo_graph import TopoGraph
+from dgnav.model.batch import StepRecord, collate, token_to_action
+from dgnav.model.policy import DGNavPlanner
+from dgnav.model.view_encoder import ViewEncoder
+
+
+class ViewMemory:
+    """View features (12, Dv) of each visited node, in visiting order."""
+
+    needs_observation = True
+
+    def __init__(self, view_encoder: ViewEncoder):
+        self.view_encoder = view_encoder
+        self.views: list[np.ndarray] = []
+
+    def on_visit(self, graph: TopoGraph, node: int, observation) -> None:
+        if node != len(self.views):
+            raise DgnavError(f"ViewMemory: visited node {node} arrived out of order (have {len(self.views)})")
+        if observation is None:
+            raise DgnavError("ViewMemory needs the panorama of every visited node")
+        self.views.append(self.view_encoder.encode(observation["rgb"], observation["depth"]).astype(np.float16))
+
+    def stacked(self) -> np.ndarray:
+        return np.stack(self.views)  # (V, 12, Dv)
+
+
+class PlannerPolicy(ViewMemory):
+    """The learned planner: greedy over STOP and ghosts; stop probability = softmax at STOP."""
+
+    def __init__(self, planner: DGNavPlanner, view_encoder: ViewEncoder, words: np.ndarray,
+                 sample: bool = False, rng: np.random.Generator | None = None):
+        super().__init__(view_encoder)
+        self.planner = planner.eval()
+        self.words = np.asarray(words, np.float32)
+        self.sample = sample
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+
+    @torch.no_grad()
+    def scores(self, record: StepRecord) -> np.ndarray:
+        inputs, _ = collate([record], [self.stacked()], [self.words])
+        return torch.softmax(self.planner(inputs)["logits"][0], dim=-1).numpy()
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        record = step_record(graph, current, position, heading_rad)
+        probs = self.scores(record)
+        k = int(self.rng.choice(len(probs), p=probs / probs.sum())) if self.sample else int(np.argmax(probs))
+        return token_to_action(record, k, record.num_visited), float(probs[0])
+
+
+class RecordingTeacher(ViewMemory):
+    """The geodesic teacher that records every step with its label (Stage A data, DESIGN.md 2.4b).
+
+    With probability ``deviation_p`` the *executed* action is a random ghost instead of the
+    teacher's choice (the label stays the teacher's), so off-path states appear in the data.
+    """
+
+    def __init__(self, teacher: GeodesicTeacher, view_encoder: ViewEncoder, deviation_p: float = 0.0,
+                 rng: np.random.Generator | None = None):
+        super().__init__(view_encoder)
+        self.teacher = teacher
+        self.deviation_p = deviation_p
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.records: list[StepRecord] = []
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        choice = self.teacher.choose(graph, position)
+        record = step_record(graph, current, position, heading_rad)
+        record.label = label_of(record, choice)
+        self.records.append(record)
+        executed = choice
+        if graph.num_ghosts and self.rng.random() < self.deviation_p:
+            executed = graph.ghost_ids()[int(self.rng.integers(graph.num_ghosts))]
+        return executed, self.teacher.stop_score(position)
+
+
+class RandomGhostPolicy:
+    """Baseline: a uniformly random ghost each step; STOP with probability 1 / (ghosts + 1)."""
+
+    def __init__(self, rng: np.random.Generator | None = None):
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        ids = graph.ghost_ids()
+        k = int(self.rng.integers(len(ids) + 1))
+        ghost = None if k == len(ids) else ids[k]
+        return ghost, 1.0 / (len(ids) + 1)

@@ -1,0 +1,177 @@
+"""The evaluation runner: a policy x split x gamma strategy, one JSON line per episode.
+
+Each finished episode is appended to ``records.jsonl`` (flushed and fsynced) with its id,
+positions, chosen actions, every metric, the sigma / gamma / N_node history, steps and
+collisions. A killed evaluation restarts after the last complete line (a torn last line is
+cut off), so no episode is lost or repeated. Aggregates are computed from those records only,
+as VLN-CE means, with bootstrap 95 % intervals.
+
+Policies: ``planner`` (a trained checkpoint), ``random`` (a random ghost each step) and
+``teacher`` (the geodesic teacher: an upper bound). ``shuffle_instructions`` gives each
+episode another episode's instruction (a fixed permutation), the check that the planner uses
+language at all.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episode
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.data.store import Benchmark
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.eval.stats import bootstrap_ci
+from dgnav.io import dumps_json, json_safe
+from dgnav.mapping.adaptive import GammaConfig
+from dgnav.sim.env import NavEnv
+
+POLICIES = ("planner", "random", "teacher")
+PERCENT = ("OSR", "SR", "SPL", "nDTW", "SDTW")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    dataset: str = "R2R_CE"
+    split: str = "val_unseen"
+    policy: str = "planner"
+    gamma: GammaConfig = field(default_factory=GammaConfig)
+    max_planning_steps: int | None = None  # default 15 (R2R) / 25 (RxR)
+    shuffle_instructions: bool = False
+    max_episodes: int | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.policy not in POLICIES:
+            raise ConfigError(f"EvalConfig.policy must be one of {POLICIES}, got {self.policy!r}")
+
+    @property
+    def planning_steps(self) -> int:
+        return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
+
+
+@dataclass
+class Models:
+    """What the policies need: waypoint source, and for ``planner`` the view encoder, planner and
+    an instruction encoder (``words_of(texts) -> list of (L, D) arrays``)."""
+
+    waypoints: object
+    view_encoder: object = None
+    planner: object = None
+    words_of: object = None
+
+
+def read_records(path: str | Path) -> list[dict]:
+    """Complete records of a records.jsonl; a torn last line (killed writer) is cut off the file."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    data = path.read_bytes()
+    good_end, records = 0, []
+    for line in data.splitlines(keepends=True):
+        if not line.endswith(b"\n"):
+            break
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            break
+        good_end += len(line)
+    if good_end != len(data):
+        with open(path, "r+b") as f:
+            f.truncate(good_end)
+    return records
+
+
+def _append(path: Path, record: dict) -> None:
+    with open(path, "ab") as f:
+        f.write((dumps_json(json_safe(record)) + "\n").encode())
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng):
+    if config.policy == "teacher":
+        return GeodesicTeacher(bench.navmesh(episode.scene_id), episode.goal_xy)
+    if config.policy == "random":
+        from dgnav.agent.policies import RandomGhostPolicy
+
+        return RandomGhostPolicy(rng)
+    from dgnav.agent.policies import PlannerPolicy
+
+    return PlannerPolicy(models.planner, models.view_encoder, words)
+
+
+def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True) -> dict:
+    """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = out_dir / "eval_config.json"
+    meta = json.loads(dumps_json(asdict(config)))
+    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config")
+    meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
+    bench = Benchmark(bench_root)
+    episodes = bench.episodes(config.dataset, config.split)[:config.max_episodes]
+    if not episodes:
+        raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
+    texts = [e.instruction.instruction_text for e in episodes]
+    if config.shuffle_instructions:
+        perm = np.random.default_rng([config.seed, 99]).permutation(len(texts))
+        texts = [texts[i] for i in perm]
+    records_path = out_dir / "records.jsonl"
+    done = {r["episode_id"] for r in read_records(records_path)}
+    gt = bench.gt_locations(config.dataset, config.split)
+    agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma)
+    todo = [(k, e) for k, e in enumerate(episodes) if str(e.episode_id) not in done]
+    env = NavEnv(bench.scenes(sorted({e.scene_id for _, e in todo}))) if todo else None
+    try:
+        for k, e in tqdm(todo, desc=f"eval {config.policy} {config.split}", disable=not progress):
+            rng = np.random.default_rng([config.seed, k])
+            words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
+            policy = _policy(config, models, bench, e, words, rng)
+            rec = run_episode(env, e, models.waypoints, policy, agent, rng, reference_xy=gt.get(str(e.episode_id)))
+            _append(records_path, {**rec.to_dict(), "instruction": texts[k]})
+    finally:
+        if env is not None:
+            env.close()
+    return summarise_records(read_records(records_path))
+
+
+def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
+    """Means (success-type metrics in %) with bootstrap 95 % CIs, N_node, steps, from records."""
+    if not records:
+        return {"episodes": 0}
+    out = {"episodes": len(records)}
+    for k in SUMMARY_KEYS:
+        scale = 100.0 if k in PERCENT else 1.0
+        mean, lo, hi = bootstrap_ci([scale * r["metrics"][k] for r in records], n_boot)
+        out[k] = {"mean": mean, "low": lo, "high": hi}
+    for k in ("num_nodes", "steps", "collisions"):
+        out[k] = float(np.mean([r[k] for r in records]))
+    return out
+
+
+def leaderboard(records: list[dict]) -> dict:
+    """VLN-CE leaderboard style: {episode_id: [{"position": [x, height, z], "stop": bool}, ...]},
+    positions in Habitat's frame (headings are not recorded per position)."""
+    from dgnav.data.coords import to_habitat_position
+
+    return {r["episode_id"]: [{"position": to_habitat_position(p),
+                               "stop": i == len(r["trajectory"]) - 1 and r["called_stop"]}
+                              for i, p in enumerate(r["trajectory"])] for r in records}
+
+
+def format_summary(summary: dict) -> str:
+    parts = [f"{summary['episodes']} episodes"]
+    for k in SUMMARY_KEYS:
+        if k in summary:
+            s = summary[k]
+            parts.append(f"{k} {s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]")
+    if "num_nodes" in summary:
+        parts.append(f"N_node {summary['num_nodes']:.2f}, steps {summary['steps']:.1f}")
+    return "; ".join(parts)

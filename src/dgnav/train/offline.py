@@ -1,0 +1,127 @@
+"""Stage A data (DESIGN.md 2.4b): teacher rollouts recorded once with cached features.
+
+For each training episode, ``rollouts_per_episode`` rollouts of the map agent driven by a
+:class:`~dgnav.agent.policies.RecordingTeacher` (learned waypoints, gamma fixed at gamma_fix,
+random deviations with probability ``deviation_p``) store per step the planner's
+:class:`~dgnav.model.batch.StepRecord` with the teacher's label, and per rollout the frozen view
+features of every visited panorama. Instructions are encoded once through the
+:class:`~dgnav.model.encoders.InstructionCache`.
+
+Episodes are processed in shards of ``shard_size``; each shard is one file
+``shard_00000.pt`` written atomically, so a killed collection resumes at the first missing
+shard and never mixes half-written data.
+"""
+
+from __future__ import annotations
+
+import io
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.policies import RecordingTeacher
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.data.store import Benchmark
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.io import atomic_write_bytes
+from dgnav.mapping.adaptive import GammaConfig
+from dgnav.model.batch import StepRecord
+from dgnav.sim.env import NavEnv
+
+
+@dataclass(frozen=True)
+class CollectConfig:
+    dataset: str = "R2R_CE"
+    split: str = "train"
+    rollouts_per_episode: int = 1
+    deviation_p: float = 0.2
+    max_planning_steps: int = 15
+    gamma_fix: float = 0.5
+    shard_size: int = 40
+    max_episodes: int | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.rollouts_per_episode < 1 or self.shard_size < 1:
+            raise ConfigError("CollectConfig needs rollouts_per_episode >= 1 and shard_size >= 1")
+        if not 0 <= self.deviation_p <= 1:
+            raise ConfigError(f"CollectConfig.deviation_p must be in [0, 1], got {self.deviation_p}")
+
+
+def _collect_shard(args) -> bytes:
+    root, episode_ids, shard, cfg, waypoints_path, view_encoder_path = args
+    from dgnav.mapping.waypoints import load_predictor
+    from dgnav.model.view_encoder import load_view_encoder
+
+    torch.set_num_threads(1)
+    bench = Benchmark(root)
+    wanted = set(episode_ids)
+    episodes = [e for e in bench.episodes(cfg.dataset, cfg.split) if str(e.episode_id) in wanted]
+    predictor, encoder = load_predictor(waypoints_path), load_view_encoder(view_encoder_path)
+    agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
+    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    rollouts = []
+    try:
+        for k, e in enumerate(episodes):
+            for r in range(cfg.rollouts_per_episode):
+                rng = np.random.default_rng([cfg.seed, shard, k, r])
+                teacher = GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy)
+                policy = RecordingTeacher(teacher, encoder, cfg.deviation_p if r else 0.0, rng)
+                run_episode(env, e, predictor, policy, agent, rng)
+                rollouts.append({"episode_id": str(e.episode_id), "rollout": r,
+                                 "instruction": e.instruction.instruction_text, "views": policy.stacked(),
+                                 "records": [rec.to_dict() for rec in policy.records]})
+    finally:
+        env.close()
+    buf = io.BytesIO()
+    torch.save({"config": asdict(cfg), "rollouts": rollouts}, buf)
+    return buf.getvalue()
+
+
+def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, config: CollectConfig | None = None,
+                     workers: int = 1, progress: bool = True) -> list[Path]:
+    """Write (or complete) the shards of a collection; returns their paths.
+
+    The first rollout of each episode follows the teacher exactly; the others deviate."""
+    cfg = config or CollectConfig()
+    out_dir = Path(out_dir)
+    bench = Benchmark(bench_root)
+    ids = [str(e.episode_id) for e in bench.episodes(cfg.dataset, cfg.split)][:cfg.max_episodes]
+    if not ids:
+        raise DatasetError(f"{bench.split_path(cfg.dataset, cfg.split)}: no episodes")
+    shards = [ids[i:i + cfg.shard_size] for i in range(0, len(ids), cfg.shard_size)]
+    paths = [out_dir / f"shard_{k:05d}.pt" for k in range(len(shards))]
+    todo = [(str(bench.root), shard, k, cfg, str(waypoints_path), str(view_encoder_path))
+            for k, (shard, path) in enumerate(zip(shards, paths)) if not path.exists()]
+    with tqdm(total=len(shards), initial=len(shards) - len(todo), desc=f"teacher rollouts [{cfg.split}]",
+              disable=not progress) as bar:
+        if workers > 1 and len(todo) > 1:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for job, data in zip(todo, pool.map(_collect_shard, todo)):
+                    atomic_write_bytes(paths[job[2]], data)
+                    bar.update()
+        else:
+            for job in todo:
+                atomic_write_bytes(paths[job[2]], _collect_shard(job))
+                bar.update()
+    return paths
+
+
+def load_rollouts(paths) -> list[dict]:
+    """All rollouts of the shards, records as :class:`StepRecord`, views float32."""
+    out = []
+    for p in paths:
+        p = Path(p)
+        if not p.exists():
+            raise DatasetError(f"{p}: missing rollout shard (run the collection again to complete it)")
+        data = torch.load(io.BytesIO(p.read_bytes()), weights_only=False)
+        for r in data["rollouts"]:
+            r["records"] = [StepRecord(**d) for d in r["records"]]
+            r["views"] = np.asarray(r["views"], np.float32)
+            out.append(r)
+    return out

@@ -1,0 +1,109 @@
+"""The planner pipeline of one profile: where each stage reads and writes, and the stages.
+
+Layout under ``runs/<profile>/`` (each stage names the one that produces its inputs)::
+
+    benchmark/                      dgnav build-benchmark        (notebook 01)
+    waypoints/predictor.pt          dgnav train-waypoints        (notebook 02)
+    view_encoder/view_encoder.pt    dgnav train-view-encoder     (notebook 02)
+    instructions/                   the MiniLM cache (filled on demand)
+    rollouts/<dataset>/<split>/     Stage A teacher rollouts     (dgnav train-planner)
+    planners/<name>/planner.pt      a trained planner            (dgnav train-planner --name)
+    eval/<name>/<tag>/records.jsonl evaluations                  (dgnav eval)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dgnav.errors import DgnavError
+
+SIZES = {  # per profile: Stage A rollouts and epochs
+    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6},
+    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 8, "val_episodes": None},
+    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 10, "val_episodes": None},
+}
+
+
+@dataclass(frozen=True)
+class RunPaths:
+    profile: str
+    root: Path = Path("runs")
+
+    @property
+    def base(self) -> Path:
+        return self.root / self.profile
+
+    @property
+    def benchmark(self) -> Path:
+        return self._need(self.base / "benchmark" / "manifest.json", "dgnav build-benchmark").parent
+
+    @property
+    def predictor(self) -> Path:
+        return self._need(self.base / "waypoints" / "predictor.pt", "dgnav train-waypoints (notebook 02)")
+
+    @property
+    def view_encoder(self) -> Path:
+        return self._need(self.base / "view_encoder" / "view_encoder.pt", "dgnav train-view-encoder (notebook 02)")
+
+    def rollouts(self, dataset: str, split: str) -> Path:
+        return self.base / "rollouts" / dataset / split
+
+    def planner_dir(self, name: str) -> Path:
+        return self.base / "planners" / name
+
+    def planner(self, name: str) -> Path:
+        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train-planner --name {name}")
+
+    def eval_dir(self, name: str, tag: str) -> Path:
+        return self.base / "eval" / name / tag
+
+    @property
+    def instruction_cache(self) -> Path:
+        return self.base / "instructions"
+
+    def _need(self, path: Path, producer: str) -> Path:
+        if not path.exists():
+            raise DgnavError(f"{path} is missing: run `{producer} --profile {self.profile}` first")
+        return path
+
+
+def words_lookup(paths: RunPaths):
+    """texts -> list of MiniLM word features (L, 384), through the disk cache."""
+    from dgnav.model.encoders import InstructionCache, InstructionEncoder
+
+    cache = InstructionCache(InstructionEncoder(), paths.instruction_cache)
+    return lambda texts: [e.words for e in cache.get_many(list(texts))]
+
+
+def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True):
+    """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both."""
+    from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
+    from dgnav.train.planner import StepSamples
+
+    size = SIZES[paths.profile]
+    steps = 25 if dataset == "RxR_CE" else 15
+    out = {}
+    for split, rollouts, cap in (("train", size["rollouts_per_episode"], size["max_episodes"]),
+                                 ("val_seen", 1, size["val_episodes"])):
+        cfg = CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
+                            max_planning_steps=steps, seed=seed)
+        shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split), paths.predictor,
+                                  paths.view_encoder, cfg, workers=workers, progress=progress)
+        out[split] = load_rollouts(shards)
+    texts = sorted({r["instruction"] for rs in out.values() for r in rs})
+    words = dict(zip(texts, words_lookup(paths)(texts)))
+    return StepSamples(out["train"], words), StepSamples(out["val_seen"], words)
+
+
+def shuffled_copy(samples, seed: int = 0):
+    """The same steps with instructions permuted across rollouts (a language-use control)."""
+    from dgnav.train.planner import StepSamples
+
+    perm = np.random.default_rng(seed).permutation(len(samples.rollouts))
+    copy = StepSamples.__new__(StepSamples)
+    copy.rollouts, copy.index = samples.rollouts, samples.index
+    copy.words = [samples.words[i] for i in perm]
+    return copy

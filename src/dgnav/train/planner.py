@@ -1,0 +1,125 @@
+"""Stage A (DESIGN.md 2.4b): train the planner offline on recorded teacher rollouts.
+
+Every recorded step is one sample: the planner sees the step's graph tokens (with its
+rollout's panorama features and instruction words) and is trained with cross-entropy against
+the teacher's choice (STOP or a ghost). No simulator runs. Optimisation: AdamW, a separate
+learning rate for the omegas (``omega_lr``), gradient clipping, cosine decay, the resumable
+:func:`~dgnav.train.loop.fit` loop; geometric dropout follows ``geo_dropout_p`` or, with
+``geo_anneal``, rises linearly to it from epoch to epoch. gamma is fixed (at gamma_fix) in the
+recorded rollouts, as the paper trains.
+
+Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement accuracy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.model.batch import collate
+from dgnav.model.graph_transformer import annealed_geo_dropout
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.train.loop import FitSpec, fit
+
+KIND = "planner"
+
+
+@dataclass(frozen=True)
+class PlannerTrainConfig:
+    epochs: int = 8
+    batch_size: int = 32
+    lr: float = 3e-4
+    omega_lr: float = 3e-3  # the paper's 10x ratio (1e-4 vs 1e-5), scaled to our base rate
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    geo_anneal: bool = False
+    seed: int = 0
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+
+    def __post_init__(self):
+        if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0 or not self.omega_lr > 0:
+            raise ConfigError("PlannerTrainConfig needs epochs, batch_size >= 1 and positive learning rates")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class StepSamples:
+    """Flattened (rollout, step) samples with their rollouts' views and words."""
+
+    def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray]):
+        self.rollouts = rollouts
+        self.words = [words_of[r["instruction"]] for r in rollouts]
+        self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
+                      if r["records"][j].label >= 0]
+        if not self.index:
+            raise DgnavError("no labelled steps in the rollouts")
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def batch(self, idx):
+        pairs = [self.index[int(k)] for k in idx]
+        records = [self.rollouts[i]["records"][j] for i, j in pairs]
+        views = [self.rollouts[i]["views"] for i, _ in pairs]
+        return collate(records, views, [self.words[i] for i, _ in pairs])
+
+    def describe(self, idx) -> str:
+        ids = sorted({self.rollouts[self.index[int(k)][0]]["episode_id"] for k in idx})
+        return f"episodes {', '.join(ids[:8])}{' ...' if len(ids) > 8 else ''}"
+
+
+@torch.no_grad()
+def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 128) -> dict[str, float]:
+    """Loss and teacher agreement (argmax == label) over all samples, in eval mode."""
+    was = model.training
+    model.eval()
+    losses, correct, stop_correct, stops = [], 0, 0, 0
+    for i in range(0, len(samples), batch_size):
+        inputs, labels = samples.batch(range(i, min(i + batch_size, len(samples))))
+        logits = model(inputs)["logits"]
+        losses.append(float(F.cross_entropy(logits, labels, reduction="sum")))
+        pred = logits.argmax(-1)
+        correct += int((pred == labels).sum())
+        stops += int((labels == 0).sum())
+        stop_correct += int(((pred == 0) & (labels == 0)).sum())
+    model.train(was)
+    return {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
+            "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
+
+
+def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
+                  config: PlannerTrainConfig | None = None, progress: bool = True) -> dict:
+    cfg = config or PlannerTrainConfig()
+    torch.manual_seed(cfg.seed)
+    model = DGNavPlanner(cfg.planner)
+
+    def anneal(epoch: int) -> None:
+        if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
+            model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
+
+    def batch_loss(idx):
+        inputs, labels = train.batch(idx)
+        return F.cross_entropy(model(inputs)["logits"], labels)
+
+    spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.batch_size, cfg.lr,
+                   cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw")
+    return fit(model, len(train), batch_loss,
+               lambda: {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}, out_dir, spec, progress,
+               summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
+               param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe,
+               on_epoch_start=anneal)
+
+
+def load_planner(path: str | Path) -> DGNavPlanner:
+    from dgnav.train.checkpoint import load_checkpoint
+
+    ckpt = load_checkpoint(path, KIND)
+    model = DGNavPlanner(replace(PlannerConfig(), **ckpt["model_config"]))
+    model.load_state_dict(ckpt["model"])
+    return model.eval()
