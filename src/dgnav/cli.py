@@ -171,14 +171,23 @@ def _cmd_eval(args) -> None:
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     config = EvalConfig(dataset=args.dataset, split=args.split, policy=args.policy, gamma=gamma,
                         shuffle_instructions=args.shuffle, max_episodes=args.max_episodes, seed=args.seed)
-    models = Models(load_predictor(paths.predictor))
+    if args.waypoints == "oracle":
+        from dgnav.agent.teacher_eval import oracle_factory
+        from dgnav.data.store import Benchmark
+
+        waypoints_for = oracle_factory(Benchmark(paths.benchmark))
+    else:
+        predictor = load_predictor(paths.predictor)
+        waypoints_for = lambda scene_id: predictor  # noqa: E731
+    models = Models(waypoints_for)
     if args.policy == "planner":
         from dgnav.model.view_encoder import load_view_encoder
         from dgnav.train.planner import load_planner
 
-        models = Models(models.waypoints, load_view_encoder(paths.view_encoder), load_planner(paths.planner(args.name)),
+        models = Models(waypoints_for, load_view_encoder(paths.view_encoder), load_planner(paths.planner(args.name)),
                         words_lookup(paths))
-    tag = args.tag or f"{args.dataset}_{args.split}_{args.policy}_{args.gamma}{'_shuffled' if args.shuffle else ''}"
+    tag = args.tag or (f"{args.dataset}_{args.split}_{args.policy}_{args.gamma}_{args.waypoints}"
+                       f"{'_shuffled' if args.shuffle else ''}")
     out = paths.eval_dir(args.name if args.policy == "planner" else args.policy, tag)
     summary = evaluate(paths.benchmark, out, config, models)
     write_json(out / "summary.json", json_safe(summary))
@@ -275,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--gamma-fix", type=float, default=0.5)
     ev.add_argument("--sigma-stats", help="SigmaStats JSON for the adaptive strategies")
     ev.add_argument("--shuffle", action="store_true", help="give each episode another episode's instruction")
+    ev.add_argument("--waypoints", choices=("learned", "oracle"), default="learned")
     ev.add_argument("--max-episodes", type=int)
     ev.add_argument("--tag", help="name of the evaluation folder")
     ev.add_argument("--seed", type=int, default=0)

@@ -57,10 +57,10 @@ class EvalConfig:
 
 @dataclass
 class Models:
-    """What the policies need: waypoint source, and for ``planner`` the view encoder, planner and
-    an instruction encoder (``words_of(texts) -> list of (L, D) arrays``)."""
+    """What the policies need: ``waypoints_for(scene_id)`` -> a waypoint source, and for
+    ``planner`` the view encoder, planner and ``words_of(texts) -> list of (L, D) arrays``."""
 
-    waypoints: object
+    waypoints_for: object
     view_encoder: object = None
     planner: object = None
     words_of: object = None
@@ -134,7 +134,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
             rng = np.random.default_rng([config.seed, k])
             words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
             policy = _policy(config, models, bench, e, words, rng)
-            rec = run_episode(env, e, models.waypoints, policy, agent, rng, reference_xy=gt.get(str(e.episode_id)))
+            rec = run_episode(env, e, models.waypoints_for(e.scene_id), policy, agent, rng,
+                              reference_xy=gt.get(str(e.episode_id)))
             _append(records_path, {**rec.to_dict(), "instruction": texts[k]})
     finally:
         if env is not None:

@@ -1,0 +1,49 @@
+import json
+
+import pytest
+
+from dgnav.agent.teacher_eval import oracle_factory
+from dgnav.data.store import Benchmark
+from dgnav.errors import ConfigError
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate, leaderboard, read_records, summarise_records
+
+
+def test_read_records_cuts_a_torn_last_line(tmp_path):
+    path = tmp_path / "records.jsonl"
+    path.write_bytes(b'{"episode_id": "1"}\n{"episode_id": "2"}\n{"episode_id": "3", "met')
+    assert [r["episode_id"] for r in read_records(path)] == ["1", "2"]
+    assert path.read_bytes() == b'{"episode_id": "1"}\n{"episode_id": "2"}\n'
+    assert read_records(tmp_path / "none.jsonl") == []
+
+
+def test_evaluation_resumes_without_losing_or_repeating_episodes(smoke_benchmark, tmp_path):
+    root = smoke_benchmark[0]
+    models = Models(oracle_factory(Benchmark(root)))
+    first = evaluate(root, tmp_path, EvalConfig(policy="teacher", max_episodes=None), models, progress=False)
+    all_ids = [r["episode_id"] for r in read_records(tmp_path / "records.jsonl")]
+    n = first["episodes"]
+    assert n == len(set(all_ids)) == len(Benchmark(root).episodes("R2R_CE", "val_unseen"))
+    # simulate a kill after two episodes and a torn third line, then resume
+    lines = (tmp_path / "records.jsonl").read_bytes().splitlines(keepends=True)
+    (tmp_path / "records.jsonl").write_bytes(b"".join(lines[:2]) + lines[2][:40])
+    again = evaluate(root, tmp_path, EvalConfig(policy="teacher"), models, progress=False)
+    records = read_records(tmp_path / "records.jsonl")
+    assert [r["episode_id"] for r in records] == all_ids
+    assert again["SR"]["mean"] == pytest.approx(first["SR"]["mean"])
+    assert again["SR"]["low"] <= again["SR"]["mean"] <= again["SR"]["high"]
+    rec = records[0]
+    assert {"trajectory", "actions", "sigmas", "gammas", "node_counts", "metrics", "steps", "collisions",
+            "instruction"} <= set(rec)
+    board = leaderboard(records)
+    assert board[rec["episode_id"]][-1]["stop"] == rec["called_stop"]
+    assert len(board[rec["episode_id"]][0]["position"]) == 3
+    with pytest.raises(ConfigError, match="another config"):
+        evaluate(root, tmp_path, EvalConfig(policy="random"), models, progress=False)
+
+
+def test_summary_of_records_is_a_mean_in_percent():
+    recs = [{"metrics": {k: v for k in ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")}, "num_nodes": 3,
+             "steps": 10, "collisions": 0} for v in (0.0, 1.0)]
+    s = summarise_records(recs)
+    assert s["SR"]["mean"] == 50.0 and s["TL"]["mean"] == 0.5 and s["episodes"] == 2
+    assert json.dumps(s)

@@ -1,0 +1,96 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.policies import PlannerPolicy, RandomGhostPolicy, RecordingTeacher
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import DgnavError
+from dgnav.model.policy import PlannerConfig
+from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
+from dgnav.sim.env import EnvConfig, NavEnv
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.world import WorldConfig
+from dgnav.train.planner import PlannerTrainConfig, StepSamples, evaluate_steps, load_planner, train_planner
+from tests.agent.test_map_agent import Episode, FanWaypoints
+from tests.conftest import make_scene
+
+PLANNER = PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=1, pano_layers=1, view_dim=8, dropout=0.0)
+
+
+@pytest.fixture(scope="module")
+def rollouts():
+    """Recorded teacher rollouts in an empty room, goals left and right (so the words matter)."""
+    torch.manual_seed(0)
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    scene = make_scene()
+    nav = NavMesh.from_scene(scene)
+    env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
+    out = []
+    for k, goal in enumerate([(5.0, 2.0), (1.0, 3.5), (5.0, 2.0), (1.0, 3.5)]):
+        ep = Episode()
+        ep.goal_xy, ep.episode_id = goal, f"e{k}"
+        policy = RecordingTeacher(GeodesicTeacher(nav, goal), encoder, deviation_p=0.3 * (k % 2),
+                                  rng=np.random.default_rng(k))
+        rec = run_episode(env, ep, FanWaypoints(), policy, MapAgentConfig(max_planning_steps=6),
+                          np.random.default_rng(k))
+        out.append({"episode_id": ep.episode_id, "instruction": "right" if goal[0] > 3 else "left",
+                    "views": policy.stacked().astype(np.float32), "records": policy.records, "record": rec})
+    env.close()
+    return out, encoder
+
+
+def words():
+    rng = np.random.default_rng(0)
+    return {"right": rng.normal(size=(3, 384)).astype(np.float32), "left": rng.normal(size=(4, 384)).astype(np.float32)}
+
+
+def test_recorded_labels_are_the_teachers_choices(rollouts):
+    data, _ = rollouts
+    first = data[0]
+    assert len(first["records"]) == first["record"].planning_steps
+    assert first["views"].shape == (first["record"].num_visited, 12, 8)
+    labels = [r.label for r in first["records"]]
+    assert labels[-1] == 0 and all(lab > 0 for lab in labels[:-1])  # ghosts, then STOP at the goal
+
+
+def test_train_planner_offline_and_act_with_it(rollouts, tmp_path):
+    data, encoder = rollouts
+    samples = StepSamples(data, words())
+    cfg = PlannerTrainConfig(epochs=3, batch_size=4, lr=1e-3, planner=PLANNER)
+    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
+    assert len(history["epochs"]) == 3 and all(math.isfinite(r["train_loss"]) for r in history["epochs"])
+    model = load_planner(tmp_path / "planner.pt")
+    assert evaluate_steps(model, samples)["accuracy"] == pytest.approx(history["epochs"][-1]["val_accuracy"])
+    # the trained planner drives the map agent
+    scene = make_scene()
+    env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
+    policy = PlannerPolicy(model, encoder, words()["right"])
+    rec = run_episode(env, Episode(), FanWaypoints(), policy,
+                      MapAgentConfig(max_planning_steps=4), np.random.default_rng(0))
+    env.close()
+    assert rec.called_stop and 0.0 <= min(rec.stop_probs) <= max(rec.stop_probs) <= 1.0
+    assert len(policy.views) == rec.num_visited
+
+
+def test_non_finite_losses_stop_the_run_naming_episodes(rollouts, tmp_path, monkeypatch):
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    import dgnav.train.planner as tp
+
+    monkeypatch.setattr(tp.F, "cross_entropy", lambda *a, **k: torch.tensor(float("nan"), requires_grad=True))
+    with pytest.raises(DgnavError, match="non-finite losses in a row.*episodes e"):
+        train_planner(samples, samples, tmp_path, PlannerTrainConfig(epochs=1, batch_size=1, planner=PLANNER),
+                      progress=False)
+
+
+def test_random_policy_chooses_ghosts_or_stop():
+    from dgnav.mapping.topo_graph import TopoGraph
+
+    g = TopoGraph()
+    g.add_visited((0.0, 0.0))
+    g.update(0, [(1.0, 0.0), (0.0, 1.0)], 0.5)
+    picks = {RandomGhostPolicy(np.random.default_rng(s)).decide(g, 0, (0, 0), 0.0)[0] for s in range(30)}
+    assert picks == {0, 1, None}
