@@ -39,6 +39,7 @@ bench: setup
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_mapping.py
 	$(PY) benchmarks/bench_planner.py
+	$(PY) benchmarks/bench_eval.py --profile quick
 
 house: setup
 	$(PY) -m dgnav.cli house --seed 7 --out runs/figures/house_7.png --shade

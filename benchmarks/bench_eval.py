@@ -1,0 +1,94 @@
+"""Evaluation benchmark: episodes per second of the learned agent, and where a step's time goes.
+
+Run: .venv/bin/python benchmarks/bench_eval.py [--profile quick] [--episodes 10]
+
+Runs the planner policy (the profile's trained planner, view encoder and waypoint predictor
+when present, otherwise freshly initialised ones: timing does not depend on the weights) on
+val_unseen episodes and times each component through wrappers: render (panoramas), waypoints
+(predictor + NMS), graph (TopoGraph update), encode (view encoder per visited panorama),
+planner (step record + forward) and control (low-level actions), plus everything else
+(including building each scene's pybullet world once). Prints
+episodes per second, milliseconds per planning step per component, and the ratio of total time
+to pure panorama rendering time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.policies import PlannerPolicy
+from dgnav.data.store import Benchmark
+from dgnav.mapping.topo_graph import TopoGraph
+from dgnav.mapping.waypoints import WaypointPredictor, load_predictor
+from dgnav.model.policy import DGNavPlanner
+from dgnav.model.view_encoder import ViewEncoder, load_view_encoder
+from dgnav.sim.env import NavEnv
+from dgnav.train.planner import load_planner
+
+TIMES: dict[str, float] = defaultdict(float)
+
+
+def timed(name, fn):
+    def wrapper(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            TIMES[name] += time.perf_counter() - t0
+    return wrapper
+
+
+def load_or_init(path: Path, loader, fresh):
+    return loader(path) if path.exists() else fresh()
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--profile", default="quick")
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--planner", default="dgnav")
+    args = parser.parse_args()
+    base = Path("runs") / args.profile
+    torch.manual_seed(0)
+    bench = Benchmark(base / "benchmark")
+    predictor = load_or_init(base / "waypoints" / "predictor.pt", load_predictor, lambda: WaypointPredictor().eval())
+    encoder = load_or_init(base / "view_encoder" / "view_encoder.pt", load_view_encoder, lambda: ViewEncoder().eval())
+    planner = load_or_init(base / "planners" / args.planner / "planner.pt", load_planner,
+                           lambda: DGNavPlanner().eval())
+    episodes = bench.episodes("R2R_CE", "val_unseen")[:args.episodes]
+    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    words = np.random.default_rng(0).normal(size=(30, 384)).astype(np.float32)
+    env.observe = timed("render", env.observe)
+    env.act = timed("control", env.act)
+    predictor.candidates = timed("waypoints", predictor.candidates)
+    original_update = TopoGraph.update
+    TopoGraph.update = timed("graph", original_update)
+    steps = 0
+    t0 = time.perf_counter()
+    for k, e in enumerate(episodes):
+        policy = PlannerPolicy(planner, encoder, words)
+        policy.on_visit = timed("encode", policy.on_visit)
+        policy.decide = timed("planner", policy.decide)
+        rec = run_episode(env, e, predictor, policy, MapAgentConfig(), np.random.default_rng(k))
+        steps += rec.planning_steps
+    total = time.perf_counter() - t0
+    TopoGraph.update = original_update
+    env.close()
+    print(f"{len(episodes)} episodes, {steps} planning steps in {total:.1f} s: {len(episodes) / total:.3f} episodes/s, "
+          f"{1e3 * total / steps:.1f} ms per planning step")
+    other = total - sum(TIMES.values())
+    for name in ("render", "waypoints", "graph", "encode", "planner", "control"):
+        print(f"  {name:<10} {1e3 * TIMES[name] / steps:8.2f} ms/step  ({100 * TIMES[name] / total:5.1f} %)")
+    print(f"  {'other':<10} {1e3 * other / steps:8.2f} ms/step  ({100 * other / total:5.1f} %)")
+    print(f"total / render time: {total / TIMES['render']:.2f}")
+
+
+if __name__ == "__main__":
+    main()
