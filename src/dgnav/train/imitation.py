@@ -1,0 +1,150 @@
+"""Stage B (DESIGN.md 2.4b, 2.5): DAgger-style online imitation fine-tuning.
+
+Per iteration i, ``episodes_per_iter`` training episodes are rolled out with the current
+planner; at every step the executed action is the teacher's with probability
+
+    sample_ratio = 0.75 ** (i // decay + 1)
+
+and the planner's (greedy) otherwise; every visited step is labelled with the teacher's choice.
+The planner is then updated with cross-entropy on those steps (AdamW, omega group, clipping;
+non-finite losses are skipped and counted, and ``max_bad_steps`` in a row stop the run
+naming the episodes). gamma stays at gamma_fix. After each iteration ``dagger_last.pt``
+(model, optimizer, iteration, RNG states, history) is written atomically, so a killed run
+resumes at the next iteration; the result is ``planner.pt`` in the run folder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm.auto import tqdm
+
+from dgnav.agent.graph_inputs import label_of, step_record
+from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.policies import PlannerPolicy
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.io import json_safe, write_json
+from dgnav.mapping.adaptive import GammaConfig
+from dgnav.model.batch import token_to_action
+from dgnav.sim.env import NavEnv
+from dgnav.train import checkpoint as ckpt_io
+from dgnav.train.planner import KIND, StepSamples
+
+
+@dataclass(frozen=True)
+class DAggerConfig:
+    iterations: int = 20
+    episodes_per_iter: int = 8
+    decay: int = 5
+    updates_per_iter: int = 4
+    batch_size: int = 32
+    lr: float = 1e-4
+    omega_lr: float = 1e-3
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    gamma_fix: float = 0.5
+    max_planning_steps: int = 15
+    max_bad_steps: int = 5
+    seed: int = 0
+
+    def __post_init__(self):
+        if min(self.iterations, self.episodes_per_iter, self.decay, self.updates_per_iter, self.batch_size) < 1:
+            raise ConfigError("DAggerConfig needs iterations, episodes_per_iter, decay, updates_per_iter, "
+                              "batch_size >= 1")
+
+    def sample_ratio(self, iteration: int) -> float:
+        return 0.75 ** (iteration // self.decay + 1)
+
+
+class DAggerPolicy(PlannerPolicy):
+    """Executes the teacher's action with probability ``ratio``, else the planner's; records labels."""
+
+    def __init__(self, planner, view_encoder, words, teacher: GeodesicTeacher, ratio: float, rng):
+        super().__init__(planner, view_encoder, words, rng=rng)
+        self.teacher, self.ratio = teacher, ratio
+        self.records = []
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        choice = self.teacher.choose(graph, position)
+        record = step_record(graph, current, position, heading_rad)
+        record.label = label_of(record, choice)
+        self.records.append(record)
+        probs = self.scores(record)
+        if self.rng.random() < self.ratio:
+            return choice, float(probs[0])
+        return token_to_action(record, int(np.argmax(probs)), record.num_visited), float(probs[0])
+
+
+def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_dir, config: DAggerConfig | None = None,
+           progress: bool = True) -> dict:
+    """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`)."""
+    cfg = config or DAggerConfig()
+    out_dir = Path(out_dir)
+    rng = np.random.default_rng(cfg.seed)
+    torch.manual_seed(cfg.seed)
+    opt = torch.optim.AdamW(planner.param_groups(cfg.lr, cfg.omega_lr), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    history, start = {"config": asdict(cfg), "iterations": []}, 0
+    last = out_dir / "dagger_last.pt"
+    if last.exists():
+        state = ckpt_io.load_checkpoint(last, KIND)
+        if state["train_config"] != asdict(cfg):
+            raise ConfigError(f"{last}: written with another DAgger config; use a new run folder or delete it")
+        planner.load_state_dict(state["model"])
+        opt.load_state_dict(state["optimizer"])
+        ckpt_io.restore_rng(state["rng"], rng)
+        history, start = state["history"], state["step"]
+    agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
+    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    bad_in_row = 0
+    try:
+        for it in tqdm(range(start, cfg.iterations), desc="DAgger", disable=not progress, initial=start,
+                       total=cfg.iterations):
+            ratio = cfg.sample_ratio(it)
+            chosen = [episodes[int(k)] for k in rng.choice(len(episodes), cfg.episodes_per_iter, replace=False)]
+            words = words_of([e.instruction.instruction_text for e in chosen])
+            rollouts, srs = [], []
+            for e, w in zip(chosen, words):
+                teacher = GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy)
+                policy = DAggerPolicy(planner, view_encoder, w, teacher, ratio, rng)
+                rec = run_episode(env, e, waypoints_for(e.scene_id), policy, agent, rng)
+                srs.append(rec.metrics["SR"])
+                rollouts.append({"episode_id": str(e.episode_id), "instruction": e.instruction.instruction_text,
+                                 "views": policy.stacked().astype(np.float32), "records": policy.records})
+            samples = StepSamples(rollouts, {e.instruction.instruction_text: w for e, w in zip(chosen, words)})
+            planner.train()
+            losses = []
+            for _ in range(cfg.updates_per_iter):
+                idx = rng.choice(len(samples), min(cfg.batch_size, len(samples)), replace=False)
+                inputs, labels = samples.batch(idx)
+                loss = F.cross_entropy(planner(inputs)["logits"], labels)
+                opt.zero_grad()
+                if not torch.isfinite(loss):
+                    bad_in_row += 1
+                    if bad_in_row >= cfg.max_bad_steps:
+                        raise DgnavError(f"DAgger: {bad_in_row} non-finite losses in a row ({samples.describe(idx)})")
+                    continue
+                bad_in_row = 0
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(planner.parameters(), cfg.grad_clip)
+                opt.step()
+                losses.append(loss.item())
+            planner.eval()
+            history["iterations"].append({"iteration": it + 1, "sample_ratio": ratio,
+                                          "loss": float(np.mean(losses)) if losses else float("nan"),
+                                          "train_sr": float(np.mean(srs)), "steps": len(samples)})
+            ckpt_io.save_checkpoint(last, {"kind": KIND, "model": planner.state_dict(),
+                                           "model_config": planner.config.to_dict(), "train_config": asdict(cfg),
+                                           "optimizer": opt.state_dict(), "step": it + 1,
+                                           "rng": ckpt_io.rng_state(rng), "history": history})
+            write_json(out_dir / "dagger_history.json", json_safe(history))
+    finally:
+        env.close()
+    ckpt_io.save_checkpoint(out_dir / "planner.pt", {"kind": KIND, "model": planner.state_dict(),
+                                                     "model_config": planner.config.to_dict(),
+                                                     "step": cfg.iterations, "history": history})
+    return history

@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+import torch
+
+from dgnav.model.policy import DGNavPlanner
+from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
+from dgnav.train.checkpoint import load_checkpoint
+from dgnav.train.imitation import DAggerConfig, dagger
+from tests.agent.test_map_agent import Episode, FanWaypoints
+from tests.conftest import make_scene
+from tests.train.test_planner_training import PLANNER
+
+
+class Bench:
+    """The two things dagger() asks of a benchmark, for the hand-built room."""
+
+    def __init__(self):
+        from dgnav.sim.navmesh import NavMesh
+
+        self.spec = make_scene()
+        self.nav = NavMesh.from_scene(self.spec)
+
+    def scenes(self, ids):
+        return {"test_room": self.spec}
+
+    def navmesh(self, scene_id):
+        return self.nav
+
+
+def episodes():
+    out = []
+    for k, goal in enumerate([(5.0, 2.0), (1.0, 3.5), (4.0, 0.8)]):
+        e = Episode()
+        e.episode_id, e.goal_xy = f"e{k}", goal
+        e.instruction = type("I", (), {"instruction_text": f"go {k}"})()
+        out.append(e)
+    return out
+
+
+def words_of(texts):
+    return [np.full((2, 384), float(t[-1]), np.float32) for t in texts]
+
+
+def run(out_dir, iterations=3, kill_after=None, monkeypatch=None):
+    torch.manual_seed(0)
+    planner = DGNavPlanner(PLANNER)
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    cfg = DAggerConfig(iterations=iterations, episodes_per_iter=2, decay=1, updates_per_iter=2, batch_size=4,
+                       max_planning_steps=5)
+    if kill_after is not None:
+        import dgnav.train.checkpoint as ck
+
+        real, calls = ck.save_checkpoint, []
+
+        def dies(path, state):
+            calls.append(path)
+            if len(calls) > kill_after:
+                raise KeyboardInterrupt
+            real(path, state)
+
+        monkeypatch.setattr(ck, "save_checkpoint", dies)
+    return dagger(planner, encoder, lambda s: FanWaypoints(), Bench(), episodes(), words_of, out_dir, cfg,
+                  progress=False)
+
+
+def test_dagger_schedule_and_history(tmp_path):
+    history = run(tmp_path)
+    its = history["iterations"]
+    assert [r["sample_ratio"] for r in its] == pytest.approx([0.75, 0.5625, 0.421875])
+    assert all(r["steps"] > 0 for r in its)
+    assert (tmp_path / "planner.pt").exists() and (tmp_path / "dagger_history.json").exists()
+
+
+def test_dagger_resumes_at_the_next_iteration(tmp_path, monkeypatch):
+    straight = run(tmp_path / "a")
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "b", kill_after=1, monkeypatch=monkeypatch)
+    monkeypatch.undo()
+    assert load_checkpoint(tmp_path / "b" / "dagger_last.pt")["step"] == 1
+    resumed = run(tmp_path / "b")
+    assert [r["loss"] for r in resumed["iterations"]] == [r["loss"] for r in straight["iterations"]]
+    a = load_checkpoint(tmp_path / "a" / "planner.pt")["model"]
+    b = load_checkpoint(tmp_path / "b" / "planner.pt")["model"]
+    assert all(torch.equal(a[k], b[k]) for k in a)
