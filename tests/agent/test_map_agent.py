@@ -80,3 +80,21 @@ def test_summary_reports_percentages_and_nodes():
 def test_config_validation():
     with pytest.raises(ConfigError, match="max_planning_steps"):
         MapAgentConfig(max_planning_steps=0)
+
+
+def test_reference_path_teacher_follows_the_path_not_the_goal():
+    from dgnav.agent.teacher import ReferencePathTeacher, make_teacher
+    from dgnav.mapping.topo_graph import TopoGraph
+
+    nav = NavMesh.from_scene(make_scene())
+    g = TopoGraph()
+    g.add_visited((1.0, 2.0))
+    g.update(0, [(2.5, 2.0), (2.0, 3.0)], gamma_m=0.3)  # ghost 0 straight to the goal, ghost 1 toward the detour
+    ref = np.array([[1.0, 2.0], [3.0, 3.5], [5.0, 2.0]])
+    spl, ndtw = GeodesicTeacher(nav, (5.0, 2.0)), ReferencePathTeacher(nav, (5.0, 2.0), ref, lookahead_m=2.5)
+    assert spl.choose(g, (1.0, 2.0)) == 0 and ndtw.choose(g, (1.0, 2.0)) == 1
+    assert ndtw.choose(g, (4.6, 2.2)) is None  # at the end of the path, near the goal
+    assert ndtw.progress == 2
+    assert isinstance(make_teacher("spl", nav, Episode()), GeodesicTeacher)
+    with pytest.raises(ValueError):
+        make_teacher("dtw", nav, Episode())

@@ -15,6 +15,7 @@ shard and never mixes half-written data.
 from __future__ import annotations
 
 import io
+import json
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -25,10 +26,10 @@ from tqdm.auto import tqdm
 
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import RecordingTeacher
-from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.io import atomic_write_bytes
+from dgnav.io import atomic_write_bytes, write_json
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import StepRecord
 from dgnav.sim.env import NavEnv
@@ -44,6 +45,7 @@ class CollectConfig:
     gamma_fix: float = 0.5
     shard_size: int = 40
     max_episodes: int | None = None
+    teacher: str = "spl"  # "spl" (R2R) or "ndtw" (RxR: follow the reference path)
     seed: int = 0
 
     def __post_init__(self):
@@ -51,6 +53,8 @@ class CollectConfig:
             raise ConfigError("CollectConfig needs rollouts_per_episode >= 1 and shard_size >= 1")
         if not 0 <= self.deviation_p <= 1:
             raise ConfigError(f"CollectConfig.deviation_p must be in [0, 1], got {self.deviation_p}")
+        if self.teacher not in ("spl", "ndtw"):
+            raise ConfigError(f"CollectConfig.teacher must be 'spl' or 'ndtw', got {self.teacher!r}")
 
 
 def _collect_shard(args) -> bytes:
@@ -65,12 +69,13 @@ def _collect_shard(args) -> bytes:
     predictor, encoder = load_predictor(waypoints_path), load_view_encoder(view_encoder_path)
     agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
     env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    gt = bench.gt_locations(cfg.dataset, cfg.split) if cfg.teacher == "ndtw" else {}
     rollouts = []
     try:
         for k, e in enumerate(episodes):
             for r in range(cfg.rollouts_per_episode):
                 rng = np.random.default_rng([cfg.seed, shard, k, r])
-                teacher = GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy)
+                teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e, gt.get(str(e.episode_id)))
                 policy = RecordingTeacher(teacher, encoder, cfg.deviation_p if r else 0.0, rng)
                 run_episode(env, e, predictor, policy, agent, rng)
                 rollouts.append({"episode_id": str(e.episode_id), "rollout": r,
@@ -90,6 +95,12 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     The first rollout of each episode follows the teacher exactly; the others deviate."""
     cfg = config or CollectConfig()
     out_dir = Path(out_dir)
+    meta = {"config": asdict(cfg), "waypoints": str(waypoints_path), "view_encoder": str(view_encoder_path)}
+    meta_path = out_dir / "collection.json"
+    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+        raise ConfigError(f"{meta_path}: these shards were collected with another config; delete the folder "
+                          f"to collect again")
+    write_json(meta_path, meta)
     bench = Benchmark(bench_root)
     ids = [str(e.episode_id) for e in bench.episodes(cfg.dataset, cfg.split)][:cfg.max_episodes]
     if not ids:

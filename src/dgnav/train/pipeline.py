@@ -89,7 +89,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     for split, rollouts, cap in (("train", size["rollouts_per_episode"], size["max_episodes"]),
                                  ("val_seen", 1, size["val_episodes"])):
         cfg = CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
-                            max_planning_steps=steps, seed=seed)
+                            max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
