@@ -194,6 +194,24 @@ def _cmd_eval(args) -> None:
     print(f"{args.policy} [{tag}]: {format_summary(summary)} -> {out}")
 
 
+def _cmd_compare(args) -> None:
+    from dgnav.eval.evaluate import compare_runs, read_records
+
+    runs = []
+    for run in (args.run_a, args.run_b):
+        path = Path(run)
+        path = path / "records.jsonl" if path.is_dir() else path
+        if not path.exists():
+            raise DgnavError(f"{path}: no records.jsonl (run dgnav eval first)")
+        runs.append(read_records(path))
+    result = compare_runs(*runs)
+    print(f"B - A on {result['episodes']} shared episodes (only in A: {result['only_a']}, only in B: "
+          f"{result['only_b']}); paired bootstrap 95 % CI, sign-flip permutation p:")
+    for k, r in result.items():
+        if isinstance(r, dict):
+            print(f"  {k:<5} {r['diff']:+8.2f}  [{r['low']:+.2f}, {r['high']:+.2f}]  p = {r['p_value']:.4f}")
+
+
 def _cmd_notebooks(args) -> None:
     from dgnav.notebook_runner import run_notebooks
 
@@ -289,6 +307,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--tag", help="name of the evaluation folder")
     ev.add_argument("--seed", type=int, default=0)
     ev.set_defaults(func=_cmd_eval)
+
+    cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")
+    cmp.add_argument("run_a", help="an evaluation folder or records.jsonl")
+    cmp.add_argument("run_b")
+    cmp.set_defaults(func=_cmd_compare)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
     nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,

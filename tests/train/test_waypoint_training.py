@@ -66,6 +66,11 @@ def test_train_checkpoints_resume_and_reload(pairs, tmp_path):
     assert [r["epoch"] for r in history["epochs"]] == [1, 2]
     assert {"val_matched_frac", "val_error_m", "val_candidates", "train_loss"} <= set(history["epochs"][-1])
     assert (tmp_path / "history.json").exists() and (tmp_path / "predictor.pt").exists()
+    import json
+
+    lines = [json.loads(x) for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert [x["step"] for x in lines] == [1, 2] and "val_matched_frac" in lines[0]
+    assert any((tmp_path / "tensorboard").iterdir())  # TensorBoard event file
     # another config in the same folder is refused
     with pytest.raises(ConfigError, match="another training config"):
         train_waypoint_predictor(train_path, val_path, tmp_path, WaypointTrainConfig(epochs=2, lr=0.1, model=MODEL),

@@ -176,3 +176,20 @@ def format_summary(summary: dict) -> str:
     if "num_nodes" in summary:
         parts.append(f"N_node {summary['num_nodes']:.2f}, steps {summary['steps']:.1f}")
     return "; ".join(parts)
+
+
+def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE")) -> dict:
+    """Paired comparison (b - a) on the episodes both runs hold, per metric (success-type in %)."""
+    from dgnav.eval.stats import paired_comparison
+
+    a = {r["episode_id"]: r for r in records_a}
+    b = {r["episode_id"]: r for r in records_b}
+    common = sorted(set(a) & set(b))
+    if not common:
+        raise DatasetError("compare_runs: the two runs share no episode")
+    out = {"episodes": len(common), "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
+    for k in metrics:
+        scale = 100.0 if k in PERCENT else 1.0
+        out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
+                                   [scale * b[e]["metrics"][k] for e in common])
+    return out

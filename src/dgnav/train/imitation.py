@@ -34,6 +34,7 @@ from dgnav.model.batch import token_to_action
 from dgnav.sim.env import NavEnv
 from dgnav.train import checkpoint as ckpt_io
 from dgnav.train.planner import KIND, StepSamples
+from dgnav.train.run_log import RunLog
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
     env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
     bad_in_row = 0
+    log = RunLog(out_dir)
     try:
         for it in tqdm(range(start, cfg.iterations), desc="DAgger", disable=not progress, initial=start,
                        total=cfg.iterations):
@@ -134,9 +136,11 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                 opt.step()
                 losses.append(loss.item())
             planner.eval()
-            history["iterations"].append({"iteration": it + 1, "sample_ratio": ratio,
-                                          "loss": float(np.mean(losses)) if losses else float("nan"),
-                                          "train_sr": float(np.mean(srs)), "steps": len(samples)})
+            row = {"iteration": it + 1, "sample_ratio": ratio,
+                   "loss": float(np.mean(losses)) if losses else float("nan"),
+                   "train_sr": float(np.mean(srs)), "steps": len(samples)}
+            history["iterations"].append(row)
+            log.log(it + 1, row)
             ckpt_io.save_checkpoint(last, {"kind": KIND, "model": planner.state_dict(),
                                            "model_config": planner.config.to_dict(), "train_config": asdict(cfg),
                                            "optimizer": opt.state_dict(), "step": it + 1,
@@ -144,6 +148,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             write_json(out_dir / "dagger_history.json", json_safe(history))
     finally:
         env.close()
+        log.close()
     ckpt_io.save_checkpoint(out_dir / "planner.pt", {"kind": KIND, "model": planner.state_dict(),
                                                      "model_config": planner.config.to_dict(),
                                                      "step": cfg.iterations, "history": history})

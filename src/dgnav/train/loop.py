@@ -3,7 +3,8 @@
 ``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
 steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls ``evaluate()``
 for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
-``history.json`` are written atomically; a killed run restarts from ``last.pt`` and ends with
+``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
+:mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
 the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``.
 """
 
@@ -20,6 +21,7 @@ from tqdm.auto import tqdm
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.train import checkpoint as ckpt_io
+from dgnav.train.run_log import RunLog
 
 
 @dataclass(frozen=True)
@@ -67,6 +69,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         sched.load_state_dict(state["scheduler"])
         ckpt_io.restore_rng(state["rng"], rng)
         history, start = state["history"], state["step"]
+    log = RunLog(out_dir)
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:
             on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
@@ -96,6 +99,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
+        log.log(epoch + 1, row)
         if progress and summary is not None:
             tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
         ckpt_io.save_checkpoint(last, {
@@ -103,6 +107,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
             "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
         write_json(out_dir / "history.json", json_safe(history))
+    log.close()
     final = ckpt_io.load_checkpoint(last, spec.kind)
     ckpt_io.save_checkpoint(out_dir / spec.final_name,
                             {k: final[k] for k in ("kind", "model", "model_config", "step", "history")})
