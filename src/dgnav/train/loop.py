@@ -6,6 +6,9 @@ for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer,
 ``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
 :mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
 the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``.
+
+Under ``torchrun`` (:mod:`dgnav.train.distributed`) each global batch of ``batch_size`` per
+rank is split by rank, gradients are averaged across ranks, and rank 0 alone writes.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from tqdm.auto import tqdm
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.train import checkpoint as ckpt_io
+from dgnav.train import distributed
 from dgnav.train.run_log import RunLog
 
 
@@ -69,47 +73,56 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         sched.load_state_dict(state["scheduler"])
         ckpt_io.restore_rng(state["rng"], rng)
         history, start = state["history"], state["step"]
-    log = RunLog(out_dir)
+    log = RunLog(out_dir) if distributed.is_main() else None
+    per_rank, world = spec.batch_size, distributed.world_size()
+    params = [p for p in model.parameters() if p.requires_grad]
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:
             on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
         model.train()
-        order = rng.permutation(n_samples)
+        order = rng.permutation(n_samples)  # the same on every rank (same seed and RNG state)
         losses, bad, bad_in_row = [], 0, 0
-        bar = tqdm(range(0, n_samples, spec.batch_size), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
-                   disable=not progress, leave=False)
+        bar = tqdm(range(0, n_samples, per_rank * world), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
+                   disable=not progress or not distributed.is_main(), leave=False)
         for i in bar:
-            idx = torch.from_numpy(order[i:i + spec.batch_size])
-            loss = batch_loss(idx)
+            idx = torch.from_numpy(distributed.rank_slice(order[i:i + per_rank * world], per_rank))
+            loss = batch_loss(idx) if len(idx) else None
             opt.zero_grad()
-            if not torch.isfinite(loss):
+            if not distributed.all_true(loss is None or bool(torch.isfinite(loss))):
                 bad, bad_in_row = bad + 1, bad_in_row + 1
                 if bad_in_row >= spec.max_bad_batches:
                     what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
                     raise DgnavError(f"{spec.kind}: {bad_in_row} non-finite losses in a row (last batch: {what})")
                 continue
             bad_in_row = 0
-            loss.backward()
+            if loss is not None:
+                loss.backward()
+                losses.append(loss.item())
+            distributed.average_gradients(params)
             if spec.grad_clip:
-                torch.nn.utils.clip_grad_norm_(model.parameters(), spec.grad_clip)
+                torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
-            losses.append(loss.item())
-            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}")
+            bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}" if losses else "-")
         sched.step()
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
-        log.log(epoch + 1, row)
-        if progress and summary is not None:
-            tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
-        ckpt_io.save_checkpoint(last, {
-            "kind": spec.kind, "model": model.state_dict(), "model_config": spec.model_config,
-            "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-            "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
-        write_json(out_dir / "history.json", json_safe(history))
-    log.close()
+        if distributed.is_main():
+            log.log(epoch + 1, row)
+            if progress and summary is not None:
+                tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
+            ckpt_io.save_checkpoint(last, {
+                "kind": spec.kind, "model": model.state_dict(), "model_config": spec.model_config,
+                "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
+                "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
+            write_json(out_dir / "history.json", json_safe(history))
+        distributed.barrier()
+    if log is not None:
+        log.close()
     final = ckpt_io.load_checkpoint(last, spec.kind)
-    ckpt_io.save_checkpoint(out_dir / spec.final_name,
-                            {k: final[k] for k in ("kind", "model", "model_config", "step", "history")})
+    if distributed.is_main():
+        ckpt_io.save_checkpoint(out_dir / spec.final_name,
+                                {k: final[k] for k in ("kind", "model", "model_config", "step", "history")})
+    distributed.barrier()
     model.load_state_dict(final["model"])
     return history
