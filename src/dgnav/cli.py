@@ -157,10 +157,9 @@ def _cmd_train_planner(args) -> None:
 
 
 def _cmd_eval(args) -> None:
-    from dgnav.eval.evaluate import EvalConfig, Models, evaluate, format_summary
+    from dgnav.eval.evaluate import EvalConfig, evaluate_parallel, format_summary
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
-    from dgnav.mapping.waypoints import load_predictor
-    from dgnav.train.pipeline import RunPaths, words_lookup
+    from dgnav.train.pipeline import ModelSpec, RunPaths
 
     paths = RunPaths(args.profile)
     if args.gamma in ("fixed", "random"):
@@ -171,25 +170,11 @@ def _cmd_eval(args) -> None:
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     config = EvalConfig(dataset=args.dataset, split=args.split, policy=args.policy, gamma=gamma,
                         shuffle_instructions=args.shuffle, max_episodes=args.max_episodes, seed=args.seed)
-    if args.waypoints == "oracle":
-        from dgnav.agent.teacher_eval import oracle_factory
-        from dgnav.data.store import Benchmark
-
-        waypoints_for = oracle_factory(Benchmark(paths.benchmark))
-    else:
-        predictor = load_predictor(paths.predictor)
-        waypoints_for = lambda scene_id: predictor  # noqa: E731
-    models = Models(waypoints_for)
-    if args.policy == "planner":
-        from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.planner import load_planner
-
-        models = Models(waypoints_for, load_view_encoder(paths.view_encoder), load_planner(paths.planner(args.name)),
-                        words_lookup(paths))
+    make_models = ModelSpec(args.profile, args.policy, args.name, args.waypoints)
     tag = args.tag or (f"{args.dataset}_{args.split}_{args.policy}_{args.gamma}_{args.waypoints}"
                        f"{'_shuffled' if args.shuffle else ''}")
     out = paths.eval_dir(args.name if args.policy == "planner" else args.policy, tag)
-    summary = evaluate(paths.benchmark, out, config, models)
+    summary = evaluate_parallel(paths.benchmark, out, config, make_models, workers=args.workers)
     write_json(out / "summary.json", json_safe(summary))
     print(f"{args.policy} [{tag}]: {format_summary(summary)} -> {out}")
 
@@ -305,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--waypoints", choices=("learned", "oracle"), default="learned")
     ev.add_argument("--max-episodes", type=int)
     ev.add_argument("--tag", help="name of the evaluation folder")
+    ev.add_argument("--workers", type=int, default=1, help="processes (episodes sharded, records merged)")
     ev.add_argument("--seed", type=int, default=0)
     ev.set_defaults(func=_cmd_eval)
 

@@ -60,3 +60,42 @@ def test_compare_runs_pairs_shared_episodes():
     out = compare_runs(a, b)
     assert out["episodes"] == 3 and out["only_a"] == 1 and out["only_b"] == 0
     assert out["SR"]["diff"] == pytest.approx(200 / 3) and out["NE"]["diff"] == pytest.approx(-2 / 3)
+
+
+class OracleModels:
+    """Picklable: builds the oracle waypoint sources in each worker."""
+
+    def __init__(self, root):
+        self.root = str(root)
+
+    def __call__(self):
+        return Models(oracle_factory(Benchmark(self.root)))
+
+
+@pytest.mark.slow
+def test_sharded_evaluation_merges_to_the_sequential_records(smoke_benchmark, tmp_path):
+    from dgnav.eval.evaluate import evaluate_parallel
+
+    root = smoke_benchmark[0]
+    cfg = EvalConfig(policy="random", max_episodes=5)
+    seq = evaluate(root, tmp_path / "seq", cfg, OracleModels(root)(), progress=False)
+    par = evaluate_parallel(root, tmp_path / "par", cfg, OracleModels(root), workers=2, progress=False)
+    a = read_records(tmp_path / "seq" / "records.jsonl")
+    b = read_records(tmp_path / "par" / "records.jsonl")
+    assert [r["episode_id"] for r in a] == [r["episode_id"] for r in b]
+    assert [r["trajectory"] for r in a] == [r["trajectory"] for r in b]
+    assert seq["SR"] == par["SR"]
+    assert len(read_records(tmp_path / "par" / "shard_1" / "records.jsonl")) == 2
+
+
+def test_a_failing_worker_surfaces_its_traceback(smoke_benchmark, tmp_path):
+    from dgnav.eval.evaluate import evaluate_parallel
+
+    with pytest.raises(RuntimeError, match="model files are corrupt"):
+        evaluate_parallel(smoke_benchmark[0], tmp_path, EvalConfig(policy="random", max_episodes=2),
+                          Broken(smoke_benchmark[0]), workers=2, progress=False)
+
+
+class Broken(OracleModels):
+    def __call__(self):
+        raise RuntimeError("model files are corrupt")

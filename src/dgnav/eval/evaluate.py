@@ -94,6 +94,16 @@ def _append(path: Path, record: dict) -> None:
         os.fsync(f.fileno())
 
 
+def _claim(out_dir: Path, config: EvalConfig) -> None:
+    """Record the config in ``out_dir``; refuse a folder that holds another evaluation."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta_path = out_dir / "eval_config.json"
+    meta = json.loads(dumps_json(asdict(config)))
+    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config")
+    meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
+
+
 def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng):
     if config.policy == "teacher":
         return GeodesicTeacher(bench.navmesh(episode.scene_id), episode.goal_xy)
@@ -106,15 +116,14 @@ def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words
     return PlannerPolicy(models.planner, models.view_encoder, words)
 
 
-def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True) -> dict:
-    """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records."""
+def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,
+             shard: tuple[int, int] | None = None) -> dict:
+    """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records.
+
+    ``shard=(r, n)`` keeps the episodes whose index k has k % n == r. Episode k's seed is
+    (seed, k) whatever the sharding, so shards merge into exactly the unsharded records."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    meta_path = out_dir / "eval_config.json"
-    meta = json.loads(dumps_json(asdict(config)))
-    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config")
-    meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
+    _claim(out_dir, config)
     bench = Benchmark(bench_root)
     episodes = bench.episodes(config.dataset, config.split)[:config.max_episodes]
     if not episodes:
@@ -127,7 +136,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     done = {r["episode_id"] for r in read_records(records_path)}
     gt = bench.gt_locations(config.dataset, config.split)
     agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma)
-    todo = [(k, e) for k, e in enumerate(episodes) if str(e.episode_id) not in done]
+    todo = [(k, e) for k, e in enumerate(episodes)
+            if str(e.episode_id) not in done and (shard is None or k % shard[1] == shard[0])]
     env = NavEnv(bench.scenes(sorted({e.scene_id for _, e in todo}))) if todo else None
     try:
         for k, e in tqdm(todo, desc=f"eval {config.policy} {config.split}", disable=not progress):
@@ -141,6 +151,43 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
         if env is not None:
             env.close()
     return summarise_records(read_records(records_path))
+
+
+def _run_shard(args) -> int:
+    bench_root, out_dir, config, make_models, r, n = args
+    import torch
+
+    torch.set_num_threads(1)
+    evaluate(bench_root, out_dir, config, make_models(), progress=False, shard=(r, n))
+    return r
+
+
+def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, workers: int = 2,
+                      progress: bool = True) -> dict:
+    """:func:`evaluate` split over ``workers`` processes (``make_models()`` builds the models in
+    each; it must be picklable). Shards live in ``out_dir/shard_<r>/``, each resumable; their
+    records are merged, in episode order, into ``out_dir/records.jsonl``. A worker's exception
+    is re-raised here with the worker's traceback attached."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from dgnav.io import atomic_write_bytes
+
+    out_dir = Path(out_dir)
+    if workers <= 1:
+        return evaluate(bench_root, out_dir, config, make_models(), progress)
+    _claim(out_dir, config)
+    jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers) for r in range(workers)]
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        list(tqdm(pool.map(_run_shard, jobs), total=workers, desc=f"eval shards ({config.policy})",
+                  disable=not progress))
+    order = {str(e.episode_id): k for k, e in
+             enumerate(Benchmark(bench_root).episodes(config.dataset, config.split)[:config.max_episodes])}
+    records = sorted((rec for r in range(workers) for rec in read_records(out_dir / f"shard_{r}" / "records.jsonl")),
+                     key=lambda rec: order[rec["episode_id"]])
+    atomic_write_bytes(out_dir / "records.jsonl",
+                       "".join(dumps_json(json_safe(rec)) + "\n" for rec in records).encode())
+    return summarise_records(records)
 
 
 def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:

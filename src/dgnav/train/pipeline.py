@@ -107,3 +107,43 @@ def shuffled_copy(samples, seed: int = 0):
     copy.rollouts, copy.index = samples.rollouts, samples.index
     copy.words = [samples.words[i] for i in perm]
     return copy
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """A picklable recipe for the evaluation models of a profile (built again in each worker)."""
+
+    profile: str
+    policy: str = "planner"
+    planner_name: str = "dgnav"
+    waypoints: str = "learned"  # or "oracle"
+
+    def __call__(self):
+        from dgnav.eval.evaluate import Models
+        from dgnav.mapping.waypoints import load_predictor
+
+        paths = RunPaths(self.profile)
+        if self.waypoints == "oracle":
+            from dgnav.agent.teacher_eval import oracle_factory
+            from dgnav.data.store import Benchmark
+
+            waypoints_for = oracle_factory(Benchmark(paths.benchmark))
+        else:
+            waypoints_for = _Shared(load_predictor(paths.predictor))
+        if self.policy != "planner":
+            return Models(waypoints_for)
+        from dgnav.model.view_encoder import load_view_encoder
+        from dgnav.train.planner import load_planner
+
+        planner = load_planner(paths.planner(self.planner_name))
+        return Models(waypoints_for, load_view_encoder(paths.view_encoder), planner, words_lookup(paths))
+
+
+class _Shared:
+    """One waypoint source for every scene."""
+
+    def __init__(self, source):
+        self.source = source
+
+    def __call__(self, scene_id):
+        return self.source
