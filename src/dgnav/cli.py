@@ -156,6 +156,49 @@ def _cmd_train_planner(args) -> None:
           f"-> {paths.planner_dir(args.name) / 'planner.pt'}")
 
 
+def _cmd_train(args) -> None:
+    import dataclasses
+    import subprocess
+
+    import yaml
+
+    from dgnav.config import load_run_config
+    from dgnav.errors import ConfigError
+    from dgnav.train.pipeline import SIZES, RunPaths, stage_a_samples
+    from dgnav.train.planner import train_planner
+
+    run = load_run_config(args.config)
+    paths = RunPaths(args.profile)
+    out = paths.planner_dir(run.name)
+    if (out / "last.pt").exists() and not args.resume:
+        raise ConfigError(f"{out} already holds a run; pass --resume to continue it (or delete the folder)")
+    train_cfg = run.train
+    if args.profile == "smoke":  # CI-sized
+        train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
+    out.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": args.profile, "git_commit": commit},
+                                                    sort_keys=False))
+    train, val = stage_a_samples(paths, run.dataset, args.workers, run.seed)
+    history = train_planner(train, val, out, train_cfg)
+    last = history["epochs"][-1]
+    print(f"{run.name} (Stage A, {len(train)} steps): val_seen teacher agreement {last['val_accuracy']:.3f}")
+    if run.dagger is not None:
+        from dgnav.data.store import Benchmark
+        from dgnav.mapping.waypoints import load_predictor
+        from dgnav.model.view_encoder import load_view_encoder
+        from dgnav.train.imitation import dagger
+        from dgnav.train.pipeline import words_lookup
+        from dgnav.train.planner import load_planner
+
+        bench = Benchmark(paths.benchmark)
+        predictor = load_predictor(paths.predictor)
+        dagger(load_planner(out / "planner.pt"), load_view_encoder(paths.view_encoder), lambda s: predictor, bench,
+               bench.episodes(run.dataset, "train"), words_lookup(paths), out / "dagger", run.dagger)
+        print(f"{run.name}: DAgger done -> {out / 'dagger' / 'planner.pt'}")
+    print(f"-> {out / 'planner.pt'}")
+
+
 def _cmd_eval(args) -> None:
     from dgnav.eval.evaluate import EvalConfig, evaluate_parallel, format_summary
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
@@ -275,6 +318,13 @@ def build_parser() -> argparse.ArgumentParser:
     tp.add_argument("--workers", type=int, default=2)
     tp.add_argument("--seed", type=int, default=0)
     tp.set_defaults(func=_cmd_train_planner)
+
+    tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
+    tr.add_argument("--config", required=True)
+    tr.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    tr.add_argument("--resume", action="store_true", help="continue the run in its folder")
+    tr.add_argument("--workers", type=int, default=2)
+    tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
     ev.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")

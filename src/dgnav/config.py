@@ -1,0 +1,87 @@
+"""Run configuration: one YAML file per trained model, loaded into frozen dataclasses.
+
+    name: dgnav                 # run folder: runs/<profile>/planners/<name>/
+    dataset: R2R_CE
+    planner: {preset: dgnav, node_gating: false, geo_dropout_p: 0.0}
+    train: {epochs: 8, lr: 0.0003, geo_anneal: false}
+    dagger: {iterations: 0}     # 0: Stage A only
+    seed: 0
+
+``planner.preset`` picks :meth:`PlannerConfig.preset`; other planner keys override it. Unknown
+keys anywhere fail with a :class:`ConfigError` naming them; so do invalid values (each
+dataclass validates itself). The profile is not part of the file: it comes from the command
+line or ``DGNAV_PROFILE``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import yaml
+
+from dgnav.errors import ConfigError
+from dgnav.model.policy import PlannerConfig
+from dgnav.train.imitation import DAggerConfig
+from dgnav.train.planner import PlannerTrainConfig
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    name: str
+    dataset: str = "R2R_CE"
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    train: PlannerTrainConfig = field(default_factory=PlannerTrainConfig)
+    dagger: DAggerConfig | None = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if not self.name or "/" in self.name:
+            raise ConfigError(f"RunConfig.name must be a plain folder name, got {self.name!r}")
+        if self.dataset not in ("R2R_CE", "RxR_CE"):
+            raise ConfigError(f"RunConfig.dataset must be R2R_CE or RxR_CE, got {self.dataset!r}")
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["train"].pop("planner")
+        return d
+
+
+def _build(cls, data, where: str):
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+    try:
+        return cls(**data)
+    except TypeError as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
+
+
+def load_run_config(path: str | Path) -> RunConfig:
+    path = Path(path)
+    if not path.exists():
+        raise ConfigError(f"{path}: no such run config")
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping at the top level")
+    data = dict(data)
+    planner = dict(data.pop("planner", {}) or {})
+    preset = planner.pop("preset", "dgnav")
+    try:
+        planner_cfg = dataclasses.replace(PlannerConfig.preset(preset), **planner)
+    except TypeError as exc:
+        raise ConfigError(f"{path}: planner: {exc}") from exc
+    train = _build(PlannerTrainConfig, {**(data.pop("train", {}) or {}), "planner": planner_cfg}, f"{path}: train")
+    dagger_data = data.pop("dagger", None)
+    dagger = None
+    if dagger_data and dagger_data.get("iterations", 0):
+        dagger = _build(DAggerConfig, dagger_data, f"{path}: dagger")
+    run = _build(RunConfig, {**data, "planner": planner_cfg, "train": train, "dagger": dagger}, str(path))
+    return dataclasses.replace(run, train=dataclasses.replace(run.train, seed=run.seed))

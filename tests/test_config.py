@@ -1,0 +1,42 @@
+from pathlib import Path
+
+import pytest
+
+from dgnav.config import load_run_config
+from dgnav.errors import ConfigError
+
+CONFIG_DIR = Path(__file__).parent.parent / "configs"
+CONFIGS = sorted(CONFIG_DIR.glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.stem)
+def test_shipped_configs_load(path):
+    run = load_run_config(path)
+    assert run.name == path.stem and run.train.planner == run.planner
+
+
+def test_there_are_the_seven_models_of_the_ablations():
+    assert {p.stem for p in CONFIGS} == {"baseline", "dgnav", "esem", "einst", "gating", "gating_dropout",
+                                         "gating_anneal"}
+
+
+def test_presets_and_overrides():
+    base = load_run_config(CONFIG_DIR / "baseline.yaml")
+    assert not base.planner.use_esem and not base.planner.use_einst
+    anneal = load_run_config(CONFIG_DIR / "gating_anneal.yaml")
+    assert anneal.planner.node_gating and anneal.planner.geo_dropout_p == 0.3 and anneal.train.geo_anneal
+
+
+@pytest.mark.parametrize("text, match", [
+    ("name: x\nplanner: {hiden: 3}\n", "planner"),
+    ("name: x\ntrain: {epoch: 3}\n", "unknown key.*epoch"),
+    ("name: x\ncolour: red\n", "unknown key.*colour"),
+    ("name: x\ntrain: {epochs: 0}\n", "epochs"),
+    ("name: a/b\n", "plain folder name"),
+    ("[1, 2", "not valid YAML"),
+])
+def test_bad_configs_name_the_field(tmp_path, text, match):
+    p = tmp_path / "bad.yaml"
+    p.write_text(text)
+    with pytest.raises(ConfigError, match=match):
+        load_run_config(p)
