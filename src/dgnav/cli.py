@@ -87,139 +87,56 @@ def _cmd_teacher_agent(args) -> None:
     print(f"-> {out}")
 
 
-def _cmd_train_waypoints(args) -> None:
-    from dgnav.mapping.waypoint_data import WaypointDataConfig, generate_pairs
-    from dgnav.train.waypoints import WaypointTrainConfig, oracle_metrics, train_waypoint_predictor
-
-    bench_dir = _benchmark_dir(args.profile, args.root)
-    out = Path(args.out or Path("runs") / args.profile / "waypoints")
-    poses = args.poses or {"smoke": 16, "quick": 200, "full": 300}[args.profile]
-    pairs = {split: generate_pairs(bench_dir, split, out / f"pairs_{split}.npz",
-                                   WaypointDataConfig(poses_per_scene=poses if split == "train" else max(poses // 4, 8),
-                                                      seed=args.seed), workers=args.workers)
-             for split in ("train", "val_unseen")}
-    config = WaypointTrainConfig.for_profile(args.profile, seed=args.seed,
-                                             **({"epochs": args.epochs} if args.epochs else {}))
-    history = train_waypoint_predictor(pairs["train"], pairs["val_unseen"], out, config)
-    learned = {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")}
-    oracle = oracle_metrics(pairs["val_unseen"])  # the oracle source's threshold: half the peak
-    keys = ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints")
-    print(f"waypoint predictor on val_unseen ({learned['poses']} poses, match radius 0.5 m):")
+def _print_table(rows: dict[str, dict], keys) -> None:
     print(f"{'':<10}" + "".join(f"{k:>19}" for k in keys))
-    for name, m in (("learned", learned), ("oracle", oracle)):
+    for name, m in rows.items():
         print(f"{name:<10}" + "".join(f"{m[k]:>19.3f}" for k in keys))
-    write_json(out / "metrics.json", json_safe({"learned": learned, "oracle": oracle, "seed": args.seed}))
-    print(f"-> {out / 'predictor.pt'}")
+
+
+def _cmd_train_waypoints(args) -> None:
+    from dgnav.stages import pretrain_waypoints
+
+    r = pretrain_waypoints(args.profile, args.seed, args.poses, args.epochs, args.workers)
+    print(f"waypoint predictor on val_unseen ({r['learned']['poses']} poses, match radius 0.5 m):")
+    _print_table({"learned": r["learned"], "oracle": r["oracle"]},
+                 ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints"))
+    print(f"-> runs/{args.profile}/waypoints/predictor.pt")
 
 
 def _cmd_train_view_encoder(args) -> None:
-    from dgnav.data.view_labels import ViewDataConfig, generate_views
-    from dgnav.train.view_encoder import ViewTrainConfig, train_view_encoder
+    from dgnav.stages import pretrain_view_encoder
 
-    bench_dir = _benchmark_dir(args.profile, args.root)
-    out = Path(args.out or Path("runs") / args.profile / "view_encoder")
-    poses = args.poses or {"smoke": 4, "quick": 40, "full": 60}[args.profile]
-    views = {split: generate_views(bench_dir, split, out / f"views_{split}.npz",
-                                   ViewDataConfig(poses_per_scene=poses if split == "train" else max(poses // 4, 2),
-                                                  seed=args.seed), workers=args.workers)
-             for split in ("train", "val_unseen")}
-    config = ViewTrainConfig.for_profile(args.profile, seed=args.seed,
-                                         **({"epochs": args.epochs} if args.epochs else {}))
-    history = train_view_encoder(views["train"], views["val_unseen"], out, config)
-    last = {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")}
+    r = pretrain_view_encoder(args.profile, args.seed, args.poses, args.epochs, args.workers)
     print("view encoder on val_unseen views (threshold 0.5):")
-    for k, v in last.items():
+    for k, v in r["val_unseen"].items():
         print(f"  {k:<36} {v:.3f}")
-    write_json(out / "metrics.json", json_safe({"val_unseen": last, "seed": args.seed}))
-    print(f"-> {out / 'view_encoder.pt'}")
-
-
-def _planner_config(args):
-    from dgnav.model.policy import PlannerConfig
-
-    return PlannerConfig.preset(args.preset, node_gating=args.gating, geo_dropout_p=args.geo_dropout)
-
-
-def _cmd_train_planner(args) -> None:
-    from dgnav.train.pipeline import SIZES, RunPaths, stage_a_samples
-    from dgnav.train.planner import PlannerTrainConfig, train_planner
-
-    paths = RunPaths(args.profile)
-    train, val = stage_a_samples(paths, args.dataset, args.workers, args.seed)
-    print(f"Stage A: {len(train)} labelled steps from {len(train.rollouts)} train rollouts, "
-          f"{len(val)} val_seen steps")
-    config = PlannerTrainConfig(epochs=args.epochs or SIZES[args.profile]["epochs"], seed=args.seed,
-                                geo_anneal=args.anneal, planner=_planner_config(args))
-    history = train_planner(train, val, paths.planner_dir(args.name), config)
-    last = history["epochs"][-1]
-    print(f"{args.name}: val_seen teacher agreement {last['val_accuracy']:.3f}, loss {last['val_loss']:.3f} "
-          f"-> {paths.planner_dir(args.name) / 'planner.pt'}")
+    print(f"-> runs/{args.profile}/view_encoder/view_encoder.pt")
 
 
 def _cmd_train(args) -> None:
-    import dataclasses
-    import subprocess
+    from dgnav.stages import train_run
 
-    import yaml
-
-    from dgnav.config import load_run_config
-    from dgnav.errors import ConfigError
-    from dgnav.train.pipeline import SIZES, RunPaths, stage_a_samples
-    from dgnav.train.planner import train_planner
-
-    run = load_run_config(args.config)
-    paths = RunPaths(args.profile)
-    out = paths.planner_dir(run.name)
-    if (out / "last.pt").exists() and not args.resume:
-        raise ConfigError(f"{out} already holds a run; pass --resume to continue it (or delete the folder)")
-    train_cfg = run.train
-    if args.profile == "smoke":  # CI-sized
-        train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
-    out.mkdir(parents=True, exist_ok=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": args.profile, "git_commit": commit},
-                                                    sort_keys=False))
-    train, val = stage_a_samples(paths, run.dataset, args.workers, run.seed)
-    history = train_planner(train, val, out, train_cfg)
-    last = history["epochs"][-1]
-    print(f"{run.name} (Stage A, {len(train)} steps): val_seen teacher agreement {last['val_accuracy']:.3f}")
-    if run.dagger is not None:
-        from dgnav.data.store import Benchmark
-        from dgnav.mapping.waypoints import load_predictor
-        from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.imitation import dagger
-        from dgnav.train.pipeline import words_lookup
-        from dgnav.train.planner import load_planner
-
-        bench = Benchmark(paths.benchmark)
-        predictor = load_predictor(paths.predictor)
-        dagger(load_planner(out / "planner.pt"), load_view_encoder(paths.view_encoder), lambda s: predictor, bench,
-               bench.episodes(run.dataset, "train"), words_lookup(paths), out / "dagger", run.dagger)
-        print(f"{run.name}: DAgger done -> {out / 'dagger' / 'planner.pt'}")
-    print(f"-> {out / 'planner.pt'}")
+    r = train_run(args.profile, args.config, args.resume, args.workers)
+    print(f"{r['name']} (Stage A, {r['train_steps']} steps): val_seen teacher agreement {r['val_accuracy']:.3f}, "
+          f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")
+    if "dagger" in r:
+        print(f"{r['name']}: DAgger, last iteration {r['dagger']}")
 
 
 def _cmd_eval(args) -> None:
-    from dgnav.eval.evaluate import EvalConfig, evaluate_parallel, format_summary
+    from dgnav.eval.evaluate import format_summary
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
-    from dgnav.train.pipeline import ModelSpec, RunPaths
+    from dgnav.stages import evaluate_run
 
-    paths = RunPaths(args.profile)
     if args.gamma in ("fixed", "random"):
         gamma = GammaConfig(strategy=args.gamma, gamma_fix=args.gamma_fix)
     else:
         if not args.sigma_stats:
             raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
-    config = EvalConfig(dataset=args.dataset, split=args.split, policy=args.policy, gamma=gamma,
-                        shuffle_instructions=args.shuffle, max_episodes=args.max_episodes, seed=args.seed)
-    make_models = ModelSpec(args.profile, args.policy, args.name, args.waypoints)
-    tag = args.tag or (f"{args.dataset}_{args.split}_{args.policy}_{args.gamma}_{args.waypoints}"
-                       f"{'_shuffled' if args.shuffle else ''}")
-    out = paths.eval_dir(args.name if args.policy == "planner" else args.policy, tag)
-    summary = evaluate_parallel(paths.benchmark, out, config, make_models, workers=args.workers)
-    write_json(out / "summary.json", json_safe(summary))
-    print(f"{args.policy} [{tag}]: {format_summary(summary)} -> {out}")
+    summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
+                                args.waypoints, args.max_episodes, args.workers, args.tag, args.seed)
+    print(f"{args.policy}: {format_summary(summary)} -> {out}")
 
 
 def _cmd_compare(args) -> None:
@@ -288,8 +205,6 @@ def build_parser() -> argparse.ArgumentParser:
 
     wp = sub.add_parser("train-waypoints", help="generate depth/heatmap pairs; train and evaluate the predictor")
     wp.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
-    wp.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
-    wp.add_argument("--out", help="run folder (default runs/<profile>/waypoints)")
     wp.add_argument("--poses", type=int, help="training poses per train scene (val_unseen: a quarter)")
     wp.add_argument("--epochs", type=int)
     wp.add_argument("--workers", type=int, default=2)
@@ -298,26 +213,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     ve = sub.add_parser("train-view-encoder", help="render labelled views; pretrain and evaluate the view encoder")
     ve.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
-    ve.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
-    ve.add_argument("--out", help="run folder (default runs/<profile>/view_encoder)")
     ve.add_argument("--poses", type=int, help="panoramas per train scene (val_unseen: a quarter)")
     ve.add_argument("--epochs", type=int)
     ve.add_argument("--workers", type=int, default=2)
     ve.add_argument("--seed", type=int, default=0)
     ve.set_defaults(func=_cmd_train_view_encoder)
-
-    tp = sub.add_parser("train-planner", help="Stage A: record teacher rollouts once, train a planner offline")
-    tp.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
-    tp.add_argument("--name", default="dgnav", help="run name under runs/<profile>/planners/")
-    tp.add_argument("--preset", choices=("dgnav", "baseline", "paper"), default="dgnav")
-    tp.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
-    tp.add_argument("--gating", action="store_true", help="node gating (Table VI)")
-    tp.add_argument("--geo-dropout", type=float, default=0.0, help="geometric dropout probability (Table VI)")
-    tp.add_argument("--anneal", action="store_true", help="raise geometric dropout linearly to --geo-dropout")
-    tp.add_argument("--epochs", type=int)
-    tp.add_argument("--workers", type=int, default=2)
-    tp.add_argument("--seed", type=int, default=0)
-    tp.set_defaults(func=_cmd_train_planner)
 
     tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
     tr.add_argument("--config", required=True)

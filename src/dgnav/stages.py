@@ -1,0 +1,125 @@
+"""The stages of the experiment, as the notebooks and the ``dgnav`` command call them.
+
+Each stage reads and writes under ``runs/<profile>/`` (:class:`~dgnav.train.pipeline.RunPaths`),
+reuses what is already there when its config matches, and returns a small dict of results:
+
+* :func:`pretrain_waypoints`     -> waypoints/predictor.pt, metrics on val_unseen (+ oracle)
+* :func:`pretrain_view_encoder`  -> view_encoder/view_encoder.pt, accuracy on val_unseen views
+* :func:`train_run`              -> planners/<name>/planner.pt from configs/<name>.yaml
+* :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import yaml
+
+from dgnav.errors import ConfigError
+from dgnav.io import json_safe, write_json
+from dgnav.train.pipeline import SIZES, ModelSpec, RunPaths, stage_a_samples
+
+WAYPOINT_POSES = {"smoke": 16, "quick": 200, "full": 300}
+VIEW_POSES = {"smoke": 4, "quick": 40, "full": 60}
+
+
+def pretrain_waypoints(profile: str, seed: int = 0, poses: int | None = None, epochs: int | None = None,
+                       workers: int = 2, progress: bool = True) -> dict:
+    from dgnav.mapping.waypoint_data import WaypointDataConfig, generate_pairs
+    from dgnav.train.waypoints import WaypointTrainConfig, oracle_metrics, train_waypoint_predictor
+
+    paths = RunPaths(profile)
+    out = paths.base / "waypoints"
+    n = poses or WAYPOINT_POSES[profile]
+    pairs = {split: generate_pairs(paths.benchmark, split, out / f"pairs_{split}.npz",
+                                   WaypointDataConfig(poses_per_scene=n if split == "train" else max(n // 4, 8),
+                                                      seed=seed), workers=workers, progress=progress)
+             for split in ("train", "val_unseen")}
+    config = WaypointTrainConfig.for_profile(profile, seed=seed, **({"epochs": epochs} if epochs else {}))
+    history = train_waypoint_predictor(pairs["train"], pairs["val_unseen"], out, config, progress=progress)
+    result = {"learned": {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")},
+              "oracle": oracle_metrics(pairs["val_unseen"]), "seed": seed, "history": history["epochs"]}
+    write_json(out / "metrics.json", json_safe(result))
+    return result
+
+
+def pretrain_view_encoder(profile: str, seed: int = 0, poses: int | None = None, epochs: int | None = None,
+                          workers: int = 2, progress: bool = True) -> dict:
+    from dgnav.data.view_labels import ViewDataConfig, generate_views
+    from dgnav.train.view_encoder import ViewTrainConfig, train_view_encoder
+
+    paths = RunPaths(profile)
+    out = paths.base / "view_encoder"
+    n = poses or VIEW_POSES[profile]
+    views = {split: generate_views(paths.benchmark, split, out / f"views_{split}.npz",
+                                   ViewDataConfig(poses_per_scene=n if split == "train" else max(n // 4, 2), seed=seed),
+                                   workers=workers, progress=progress)
+             for split in ("train", "val_unseen")}
+    config = ViewTrainConfig.for_profile(profile, seed=seed, **({"epochs": epochs} if epochs else {}))
+    history = train_view_encoder(views["train"], views["val_unseen"], out, config, progress=progress)
+    result = {"val_unseen": {k[4:]: v for k, v in history["epochs"][-1].items() if k.startswith("val_")},
+              "seed": seed, "history": history["epochs"]}
+    write_json(out / "metrics.json", json_safe(result))
+    return result
+
+
+def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
+              progress: bool = True) -> dict:
+    """Stage A (and DAgger when the config asks) for one run config; returns its last epoch row."""
+    from dgnav.config import load_run_config
+    from dgnav.train.planner import train_planner
+
+    run = load_run_config(config_path)
+    paths = RunPaths(profile)
+    out = paths.planner_dir(run.name)
+    if (out / "last.pt").exists() and not resume and not (out / "planner.pt").exists():
+        raise ConfigError(f"{out} holds an unfinished run; pass resume=True (--resume) to continue it, "
+                          f"or delete the folder")
+    train_cfg = run.train
+    if profile == "smoke":  # CI-sized
+        train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
+    out.mkdir(parents=True, exist_ok=True)
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
+                                                    sort_keys=False))
+    train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress)
+    history = train_planner(train, val, out, train_cfg, progress=progress)
+    result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
+    if run.dagger is not None:
+        from dgnav.data.store import Benchmark
+        from dgnav.mapping.waypoints import load_predictor
+        from dgnav.model.view_encoder import load_view_encoder
+        from dgnav.train.imitation import dagger
+        from dgnav.train.pipeline import words_lookup
+        from dgnav.train.planner import load_planner
+
+        bench = Benchmark(paths.benchmark)
+        predictor = load_predictor(paths.predictor)
+        dag = dagger(load_planner(out / "planner.pt"), load_view_encoder(paths.view_encoder), lambda s: predictor,
+                     bench, bench.episodes(run.dataset, "train"), words_lookup(paths), out / "dagger", run.dagger,
+                     progress=progress)
+        result["dagger"] = dag["iterations"][-1]
+    return result
+
+
+def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gamma=None, dataset: str = "R2R_CE",
+                 split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
+                 max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
+                 progress: bool = True) -> tuple[dict, Path]:
+    """Evaluate (or finish evaluating) one policy; returns (summary, its folder)."""
+    from dgnav.eval.evaluate import EvalConfig, evaluate_parallel
+    from dgnav.mapping.adaptive import GammaConfig
+
+    gamma = gamma or GammaConfig()
+    paths = RunPaths(profile)
+    config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
+                        max_episodes=max_episodes, seed=seed)
+    tag = tag or f"{dataset}_{split}_{gamma.strategy}{gamma.gamma_fix if gamma.strategy == 'fixed' else ''}" \
+                 f"_{waypoints}{'_shuffled' if shuffle else ''}"
+    out = paths.eval_dir(name if policy == "planner" else policy, tag)
+    summary = evaluate_parallel(paths.benchmark, out, config, ModelSpec(profile, policy, name, waypoints),
+                                workers=workers, progress=progress)
+    write_json(out / "summary.json", json_safe(summary))
+    return summary, out
