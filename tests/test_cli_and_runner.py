@@ -44,3 +44,18 @@ def test_runner_executes_in_order_and_reports_failures(tmp_path):
     assert "2" in nbformat.read(done[0], as_version=4).cells[0].outputs[0]["text"]
     with pytest.raises(DgnavError, match="02_bad.ipynb"):
         run_notebooks("smoke", nb_dir, runs_root=runs, cell_timeout_s=60)
+
+
+def test_notebooks_are_thin_and_numbered():
+    import json
+    import re
+    from pathlib import Path
+
+    paths = sorted(Path("notebooks").glob("*.ipynb"))
+    assert [p.name[:2] for p in paths] == [f"{k:02d}" for k in range(1, len(paths) + 1)]
+    for p in paths:
+        cells = json.loads(p.read_text())["cells"]
+        code = ["".join(c["source"]) for c in cells if c["cell_type"] == "code"]
+        assert code and code[0].startswith("PROFILE = None"), f"{p.name}: first code cell sets the profile"
+        for src in code:
+            assert not re.search(r"^\s*(def|class)\s", src, re.M), f"{p.name} defines a function or class"

@@ -7,6 +7,7 @@ reuses what is already there when its config matches, and returns a small dict o
 * :func:`pretrain_view_encoder`  -> view_encoder/view_encoder.pt, accuracy on val_unseen views
 * :func:`train_run`              -> planners/<name>/planner.pt from configs/<name>.yaml
 * :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
+* :func:`calibrate_sigma`        -> sigma_stats.json from a run's val_seen sigma_t
 """
 
 from __future__ import annotations
@@ -123,3 +124,25 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
                                 workers=workers, progress=progress)
     write_json(out / "summary.json", json_safe(summary))
     return summary, out
+
+
+def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE", dispersion_mode: str = "linear",
+                    max_quantile: float = 0.99, workers: int = 1, progress: bool = True):
+    """Evaluate the fixed-gamma run ``name`` on val_seen, fit :class:`SigmaStats` to every step's
+    sigma_t (DESIGN.md 2.3), save it as ``runs/<profile>/sigma_stats[_<mode>].json``; returns
+    (stats, sigmas)."""
+    import math
+
+    from dgnav.eval.evaluate import read_records
+    from dgnav.io import atomic_write_bytes
+    from dgnav.mapping.adaptive import GammaConfig, calibrate
+
+    gamma = GammaConfig(dispersion_mode=dispersion_mode)
+    _, out = evaluate_run(profile, name, "planner", gamma, dataset, "val_seen", workers=workers, progress=progress,
+                          tag=f"{dataset}_val_seen_calibration_{dispersion_mode}")
+    sigmas = [s for r in read_records(out / "records.jsonl") for s in r["sigmas"]
+              if s is not None and math.isfinite(s)]
+    stats = calibrate(sigmas, max_quantile=max_quantile, dispersion_mode=dispersion_mode)
+    suffix = "" if dispersion_mode == "linear" else f"_{dispersion_mode}"
+    atomic_write_bytes(RunPaths(profile).base / f"sigma_stats{suffix}.json", stats.to_json().encode())
+    return stats, sigmas
