@@ -81,14 +81,21 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     train_cfg = run.train
     if profile == "smoke":  # CI-sized
         train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
-    out.mkdir(parents=True, exist_ok=True)
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-    (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
-                                                    sort_keys=False))
-    train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress)
+    from dgnav.train import distributed
+
+    distributed.setup()  # a no-op outside torchrun
+    if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
+        out.mkdir(parents=True, exist_ok=True)
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+        (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
+                                                        sort_keys=False))
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress)
+    distributed.barrier()
+    if not distributed.is_main():
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress=False)
     history = train_planner(train, val, out, train_cfg, progress=progress)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
-    if run.dagger is not None:
+    if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark
         from dgnav.mapping.waypoints import load_predictor
         from dgnav.model.view_encoder import load_view_encoder
