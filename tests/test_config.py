@@ -40,3 +40,16 @@ def test_bad_configs_name_the_field(tmp_path, text, match):
     p.write_text(text)
     with pytest.raises(ConfigError, match=match):
         load_run_config(p)
+
+
+def test_the_seed_is_set_once_for_every_stage(tmp_path):
+    p = tmp_path / "r.yaml"
+    p.write_text("name: x\nseed: 3\ndataset: RxR_CE\ndagger: {iterations: 2}\n")
+    run = load_run_config(p)
+    assert run.train.seed == 3 and run.dagger.seed == 3 and run.dagger.teacher == "ndtw"
+    p.write_text("name: x\ntrain: {seed: 3}\n")
+    with pytest.raises(ConfigError, match="unknown key.*seed"):
+        load_run_config(p)
+    p.write_text("name: x\ndagger: [1]\n")
+    with pytest.raises(ConfigError, match="dagger: expected a mapping"):
+        load_run_config(p)

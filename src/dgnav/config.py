@@ -48,16 +48,18 @@ class RunConfig:
         return d
 
 
-def _build(cls, data, where: str):
+def _build(cls, data, where: str, fixed: dict | None = None):
+    """``cls(**data, **fixed)``; keys of ``fixed`` are set by the file's other sections, not here."""
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
-    known = {f.name for f in fields(cls)}
+    fixed = fixed or {}
+    known = {f.name for f in fields(cls)} - set(fixed)
     unknown = sorted(set(data) - known)
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
     try:
-        return cls(**data)
-    except TypeError as exc:
+        return cls(**data, **fixed)
+    except (TypeError, ConfigError) as exc:
         raise ConfigError(f"{where}: {exc}") from exc
 
 
@@ -72,16 +74,26 @@ def load_run_config(path: str | Path) -> RunConfig:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     data = dict(data)
-    planner = dict(data.pop("planner", {}) or {})
+    planner = data.pop("planner", {}) or {}
+    if not isinstance(planner, dict):
+        raise ConfigError(f"{path}: planner: expected a mapping")
+    planner = dict(planner)
     preset = planner.pop("preset", "dgnav")
     try:
         planner_cfg = dataclasses.replace(PlannerConfig.preset(preset), **planner)
-    except TypeError as exc:
+    except (TypeError, ConfigError) as exc:
         raise ConfigError(f"{path}: planner: {exc}") from exc
-    train = _build(PlannerTrainConfig, {**(data.pop("train", {}) or {}), "planner": planner_cfg}, f"{path}: train")
-    dagger_data = data.pop("dagger", None)
+    seed = data.get("seed", 0)
+    train_data = data.pop("train", {}) or {}
+    if not isinstance(train_data, dict):
+        raise ConfigError(f"{path}: train: expected a mapping")
+    train = _build(PlannerTrainConfig, train_data, f"{path}: train", {"planner": planner_cfg, "seed": seed})
+    dagger_data = data.pop("dagger", None) or {}
+    if not isinstance(dagger_data, dict):
+        raise ConfigError(f"{path}: dagger: expected a mapping")
     dagger = None
-    if dagger_data and dagger_data.get("iterations", 0):
-        dagger = _build(DAggerConfig, dagger_data, f"{path}: dagger")
-    run = _build(RunConfig, {**data, "planner": planner_cfg, "train": train, "dagger": dagger}, str(path))
-    return dataclasses.replace(run, train=dataclasses.replace(run.train, seed=run.seed))
+    if dagger_data.get("iterations", 0):
+        teacher = "ndtw" if data.get("dataset") == "RxR_CE" else "spl"
+        dagger = _build(DAggerConfig, {"teacher": teacher, **dagger_data}, f"{path}: dagger", {"seed": seed})
+    run = _build(RunConfig, data, str(path), {"planner": planner_cfg, "train": train, "dagger": dagger})
+    return run

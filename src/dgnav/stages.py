@@ -127,8 +127,9 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     tag = tag or f"{dataset}_{split}_{gamma.strategy}{gamma.gamma_fix if gamma.strategy == 'fixed' else ''}" \
                  f"_{waypoints}{'_shuffled' if shuffle else ''}"
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
-    summary = evaluate_parallel(paths.benchmark, out, config, ModelSpec(profile, policy, name, waypoints),
-                                workers=workers, progress=progress)
+    spec = ModelSpec(profile, policy, name, waypoints)
+    summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
+                                fingerprint=spec.fingerprint())
     write_json(out / "summary.json", json_safe(summary))
     return summary, out
 

@@ -31,3 +31,12 @@ def test_across_seeds():
     assert across_seeds([0.5]) == (0.5, 0.0)
     m, s = across_seeds([0.4, 0.6])
     assert m == pytest.approx(0.5) and s == pytest.approx(np.std([0.4, 0.6], ddof=1))
+
+
+def test_instruction_shuffle_never_keeps_the_same_path():
+    from dgnav.eval.evaluate import shuffled_across_paths
+
+    ids = [k // 3 for k in range(30)]  # 10 paths with 3 instructions each
+    perm = shuffled_across_paths(ids, np.random.default_rng(0))
+    assert sorted(perm.tolist()) == list(range(30))
+    assert all(ids[p] != ids[i] for i, p in enumerate(perm))

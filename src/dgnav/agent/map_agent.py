@@ -15,8 +15,9 @@ Per planning step t, at visited node c:
 A policy may define ``on_visit(graph, node, observation)`` (called for every new visited node,
 e.g. to encode its panorama) and ``needs_observation`` (render a panorama after every move).
 
-On STOP the agent stops where it is. At the last planning step (as in ETPNav), or when no ghost
-is left, it walks to the visited node with the highest stored stop probability and stops there. If the
+On STOP, at the last planning step (as in ETPNav), or when no ghost is left, the agent walks
+to the visited node with the highest stored stop probability and stops there (DESIGN.md 2.1
+step 8). If the
 low-level step cap ends the episode first, STOP was never called (the episode fails).
 """
 
@@ -34,7 +35,7 @@ from dgnav.mapping.adaptive import GammaConfig, angular_dispersion, gamma_from_s
 from dgnav.mapping.heatmap import polar_to_xy
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim import conventions
-from dgnav.sim.env import STOP, NavEnv
+from dgnav.sim.env import NavEnv
 
 
 @dataclass(frozen=True)
@@ -118,10 +119,7 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         if env.done:
             end_reason = "step_cap"
             break
-    if end_reason == "stop":
-        env.act(STOP)
-        called_stop = True
-    elif end_reason != "step_cap":
+    if end_reason != "step_cap":
         called_stop = controller.go_to_node_and_stop(graph, current, int(np.argmax(graph.stop_probs)))
     nav = env.navmesh()
     metrics = episode_metrics(np.array(env.trajectory), called_stop, episode, nav.geodesic_distance,

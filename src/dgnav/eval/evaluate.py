@@ -7,9 +7,9 @@ cut off), so no episode is lost or repeated. Aggregates are computed from those 
 as VLN-CE means, with bootstrap 95 % intervals.
 
 Policies: ``planner`` (a trained checkpoint), ``random`` (a random ghost each step) and
-``teacher`` (the geodesic teacher: an upper bound). ``shuffle_instructions`` gives each
-episode another episode's instruction (a fixed permutation), the check that the planner uses
-language at all.
+``teacher`` ("spl" for R2R, "ndtw" for RxR: an upper bound). ``shuffle_instructions`` gives
+each episode the instruction of an episode on another path (a fixed permutation), the check
+that the planner uses language at all.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episode
-from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.stats import bootstrap_ci
@@ -94,19 +94,39 @@ def _append(path: Path, record: dict) -> None:
         os.fsync(f.fileno())
 
 
-def _claim(out_dir: Path, config: EvalConfig) -> None:
-    """Record the config in ``out_dir``; refuse a folder that holds another evaluation."""
+def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarray:
+    """A permutation p with trajectory_ids[p[i]] != trajectory_ids[i] for every i (when possible):
+    no episode keeps its own instruction or another instruction of the same path."""
+    t = np.asarray([str(x) for x in trajectory_ids])
+    n = len(t)
+    perm = rng.permutation(n)
+    for _ in range(20 * n):
+        bad = np.flatnonzero(t[perm] == t)
+        if bad.size == 0:
+            return perm
+        i, j = int(bad[0]), int(rng.integers(n))
+        if t[perm[j]] != t[i] and t[perm[i]] != t[j]:
+            perm[i], perm[j] = perm[j], perm[i]
+    raise DatasetError("cannot shuffle instructions across paths: one path holds most episodes")
+
+
+def _claim(out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=None) -> None:
+    """Record config, model fingerprint (e.g. checkpoint sha256s) and shard in ``out_dir``;
+    refuse a folder that holds another evaluation, so stale records are never reused."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
-    meta = json.loads(dumps_json(asdict(config)))
+    meta = json.loads(dumps_json({"config": asdict(config), "models": fingerprint or {},
+                                  "shard": list(shard) if shard else None}))
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config")
+        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other model "
+                          f"checkpoints or another sharding; use another folder (tag) or delete it")
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
 
 
 def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng):
     if config.policy == "teacher":
-        return GeodesicTeacher(bench.navmesh(episode.scene_id), episode.goal_xy)
+        return make_teacher("ndtw" if config.dataset == "RxR_CE" else "spl", bench.navmesh(episode.scene_id), episode,
+                            bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
     if config.policy == "random":
         from dgnav.agent.policies import RandomGhostPolicy
 
@@ -117,20 +137,20 @@ def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words
 
 
 def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,
-             shard: tuple[int, int] | None = None) -> dict:
+             shard: tuple[int, int] | None = None, fingerprint: dict | None = None) -> dict:
     """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records.
 
     ``shard=(r, n)`` keeps the episodes whose index k has k % n == r. Episode k's seed is
     (seed, k) whatever the sharding, so shards merge into exactly the unsharded records."""
     out_dir = Path(out_dir)
-    _claim(out_dir, config)
+    _claim(out_dir, config, fingerprint, shard)
     bench = Benchmark(bench_root)
     episodes = bench.episodes(config.dataset, config.split)[:config.max_episodes]
     if not episodes:
         raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
     texts = [e.instruction.instruction_text for e in episodes]
     if config.shuffle_instructions:
-        perm = np.random.default_rng([config.seed, 99]).permutation(len(texts))
+        perm = shuffled_across_paths([e.trajectory_id for e in episodes], np.random.default_rng([config.seed, 99]))
         texts = [texts[i] for i in perm]
     records_path = out_dir / "records.jsonl"
     done = {r["episode_id"] for r in read_records(records_path)}
@@ -154,16 +174,16 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
 
 
 def _run_shard(args) -> int:
-    bench_root, out_dir, config, make_models, r, n = args
+    bench_root, out_dir, config, make_models, r, n, fingerprint = args
     import torch
 
     torch.set_num_threads(1)
-    evaluate(bench_root, out_dir, config, make_models(), progress=False, shard=(r, n))
+    evaluate(bench_root, out_dir, config, make_models(), progress=False, shard=(r, n), fingerprint=fingerprint)
     return r
 
 
 def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, workers: int = 2,
-                      progress: bool = True) -> dict:
+                      progress: bool = True, fingerprint: dict | None = None) -> dict:
     """:func:`evaluate` split over ``workers`` processes (``make_models()`` builds the models in
     each; it must be picklable). Shards live in ``out_dir/shard_<r>/``, each resumable; their
     records are merged, in episode order, into ``out_dir/records.jsonl``. A worker's exception
@@ -175,16 +195,20 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
 
     out_dir = Path(out_dir)
     if workers <= 1:
-        return evaluate(bench_root, out_dir, config, make_models(), progress)
-    _claim(out_dir, config)
-    jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers) for r in range(workers)]
+        return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint)
+    _claim(out_dir, config, fingerprint, (0, workers))  # a different worker count needs another folder
+    jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers, fingerprint)
+            for r in range(workers)]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         list(tqdm(pool.map(_run_shard, jobs), total=workers, desc=f"eval shards ({config.policy})",
                   disable=not progress))
     order = {str(e.episode_id): k for k, e in
              enumerate(Benchmark(bench_root).episodes(config.dataset, config.split)[:config.max_episodes])}
-    records = sorted((rec for r in range(workers) for rec in read_records(out_dir / f"shard_{r}" / "records.jsonl")),
-                     key=lambda rec: order[rec["episode_id"]])
+    records = {rec["episode_id"]: rec for r in range(workers)
+               for rec in read_records(out_dir / f"shard_{r}" / "records.jsonl")}
+    if set(records) != set(order):
+        raise DatasetError(f"{out_dir}: the shards hold {len(records)} of {len(order)} episodes")
+    records = sorted(records.values(), key=lambda rec: order[rec["episode_id"]])
     atomic_write_bytes(out_dir / "records.jsonl",
                        "".join(dumps_json(json_safe(rec)) + "\n" for rec in records).encode())
     return summarise_records(records)

@@ -2,13 +2,14 @@
 
 Each layer l updates graph tokens V (B, N, D) with instruction words W (B, L, D):
 
-    V <- LN(V + CrossAttn(V, W))                                            (text grounding)
     E  = E_geo + omega_1^l E_sem(V) + omega_2^l E_inst(V, W_L)              (eqs. 4-7)
+    V <- LN(V + CrossAttn(V, W))                                            (text grounding)
     V <- LN(V + GASA(V, E)),  GASA = softmax(Q K^T / sqrt(d_k) + E + M) V    (eqs. 8-9)
     V <- LN(V + FFN(V))                                                     (eq. 10)
 
-M is 0 for real tokens and -inf for padding keys, so padding never receives attention; E is
-shared by all heads. E_geo is computed once from the distance matrix and shared by the
+E is computed from the layer's input tokens (as the reference code does) and shared by all
+heads. M is 0 for real tokens and -inf for padding keys, so padding never receives attention.
+E_geo is computed once from the distance matrix and shared by the
 layers; E_sem / E_inst have their own MLPs and omegas per layer
 (:class:`~dgnav.model.edge_fusion.DynamicEdgeFusion`).
 
@@ -69,9 +70,9 @@ class DGTLayer(nn.Module):
         self.drop = nn.Dropout(dropout)
 
     def forward(self, v, words, word_valid, pooled_text, e_geo, valid):
+        e, terms = self.fusion(v, pooled_text, e_geo)  # from the layer input, as the reference code does
         c, _ = self.cross(v, words, words, key_padding_mask=~word_valid, need_weights=False)
         v = self.norm1(v + self.drop(c))
-        e, terms = self.fusion(v, pooled_text, e_geo)
         a, attn = self.gasa(v, e, valid)
         v = self.norm2(v + self.drop(a))
         v = self.norm3(v + self.drop(self.ffn(v)))

@@ -11,6 +11,7 @@ deterministically by rank (:func:`rank_slice`), average gradients across ranks
 from __future__ import annotations
 
 import os
+from datetime import timedelta
 
 import torch
 import torch.distributed as dist
@@ -22,7 +23,8 @@ def setup() -> bool:
         return True
     if int(os.environ.get("WORLD_SIZE", "1")) <= 1:
         return False
-    dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+    # a long timeout: rank 0 may collect Stage A rollouts for a long while before the first barrier
+    dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo", timeout=timedelta(hours=12))
     return True
 
 
@@ -49,16 +51,19 @@ def rank_slice(indices, per_rank: int):
     return indices[r * per_rank:(r + 1) * per_rank]
 
 
-def average_gradients(parameters) -> None:
-    """All-reduce and average gradients across ranks (what DDP does, callable from any loop)."""
+def average_gradients(parameters, weight: float = 1.0) -> None:
+    """All-reduce gradients across ranks as a ``weight``-weighted mean (weight = the rank's
+    samples in the batch, so a rank with an empty last slice does not dilute the step)."""
     if not dist.is_initialized():
         return
-    n = world_size()
+    total = torch.tensor([float(weight)])
+    dist.all_reduce(total)
     for p in parameters:
         if p.grad is None:
             p.grad = torch.zeros_like(p)
+        p.grad *= weight
         dist.all_reduce(p.grad)
-        p.grad /= n
+        p.grad /= total.clamp(min=1e-12)
 
 
 def all_true(flag: bool) -> bool:

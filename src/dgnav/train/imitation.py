@@ -26,7 +26,7 @@ from tqdm.auto import tqdm
 from dgnav.agent.graph_inputs import label_of, step_record
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import PlannerPolicy
-from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.agent.teacher import GeodesicTeacher, make_teacher
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.mapping.adaptive import GammaConfig
@@ -51,6 +51,7 @@ class DAggerConfig:
     gamma_fix: float = 0.5
     max_planning_steps: int = 15
     max_bad_steps: int = 5
+    teacher: str = "spl"  # "ndtw" for RxR
     seed: int = 0
 
     def __post_init__(self):
@@ -111,7 +112,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             words = words_of([e.instruction.instruction_text for e in chosen])
             rollouts, srs = [], []
             for e, w in zip(chosen, words):
-                teacher = GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy)
+                teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e)
                 policy = DAggerPolicy(planner, view_encoder, w, teacher, ratio, rng)
                 rec = run_episode(env, e, waypoints_for(e.scene_id), policy, agent, rng)
                 srs.append(rec.metrics["SR"])
@@ -140,12 +141,12 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                    "loss": float(np.mean(losses)) if losses else float("nan"),
                    "train_sr": float(np.mean(srs)), "steps": len(samples)}
             history["iterations"].append(row)
-            log.log(it + 1, row)
             ckpt_io.save_checkpoint(last, {"kind": KIND, "model": planner.state_dict(),
                                            "model_config": planner.config.to_dict(), "train_config": asdict(cfg),
                                            "optimizer": opt.state_dict(), "step": it + 1,
                                            "rng": ckpt_io.rng_state(rng), "history": history})
             write_json(out_dir / "dagger_history.json", json_safe(history))
+            log.log(it + 1, row)  # after the checkpoint: a resumed run never logs an iteration twice
     finally:
         env.close()
         log.close()

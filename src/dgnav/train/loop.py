@@ -98,7 +98,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             if loss is not None:
                 loss.backward()
                 losses.append(loss.item())
-            distributed.average_gradients(params)
+            distributed.average_gradients(params, weight=len(idx))
             if spec.grad_clip:
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
@@ -108,7 +108,6 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
         if distributed.is_main():
-            log.log(epoch + 1, row)
             if progress and summary is not None:
                 tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
             ckpt_io.save_checkpoint(last, {
@@ -116,6 +115,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
                 "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
             write_json(out_dir / "history.json", json_safe(history))
+            log.log(epoch + 1, row)  # after the checkpoint: a resumed run never logs an epoch twice
         distributed.barrier()
     if log is not None:
         log.close()

@@ -29,7 +29,7 @@ from dgnav.agent.policies import RecordingTeacher
 from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.io import atomic_write_bytes, write_json
+from dgnav.io import atomic_write_bytes, sha256_file, write_json
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import StepRecord
 from dgnav.sim.env import NavEnv
@@ -95,11 +95,12 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     The first rollout of each episode follows the teacher exactly; the others deviate."""
     cfg = config or CollectConfig()
     out_dir = Path(out_dir)
-    meta = {"config": asdict(cfg), "waypoints": str(waypoints_path), "view_encoder": str(view_encoder_path)}
+    meta = {"config": asdict(cfg), "waypoints": sha256_file(waypoints_path),
+            "view_encoder": sha256_file(view_encoder_path)}  # checkpoint contents, not just paths
     meta_path = out_dir / "collection.json"
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: these shards were collected with another config; delete the folder "
-                          f"to collect again")
+        raise ConfigError(f"{meta_path}: these shards were collected with another config or other model "
+                          f"checkpoints; delete the folder to collect again")
     write_json(meta_path, meta)
     bench = Benchmark(bench_root)
     ids = [str(e.episode_id) for e in bench.episodes(cfg.dataset, cfg.split)][:cfg.max_episodes]
@@ -112,7 +113,10 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     with tqdm(total=len(shards), initial=len(shards) - len(todo), desc=f"teacher rollouts [{cfg.split}]",
               disable=not progress) as bar:
         if workers > 1 and len(todo) > 1:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            import multiprocessing as mp
+
+            # spawn: forking after torch / gloo threads started can deadlock
+            with ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn")) as pool:
                 for job, data in zip(todo, pool.map(_collect_shard, todo)):
                     atomic_write_bytes(paths[job[2]], data)
                     bar.update()

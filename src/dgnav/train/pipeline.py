@@ -6,8 +6,9 @@ Layout under ``runs/<profile>/`` (each stage names the one that produces its inp
     waypoints/predictor.pt          dgnav train-waypoints        (notebook 02)
     view_encoder/view_encoder.pt    dgnav train-view-encoder     (notebook 02)
     instructions/                   the MiniLM cache (filled on demand)
-    rollouts/<dataset>/<split>/     Stage A teacher rollouts     (dgnav train-planner)
-    planners/<name>/planner.pt      a trained planner            (dgnav train-planner --name)
+    rollouts/<dataset>/seed<k>/<split>/   Stage A teacher rollouts (dgnav train)
+    planners/<name>/planner.pt      a trained planner            (dgnav train --config configs/<name>.yaml)
+    planners/<name>/dagger/planner.pt   after DAgger; evaluate it as name "<name>/dagger"
     eval/<name>/<tag>/records.jsonl evaluations                  (dgnav eval)
 """
 
@@ -48,14 +49,14 @@ class RunPaths:
     def view_encoder(self) -> Path:
         return self._need(self.base / "view_encoder" / "view_encoder.pt", "dgnav train-view-encoder (notebook 02)")
 
-    def rollouts(self, dataset: str, split: str) -> Path:
-        return self.base / "rollouts" / dataset / split
+    def rollouts(self, dataset: str, split: str, seed: int = 0) -> Path:
+        return self.base / "rollouts" / dataset / f"seed{seed}" / split
 
     def planner_dir(self, name: str) -> Path:
         return self.base / "planners" / name
 
     def planner(self, name: str) -> Path:
-        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train-planner --name {name}")
+        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config configs/{name}.yaml")
 
     def eval_dir(self, name: str, tag: str) -> Path:
         return self.base / "eval" / name / tag
@@ -90,7 +91,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
                                  ("val_seen", 1, size["val_episodes"])):
         cfg = CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
                             max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
-        shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split), paths.predictor,
+        shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
     texts = sorted({r["instruction"] for rs in out.values() for r in rs})
@@ -117,6 +118,16 @@ class ModelSpec:
     policy: str = "planner"
     planner_name: str = "dgnav"
     waypoints: str = "learned"  # or "oracle"
+
+    def fingerprint(self) -> dict:
+        """sha256 of every checkpoint the evaluation uses (so a retrained model is never mixed up)."""
+        from dgnav.io import sha256_file
+
+        paths = RunPaths(self.profile)
+        files = {} if self.waypoints == "oracle" else {"predictor": paths.predictor}
+        if self.policy == "planner":
+            files |= {"view_encoder": paths.view_encoder, "planner": paths.planner(self.planner_name)}
+        return {k: sha256_file(v) for k, v in files.items()}
 
     def __call__(self):
         from dgnav.eval.evaluate import Models
