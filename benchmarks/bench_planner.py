@@ -26,10 +26,10 @@ def make_inputs(n: int, batch: int, config: PlannerConfig, device) -> PlannerInp
     p = max(n // 3, 1)
     g = n - 1 - p
     node_type = torch.tensor([NODE_STOP] + [NODE_VISITED] * p + [NODE_GHOST] * g).repeat(batch, 1)
-    tensors = (torch.randn(batch, 40, config.text_dim), torch.ones(batch, 40, dtype=torch.bool),
-               torch.randn(batch, p, 12, config.view_dim), torch.randint(0, p * 12, (batch, g, 2)),
-               torch.ones(batch, g, 2, dtype=torch.bool), node_type, torch.randn(batch, n, 7),
-               torch.rand(batch, n, n) * 20)
+    tensors = (torch.randn(batch, 40, config.text_dim), torch.ones(batch, 40, dtype=torch.bool), torch.arange(batch),
+               torch.randn(batch * p, 12, config.view_dim), torch.arange(batch * p).reshape(batch, p),
+               torch.randint(0, batch * p * 12, (batch, g, 2)), torch.ones(batch, g, 2, dtype=torch.bool), node_type,
+               torch.randn(batch, n, 7), torch.rand(batch, n, n) * 20)
     return PlannerInputs(*(t.to(device) for t in tensors))
 
 

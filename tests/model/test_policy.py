@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 
@@ -15,17 +16,21 @@ def make_inputs(b=2, p=3, g=4, s=2, pad_ghosts=0, seed=0):
                              + [NODE_PAD] * pad_ghosts).repeat(b, 1)
     dist = torch.rand(b, n, n, generator=gen) * 20
     dist = (dist + dist.transpose(1, 2)) / 2
-    return PlannerInputs(torch.randn(b, 6, 12, generator=gen), torch.ones(b, 6, dtype=torch.bool),
-                         torch.randn(b, p, 12, 10, generator=gen), torch.randint(0, p * 12, (b, g, s), generator=gen),
-                         torch.ones(b, g, s, dtype=torch.bool), node_type, torch.randn(b, n, 7, generator=gen), dist)
+    views = torch.randn(b * p, 12, 10, generator=gen)  # each step its own p panoramas
+    visited = torch.arange(b * p).reshape(b, p)
+    sources = visited[:, :1, None] * 12 + torch.randint(0, p * 12, (b, g, s), generator=gen)
+    return PlannerInputs(torch.randn(b, 6, 12, generator=gen), torch.ones(b, 6, dtype=torch.bool), torch.arange(b),
+                         views, visited, sources, torch.ones(b, g, s, dtype=torch.bool), node_type,
+                         torch.randn(b, n, 7, generator=gen), dist)
 
 
 def permute(x: PlannerInputs, perm: torch.Tensor) -> PlannerInputs:
     """Reorder the ghosts (tokens 1 + P ...) by ``perm``."""
-    p = x.views.shape[1]
+    p = x.visited_index.shape[1]
     order = torch.cat([torch.arange(1 + p), 1 + p + perm])
-    return PlannerInputs(x.words, x.word_valid, x.views, x.ghost_sources[:, perm], x.ghost_source_valid[:, perm],
-                         x.node_type[:, order], x.pos_features[:, order], x.dist_m[:, order][:, :, order])
+    return PlannerInputs(x.words, x.word_valid, x.step_group, x.views, x.visited_index, x.ghost_sources[:, perm],
+                         x.ghost_source_valid[:, perm], x.node_type[:, order], x.pos_features[:, order],
+                         x.dist_m[:, order][:, :, order])
 
 
 def test_only_stop_and_ghosts_can_be_chosen():
@@ -93,3 +98,24 @@ def test_presets_and_validation():
         PlannerConfig(hidden=30, heads=4)
     with pytest.raises(ConfigError, match="preset"):
         PlannerConfig.preset("huge")
+
+
+def test_shared_group_inputs_equal_per_step_copies():
+    """Two steps of one rollout: storing its panoramas and words once gives the same logits."""
+    from dgnav.model.batch import StepRecord, collate
+
+    torch.manual_seed(5)
+    model = DGNavPlanner(SMALL).eval()
+    rng = np.random.default_rng(0)
+
+    def rec(p, g):
+        n = 1 + p + g
+        return StepRecord(p, list(range(g)), [[k] for k in range(g)], rng.normal(size=(n, 7)).astype("f4"),
+                          rng.uniform(0, 9, (n, n)).astype("f4"), label=1 + p)
+
+    views, words = rng.normal(size=(3, 12, 10)).astype("f4"), rng.normal(size=(4, 12)).astype("f4")
+    records = [rec(2, 2), rec(3, 1)]
+    shared, _ = collate(records, {7: views}, {7: words}, groups=[7, 7])
+    copies, _ = collate(records, [views, views], [words, words])
+    assert shared.views.shape[0] == 3 and copies.views.shape[0] == 6
+    assert torch.allclose(model(shared)["logits"], model(copies)["logits"], atol=1e-5)

@@ -59,7 +59,7 @@ def test_recorded_labels_are_the_teachers_choices(rollouts):
 def test_train_planner_offline_and_act_with_it(rollouts, tmp_path):
     data, encoder = rollouts
     samples = StepSamples(data, words())
-    cfg = PlannerTrainConfig(epochs=3, batch_size=4, lr=1e-3, planner=PLANNER)
+    cfg = PlannerTrainConfig(epochs=3, rollouts_per_batch=2, lr=1e-3, planner=PLANNER)
     history = train_planner(samples, samples, tmp_path, cfg, progress=False)
     assert len(history["epochs"]) == 3 and all(math.isfinite(r["train_loss"]) for r in history["epochs"])
     model = load_planner(tmp_path / "planner.pt")
@@ -82,7 +82,7 @@ def test_non_finite_losses_stop_the_run_naming_episodes(rollouts, tmp_path, monk
 
     monkeypatch.setattr(tp.F, "cross_entropy", lambda *a, **k: torch.tensor(float("nan"), requires_grad=True))
     with pytest.raises(DgnavError, match="non-finite losses in a row.*episodes e"):
-        train_planner(samples, samples, tmp_path, PlannerTrainConfig(epochs=1, batch_size=1, planner=PLANNER),
+        train_planner(samples, samples, tmp_path, PlannerTrainConfig(epochs=2, rollouts_per_batch=1, planner=PLANNER),
                       progress=False)
 
 

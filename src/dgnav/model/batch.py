@@ -1,9 +1,10 @@
 """Planner inputs from numpy step records: one record per planning step, padded into a batch.
 
-A :class:`StepRecord` is everything the planner sees at one step except the view features,
-which belong to the episode (``views`` (V, 12, Dv): one panorama per visited node, in visiting
-order). Token order: [STOP, visited 0 .. P-1, ghosts by id]; ``ghost_sources`` lists, per
-ghost, the flattened indices node * 12 + view of the candidate views that produced it.
+A :class:`StepRecord` is everything the planner sees at one step except what belongs to the
+whole episode: the view features (``views`` (V, 12, Dv), one panorama per visited node in
+visiting order) and the instruction words. Token order: [STOP, visited 0 .. P-1, ghosts by
+id]; ``ghost_sources`` lists, per ghost, the flattened indices node * 12 + view of the
+candidate views that produced it.
 The agent side builds records (:mod:`dgnav.agent.graph_inputs`); this module only pads.
 """
 
@@ -39,33 +40,45 @@ class StepRecord:
                 "label": int(self.label)}
 
 
-def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray],
+def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,
             device: torch.device | str = "cpu") -> tuple[PlannerInputs, torch.Tensor]:
-    """Pad B records (with their episodes' views (V_b, 12, Dv) and words (L_b, Dw)) into
-    :class:`PlannerInputs` and labels (B,) over the padded token layout."""
+    """Pad B records into :class:`PlannerInputs` and labels (B,) over the padded token layout.
+
+    ``views[k]`` (V_k, 12, Dv) and ``words[k]`` (L_k, Dw) belong to group k (a rollout), and
+    ``groups[i]`` names record i's group (default: record i is group i). Each group's panoramas
+    and instruction are stored once, so the planner encodes them once for all its steps.
+    """
     b = len(records)
+    groups = list(range(b)) if groups is None else [int(k) for k in groups]
     p = max(r.num_visited for r in records)
     g = max(max(len(r.ghost_ids) for r in records), 1)
     s = max([len(x) for r in records for x in r.ghost_sources] + [1])
     n = 1 + p + g
-    length = max(len(w) for w in words)
-    dv, dw = views[0].shape[-1], words[0].shape[-1]
-    out_words = np.zeros((b, length, dw), np.float32)
-    word_valid = np.zeros((b, length), bool)
-    out_views = np.zeros((b, p, NUM_VIEWS, dv), np.float32)
+    used = sorted(set(groups))  # groups present, renumbered 0 .. R-1 in this batch
+    slot = {k: j for j, k in enumerate(used)}
+    offsets = np.cumsum([0] + [len(views[k]) for k in used])  # first panorama of each group
+    length = max(len(words[k]) for k in used)
+    dw = words[used[0]].shape[-1]
+    out_words = np.zeros((len(used), length, dw), np.float32)
+    word_valid = np.zeros((len(used), length), bool)
+    for j, k in enumerate(used):
+        out_words[j, :len(words[k])] = words[k]
+        word_valid[j, :len(words[k])] = True
+    out_views = np.concatenate([np.asarray(views[k], np.float32) for k in used])  # (U, 12, Dv)
+    step_group = np.array([slot[k] for k in groups], np.int64)
+    visited_index = np.zeros((b, p), np.int64)
     sources = np.zeros((b, g, s), np.int64)
     source_valid = np.zeros((b, g, s), bool)
     node_type = np.full((b, n), NODE_PAD, np.int64)
     pos = np.zeros((b, n, POS_FEATURES), np.float32)
     dist = np.zeros((b, n, n), np.float32)
     labels = np.full(b, -100, np.int64)  # -100: ignored by cross_entropy
-    for i, (r, v, w) in enumerate(zip(records, views, words)):
+    for i, r in enumerate(records):
         pv, gv = r.num_visited, len(r.ghost_ids)
-        out_words[i, :len(w)] = w
-        word_valid[i, :len(w)] = True
-        out_views[i, :pv] = v[:pv]
+        base = offsets[step_group[i]]
+        visited_index[i, :pv] = base + np.arange(pv)
         for j, src in enumerate(r.ghost_sources):
-            sources[i, j, :len(src)] = src
+            sources[i, j, :len(src)] = base * NUM_VIEWS + np.asarray(src, np.int64)
             source_valid[i, j, :len(src)] = True
         # padded layout: STOP, visited at 1 .. pv, ghosts at 1 + p .. 1 + p + gv
         index = np.concatenate([[0], 1 + np.arange(pv), 1 + p + np.arange(gv)])
@@ -77,8 +90,9 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
         if r.label >= 0:
             labels[i] = index[r.label]
     t = {k: torch.from_numpy(a).to(device) for k, a in dict(
-        words=out_words, word_valid=word_valid, views=out_views, ghost_sources=sources,
-        ghost_source_valid=source_valid, node_type=node_type, pos_features=pos, dist_m=dist).items()}
+        words=out_words, word_valid=word_valid, step_group=step_group, views=out_views, visited_index=visited_index,
+        ghost_sources=sources, ghost_source_valid=source_valid, node_type=node_type, pos_features=pos,
+        dist_m=dist).items()}
     return PlannerInputs(**t), torch.from_numpy(labels).to(device)
 
 

@@ -8,7 +8,7 @@ heading, and of its zero elevation) and runs a small transformer over the 12 vie
 
 Graph tokens: a visited node is the mean of its panorama's tokens; a ghost is the running
 mean of the tokens of the candidate views that produced it (one per merged candidate),
-given as indices into the flattened (P * 12) view tokens.
+given as indices into the flattened (U * 12) view tokens of the batch's panoramas.
 """
 
 from __future__ import annotations
@@ -42,15 +42,14 @@ class PanoramaEncoder(nn.Module):
 
 
 def visited_tokens(pano_tokens: torch.Tensor) -> torch.Tensor:
-    """Mean over each panorama's views: (B, P, 12, D) -> (B, P, D)."""
-    return pano_tokens.mean(dim=2)
+    """Mean over each panorama's views: (..., 12, D) -> (..., D)."""
+    return pano_tokens.mean(dim=-2)
 
 
 def ghost_tokens(pano_tokens: torch.Tensor, sources: torch.Tensor, source_valid: torch.Tensor) -> torch.Tensor:
-    """Mean of contributing view tokens: sources (B, G, S) index the flattened P * 12 views -> (B, G, D)."""
-    b, p, k, d = pano_tokens.shape
-    flat = pano_tokens.reshape(b, p * k, d)
-    g, s = sources.shape[1:]
-    picked = torch.gather(flat, 1, sources.reshape(b, g * s, 1).expand(-1, -1, d)).reshape(b, g, s, d)
+    """Mean of contributing view tokens: pano_tokens (U, 12, D), sources (B, G, S) index the
+    flattened U * 12 views -> (B, G, D)."""
+    flat = pano_tokens.reshape(-1, pano_tokens.shape[-1])  # (U * 12, D)
+    picked = flat[sources]  # (B, G, S, D)
     w = source_valid.float()[..., None]  # (B, G, S, 1)
     return (picked * w).sum(2) / w.sum(2).clamp(min=1.0)

@@ -71,10 +71,15 @@ class PlannerConfig:
 
 @dataclass
 class PlannerInputs:
-    words: torch.Tensor  # (B, L, text_dim)
-    word_valid: torch.Tensor  # (B, L) bool
-    views: torch.Tensor  # (B, P, 12, view_dim)
-    ghost_sources: torch.Tensor  # (B, G, S) long, into the flattened P * 12 views
+    """A batch of B steps from R groups (rollouts); each group's instruction and panoramas are
+    stored once (:func:`dgnav.model.batch.collate` builds this)."""
+
+    words: torch.Tensor  # (R, L, text_dim)
+    word_valid: torch.Tensor  # (R, L) bool
+    step_group: torch.Tensor  # (B,) long: each step's group
+    views: torch.Tensor  # (U, 12, view_dim): every panorama of the batch's groups
+    visited_index: torch.Tensor  # (B, P) long, into U (padding slots point anywhere)
+    ghost_sources: torch.Tensor  # (B, G, S) long, into the flattened U * 12 views
     ghost_source_valid: torch.Tensor  # (B, G, S) bool
     node_type: torch.Tensor  # (B, 1 + P + G) long
     pos_features: torch.Tensor  # (B, 1 + P + G, 7)
@@ -111,16 +116,18 @@ class DGNavPlanner(nn.Module):
         return w, masked_mean(w, word_valid)  # (B, L, D), (B, D)
 
     def forward(self, x: PlannerInputs, return_maps: bool = False) -> dict:
-        b = x.words.shape[0]
-        words, pooled = self.encode_text(x.words, x.word_valid)
-        pano = self.panorama(x.views)  # (B, P, 12, D)
-        tokens = torch.cat([self.stop_token.expand(b, 1, -1), visited_tokens(pano),
+        b = x.node_type.shape[0]
+        group_words, group_pooled = self.encode_text(x.words, x.word_valid)  # once per group
+        words, word_valid = group_words[x.step_group], x.word_valid[x.step_group]  # (B, L, D), (B, L)
+        pooled = group_pooled[x.step_group]  # (B, D)
+        pano = self.panorama(x.views[None])[0]  # (U, 12, D): each panorama once
+        tokens = torch.cat([self.stop_token.expand(b, 1, -1), visited_tokens(pano)[x.visited_index],
                             ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
         if tokens.shape[1] != x.node_type.shape[1]:
             raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
         v = self.drop(self.token_norm(tokens + self.pos_proj(x.pos_features) + self.type_emb(x.node_type)))
         valid = x.node_type != NODE_PAD
-        v, maps = self.graph(v, valid, x.dist_m, words, x.word_valid, pooled, return_maps)
+        v, maps = self.graph(v, valid, x.dist_m, words, word_valid, pooled, return_maps)
         logits = self.head(v).squeeze(-1)  # (B, N)
         choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
         out = {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}

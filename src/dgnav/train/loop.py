@@ -76,12 +76,13 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     log = RunLog(out_dir) if distributed.is_main() else None
     per_rank, world = spec.batch_size, distributed.world_size()
     params = [p for p in model.parameters() if p.requires_grad]
+    bad_in_row = 0  # consecutive non-finite batches, across epochs
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:
             on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
         model.train()
         order = rng.permutation(n_samples)  # the same on every rank (same seed and RNG state)
-        losses, bad, bad_in_row = [], 0, 0
+        losses, bad = [], 0
         bar = tqdm(range(0, n_samples, per_rank * world), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
                    disable=not progress or not distributed.is_main(), leave=False)
         for i in bar:

@@ -2,7 +2,9 @@
 
 Every recorded step is one sample: the planner sees the step's graph tokens (with its
 rollout's panorama features and instruction words) and is trained with cross-entropy against
-the teacher's choice (STOP or a ghost). No simulator runs. Optimisation: AdamW, a separate
+the teacher's choice (STOP or a ghost). No simulator runs. A mini-batch holds all steps of
+``rollouts_per_batch`` shuffled rollouts, so each panorama and instruction is encoded once
+per batch rather than once per step (about 10x less work in the panorama encoder). Optimisation: AdamW, a separate
 learning rate for the omegas (``omega_lr``), gradient clipping, cosine decay, the resumable
 :func:`~dgnav.train.loop.fit` loop; geometric dropout follows ``geo_dropout_p`` or, with
 ``geo_anneal``, rises linearly to it from epoch to epoch. gamma is fixed (at gamma_fix) in the
@@ -32,7 +34,7 @@ KIND = "planner"
 @dataclass(frozen=True)
 class PlannerTrainConfig:
     epochs: int = 8
-    batch_size: int = 32
+    rollouts_per_batch: int = 4  # a batch holds all steps of this many rollouts (~35 steps)
     lr: float = 3e-4
     omega_lr: float = 3e-3  # the paper's 10x ratio (1e-4 vs 1e-5), scaled to our base rate
     weight_decay: float = 0.01
@@ -42,8 +44,8 @@ class PlannerTrainConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
     def __post_init__(self):
-        if self.epochs < 1 or self.batch_size < 1 or not self.lr > 0 or not self.omega_lr > 0:
-            raise ConfigError("PlannerTrainConfig needs epochs, batch_size >= 1 and positive learning rates")
+        if self.epochs < 1 or self.rollouts_per_batch < 1 or not self.lr > 0 or not self.omega_lr > 0:
+            raise ConfigError("PlannerTrainConfig needs epochs, rollouts_per_batch >= 1 and positive learning rates")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -59,15 +61,27 @@ class StepSamples:
                       if r["records"][j].label >= 0]
         if not self.index:
             raise DgnavError("no labelled steps in the rollouts")
+        self.steps_of = [[] for _ in rollouts]  # rollout -> its positions in self.index
+        for k, (i, _) in enumerate(self.index):
+            self.steps_of[i].append(k)
 
     def __len__(self) -> int:
         return len(self.index)
 
     def batch(self, idx):
+        """Steps ``idx`` as one padded batch; each rollout's panoramas and words go in once."""
         pairs = [self.index[int(k)] for k in idx]
         records = [self.rollouts[i]["records"][j] for i, j in pairs]
-        views = [self.rollouts[i]["views"] for i, _ in pairs]
-        return collate(records, views, [self.words[i] for i, _ in pairs])
+        views = {i: self.rollouts[i]["views"] for i, _ in pairs}
+        words = {i: self.words[i] for i, _ in pairs}
+        return collate(records, views, words, groups=[i for i, _ in pairs])
+
+    def rollout_batch(self, rollout_ids):
+        """All steps of some rollouts, as :meth:`batch` (their panoramas are encoded once)."""
+        return self.batch([k for i in rollout_ids for k in self.steps_of[int(i)]])
+
+    def describe_rollouts(self, rollout_ids) -> str:
+        return self.describe([k for i in rollout_ids for k in self.steps_of[int(i)]])
 
     def describe(self, idx) -> str:
         ids = sorted({self.rollouts[self.index[int(k)][0]]["episode_id"] for k in idx})
@@ -103,16 +117,16 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
-    def batch_loss(idx):
-        inputs, labels = train.batch(idx)
+    def batch_loss(rollout_ids):
+        inputs, labels = train.rollout_batch(rollout_ids)
         return F.cross_entropy(model(inputs)["logits"], labels)
 
-    spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.batch_size, cfg.lr,
+    spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw")
-    return fit(model, len(train), batch_loss,
+    return fit(model, len(train.rollouts), batch_loss,
                lambda: {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
-               param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe,
+               param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_rollouts,
                on_epoch_start=anneal)
 
 
