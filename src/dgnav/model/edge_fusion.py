@@ -6,6 +6,7 @@ distances dist (B, N, N) in metres:
 * E_geo(i, j)  = a * dist(i, j) / 30 + b, one learned scalar affine map shared by all
   layers (ETPNav's ``Linear(1, 1)``; the sign is learned)                               (eq. 4)
 * E_sem(i, j)  = tanh(MLP([v_i ; v_j])), MLP 2D -> D -> D/2 -> 1 with ReLU               (eq. 5)
+  (the MLP width is configurable: the CPU preset uses 64 instead of D, see PlannerConfig)
 * w_i          = tanh(MLP([v_i ; W_L])),  E_inst(i, j) = w_i * w_j                      (eq. 6)
 * E_dynamic    = E_geo + omega_1 * E_sem + omega_2 * E_inst, omega learnable per layer  (eq. 7)
 
@@ -34,13 +35,15 @@ class GeometricEdge(nn.Module):
 
 
 class SemanticEdge(nn.Module):
-    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) (eq. 5)."""
+    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) (eq. 5), MLP 2D -> H -> H/2 -> 1 with H = D in the
+    paper; ``mlp_hidden`` < D makes the N^2 pairwise part cheaper (its cost is N^2 H^2 / 2)."""
 
-    def __init__(self, hidden: int):
+    def __init__(self, hidden: int, mlp_hidden: int | None = None):
         super().__init__()
-        self.left = nn.Linear(hidden, hidden)
-        self.right = nn.Linear(hidden, hidden, bias=False)
-        self.rest = nn.Sequential(nn.ReLU(), nn.Linear(hidden, hidden // 2), nn.ReLU(), nn.Linear(hidden // 2, 1))
+        h = mlp_hidden or hidden
+        self.left = nn.Linear(hidden, h)
+        self.right = nn.Linear(hidden, h, bias=False)
+        self.rest = nn.Sequential(nn.ReLU(), nn.Linear(h, h // 2), nn.ReLU(), nn.Linear(h // 2, 1))
 
     def forward(self, v: torch.Tensor) -> torch.Tensor:
         h = self.left(v)[:, :, None, :] + self.right(v)[:, None, :, :]  # (B, N, N, D) = W [v_i ; v_j] + b
@@ -70,10 +73,11 @@ class DynamicEdgeFusion(nn.Module):
     ``forward`` returns E_dynamic and a dict of the three terms (for figures).
     """
 
-    def __init__(self, hidden: int, use_esem: bool = True, use_einst: bool = True, omega_init: float = 0.1):
+    def __init__(self, hidden: int, use_esem: bool = True, use_einst: bool = True, omega_init: float = 0.1,
+                 esem_hidden: int | None = None):
         super().__init__()
         self.use_esem, self.use_einst = use_esem, use_einst
-        self.semantic = SemanticEdge(hidden) if use_esem else None
+        self.semantic = SemanticEdge(hidden, esem_hidden) if use_esem else None
         self.instruction = InstructionEdge(hidden) if use_einst else None
         self.omega = nn.Parameter(torch.full((2,), float(omega_init)))  # omega_1, omega_2
 

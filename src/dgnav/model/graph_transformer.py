@@ -60,10 +60,11 @@ class GraphAwareSelfAttention(nn.Module):
 
 
 class DGTLayer(nn.Module):
-    def __init__(self, hidden: int, heads: int, dropout: float, use_esem: bool, use_einst: bool, omega_init: float):
+    def __init__(self, hidden: int, heads: int, dropout: float, use_esem: bool, use_einst: bool, omega_init: float,
+                 esem_hidden: int | None = None):
         super().__init__()
         self.cross = nn.MultiheadAttention(hidden, heads, dropout=dropout, batch_first=True)
-        self.fusion = DynamicEdgeFusion(hidden, use_esem, use_einst, omega_init)
+        self.fusion = DynamicEdgeFusion(hidden, use_esem, use_einst, omega_init, esem_hidden)
         self.gasa = GraphAwareSelfAttention(hidden, heads, dropout)
         self.ffn = nn.Sequential(nn.Linear(hidden, 4 * hidden), nn.GELU(), nn.Linear(4 * hidden, hidden))
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(hidden), nn.LayerNorm(hidden), nn.LayerNorm(hidden)
@@ -97,10 +98,10 @@ class DynamicGraphTransformer(nn.Module):
 
     def __init__(self, hidden: int, heads: int, layers: int, dropout: float = 0.1, use_esem: bool = True,
                  use_einst: bool = True, omega_init: float = 0.1, node_gating: bool = False,
-                 geo_dropout_p: float = 0.0):
+                 geo_dropout_p: float = 0.0, esem_hidden: int | None = None):
         super().__init__()
         self.geo = GeometricEdge()
-        self.layers = nn.ModuleList(DGTLayer(hidden, heads, dropout, use_esem, use_einst, omega_init)
+        self.layers = nn.ModuleList(DGTLayer(hidden, heads, dropout, use_esem, use_einst, omega_init, esem_hidden)
                                     for _ in range(layers))
         self.gate = NodeGate(hidden) if node_gating else None
         self.geo_dropout_p = geo_dropout_p

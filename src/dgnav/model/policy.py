@@ -47,6 +47,7 @@ class PlannerConfig:
     omega_init: float = 0.1
     node_gating: bool = False
     geo_dropout_p: float = 0.0
+    esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -60,7 +61,7 @@ class PlannerConfig:
     def preset(cls, name: str, **overrides) -> PlannerConfig:
         """"dgnav" (CPU size), "baseline" (ETPNav: no E_sem / E_inst), "paper" (hidden 768, for GPUs)."""
         presets = {"dgnav": {}, "baseline": {"use_esem": False, "use_einst": False},
-                   "paper": {"hidden": 768, "heads": 12, "text_layers": 3}}
+                   "paper": {"hidden": 768, "heads": 12, "text_layers": 3, "esem_hidden": None}}
         if name not in presets:
             raise ConfigError(f"unknown planner preset {name!r}; choose from {sorted(presets)}")
         return replace(cls(), **{**presets[name], **overrides})
@@ -105,7 +106,7 @@ class DGNavPlanner(nn.Module):
         self.token_norm = nn.LayerNorm(c.hidden)
         self.drop = nn.Dropout(c.dropout)
         self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
-                                             c.omega_init, c.node_gating, c.geo_dropout_p)
+                                             c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
         self.head = nn.Sequential(nn.Linear(c.hidden, c.hidden), nn.ReLU(), nn.LayerNorm(c.hidden),
                                   nn.Linear(c.hidden, 1))
 

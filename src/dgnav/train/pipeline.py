@@ -23,8 +23,8 @@ from dgnav.errors import DgnavError
 
 SIZES = {  # per profile: Stage A rollouts and epochs
     "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6},
-    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 8, "val_episodes": None},
-    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 10, "val_episodes": None},
+    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None},
+    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None},
 }
 
 
