@@ -94,3 +94,15 @@ def test_random_policy_chooses_ghosts_or_stop():
     g.update(0, [(1.0, 0.0), (0.0, 1.0)], 0.5)
     picks = {RandomGhostPolicy(np.random.default_rng(s)).decide(g, 0, (0, 0), 0.0)[0] for s in range(30)}
     assert picks == {0, 1, None}
+
+
+def test_select_best_keeps_the_lowest_validation_loss(rollouts, tmp_path):
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    cfg = PlannerTrainConfig(epochs=3, rollouts_per_batch=2, lr=1e-3, planner=PLANNER, select_best=True)
+    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
+    losses = [r["val_loss"] for r in history["epochs"]]
+    assert history["best"]["epoch"] == 1 + losses.index(min(losses))
+    from dgnav.train.checkpoint import load_checkpoint
+
+    assert load_checkpoint(tmp_path / "planner.pt")["step"] == history["best"]["epoch"]

@@ -5,7 +5,9 @@ steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls `
 for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
 ``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
 :mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
-the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``.
+the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``:
+the last epoch's, or with ``select_min`` the epoch with the lowest validation value (kept as
+``best.pt`` along the way; selection on a validation split, never on the reported one).
 
 Under ``torchrun`` (:mod:`dgnav.train.distributed`) each global batch of ``batch_size`` per
 rank is split by rank, gradients are averaged across ranks, and rank 0 alone writes.
@@ -42,6 +44,7 @@ class FitSpec:
     grad_clip: float | None = None  # max global gradient norm
     max_bad_batches: int = 5  # consecutive non-finite losses before the run stops
     optimizer: str = "adam"  # or "adamw" (decoupled weight decay)
+    select_min: str | None = None  # keep the epoch with the lowest value of this report key (e.g. "val_loss")
 
 
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
@@ -111,6 +114,10 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         if distributed.is_main():
             if progress and summary is not None:
                 tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
+            if spec.select_min and row[spec.select_min] < history.get("best", {}).get("value", float("inf")):
+                history["best"] = {"epoch": epoch + 1, "key": spec.select_min, "value": row[spec.select_min]}
+                ckpt_io.save_checkpoint(out_dir / "best.pt", {"kind": spec.kind, "model": model.state_dict(),
+                                                              "model_config": spec.model_config, "step": epoch + 1})
             ckpt_io.save_checkpoint(last, {
                 "kind": spec.kind, "model": model.state_dict(), "model_config": spec.model_config,
                 "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
@@ -120,10 +127,10 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         distributed.barrier()
     if log is not None:
         log.close()
-    final = ckpt_io.load_checkpoint(last, spec.kind)
+    final = ckpt_io.load_checkpoint(out_dir / "best.pt" if spec.select_min else last, spec.kind)
     if distributed.is_main():
-        ckpt_io.save_checkpoint(out_dir / spec.final_name,
-                                {k: final[k] for k in ("kind", "model", "model_config", "step", "history")})
+        ckpt_io.save_checkpoint(out_dir / spec.final_name, {**{k: final[k] for k in ("kind", "model", "model_config",
+                                                                                      "step")}, "history": history})
     distributed.barrier()
     model.load_state_dict(final["model"])
     return history

@@ -10,7 +10,9 @@ learning rate for the omegas (``omega_lr``), gradient clipping, cosine decay, th
 ``geo_anneal``, rises linearly to it from epoch to epoch. gamma is fixed (at gamma_fix) in the
 recorded rollouts, as the paper trains.
 
-Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement accuracy.
+Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement accuracy. With
+``select_best`` the planner kept is the epoch with the lowest val_seen loss (it overfits the
+quick profile's 12k steps within a few epochs); val_unseen is never used for selection.
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ class PlannerTrainConfig:
     weight_decay: float = 0.01
     grad_clip: float = 1.0
     geo_anneal: bool = False
+    select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -122,7 +125,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         return F.cross_entropy(model(inputs)["logits"], labels)
 
     spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
-                   cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw")
+                   cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",
+                   select_min="val_loss" if cfg.select_best else None)
     return fit(model, len(train.rollouts), batch_loss,
                lambda: {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
