@@ -24,19 +24,18 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
-from tqdm.auto import tqdm
 
 from dgnav.data import coords
 from dgnav.data.episode import Episode, Goal, Instruction, save_episodes, save_gt
 from dgnav.data.follower import follow_path
 from dgnav.data.instructions import generate_instruction
 from dgnav.data.path_facts import analyse_path
+from dgnav.data.scene_jobs import run_scene_jobs
 from dgnav.data.vocab import Vocab
 from dgnav.errors import ConfigError
 from dgnav.io import sha256_file, write_json
@@ -239,18 +238,7 @@ def build_benchmark(config: BenchmarkConfig, out_dir: str | Path, workers: int =
     if manifest_path.exists():
         manifest_path.unlink()  # the old build is being replaced: it is no longer complete
     jobs = [(s, split, config) for split in ("train", "val_unseen", "test") for s in config.scene_seeds(split)]
-    results = []
-    bar = tqdm(total=len(jobs), desc=f"benchmark [{config.profile}] scenes", disable=not progress)
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for res in pool.map(_build_scene, jobs):
-                results.append(res)
-                bar.update()
-    else:
-        for job in jobs:
-            results.append(_build_scene(job))
-            bar.update()
-    bar.close()
+    results = run_scene_jobs(_build_scene, jobs, workers, f"benchmark [{config.profile}] scenes", progress)
     for scene, _ in results:
         write_json(out_dir / "scenes" / f"{scene['scene_id']}.json.gz", json.loads(scene["spec"]))
         write_json(out_dir / "scenes" / f"{scene['scene_id']}.navgraph.json.gz", json.loads(scene["graph"]))
