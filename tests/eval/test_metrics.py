@@ -91,3 +91,19 @@ def test_episode_metrics_by_hand():
     assert m3["SR"] == 0.0 and m3["OSR"] == 1.0 and m3["NE"] == pytest.approx(10.0)
     assert m3["TL"] == pytest.approx(20.0)
 
+
+
+def test_oracle_distance_function_is_used_for_osr_only():
+    from dgnav.eval.metrics import episode_metrics
+
+    class Ep:
+        goal_xy = (10.0, 0.0)
+        reference_path_xy = np.array([[0.0, 0.0], [10.0, 0.0]])
+        geodesic_distance_m = 10.0
+
+    traj = np.array([[0.0, 0.0], [5.0, 0.0], [6.0, 0.0]])
+    exact = lambda a, b: float(np.linalg.norm(np.asarray(a) - np.asarray(b)))  # noqa: E731
+    near = lambda a, b: 0.0  # noqa: E731 (claims every point is at the goal)
+    m = episode_metrics(traj, True, Ep(), exact, oracle_geodesic_fn=near)
+    assert m["NE"] == 4.0 and m["SR"] == 0.0 and m["OSR"] == 1.0
+    assert episode_metrics(traj, True, Ep(), exact)["OSR"] == 0.0

@@ -123,7 +123,7 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         called_stop = controller.go_to_node_and_stop(graph, current, int(np.argmax(graph.stop_probs)))
     nav = env.navmesh()
     metrics = episode_metrics(np.array(env.trajectory), called_stop, episode, nav.geodesic_distance,
-                              reference_xy=reference_xy)
+                              reference_xy=reference_xy, oracle_geodesic_fn=nav.distance_to_goal)
     return EpisodeRecord(
         episode_id=str(episode.episode_id), scene_id=episode.scene_id, metrics=metrics,
         num_nodes=graph.num_nodes, num_visited=graph.num_visited, num_ghosts=graph.num_ghosts,

@@ -80,12 +80,15 @@ def dedupe_consecutive(points) -> np.ndarray:
 
 def episode_metrics(trajectory, called_stop: bool, episode,
                     geodesic_fn: Callable[[np.ndarray, np.ndarray], float],
-                    success_distance_m: float = SUCCESS_DISTANCE_M, reference_xy=None) -> dict[str, float]:
+                    success_distance_m: float = SUCCESS_DISTANCE_M, reference_xy=None,
+                    oracle_geodesic_fn: Callable[[np.ndarray, np.ndarray], float] | None = None) -> dict[str, float]:
     """All metrics of one episode.
 
     ``trajectory``: the agent's positions (K, 2) in the floor frame, first the start.
     ``episode``: has ``goal_xy`` (2,), ``reference_path_xy`` (R, 2) and ``geodesic_distance_m``.
     ``geodesic_fn(a, b)``: geodesic distance between floor points (``inf`` if unreachable).
+    ``oracle_geodesic_fn``: optional faster distance for the OSR check over every trajectory
+    point (e.g. the navmesh's fast-marching ``distance_to_goal``); NE always uses ``geodesic_fn``.
     ``reference_xy``: the path nDTW compares with; VLN-CE uses the dense ground-truth
     ``locations`` of ``{split}_gt.json.gz`` (one point per action). Default: the episode's
     (sparse) ``reference_path_xy``, which makes nDTW much lower for a dense trajectory.
@@ -94,8 +97,10 @@ def episode_metrics(trajectory, called_stop: bool, episode,
     if len(traj) == 0:
         raise ValueError("episode_metrics needs at least the start position")
     goal = np.asarray(episode.goal_xy, float)
-    distances = np.array([geodesic_fn(p, goal) for p in dedupe_consecutive(traj)])
-    ne = float(distances[-1])
+    points = dedupe_consecutive(traj)
+    ne = float(geodesic_fn(points[-1], goal))
+    along = oracle_geodesic_fn or geodesic_fn
+    distances = np.array([along(p, goal) for p in points[:-1]] + [ne])
     success = bool(called_stop) and ne <= success_distance_m
     tl = path_length(traj)
     ref = episode.reference_path_xy if reference_xy is None else dedupe_consecutive(reference_xy)
