@@ -9,6 +9,7 @@ from pathlib import Path
 
 from dgnav.errors import DgnavError
 from dgnav.io import json_safe, write_json
+from dgnav.profiles import PROFILES
 
 
 def _cmd_house(args) -> None:
@@ -180,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     survey.set_defaults(func=_cmd_survey)
 
     bench = sub.add_parser("build-benchmark", help="generate houses, episodes and splits (VLN-CE format)")
-    bench.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    bench.add_argument("--profile", choices=PROFILES, default="quick")
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--out", help="output folder (default runs/<profile>/benchmark)")
     bench.add_argument("--workers", type=int, default=2, help="parallel scene builders (same output)")
@@ -188,12 +189,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_build_benchmark)
 
     stats = sub.add_parser("dataset-stats", help="per-split counts and distributions of a built benchmark")
-    stats.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    stats.add_argument("--profile", choices=PROFILES, default="quick")
     stats.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
     stats.set_defaults(func=_cmd_dataset_stats)
 
     teach = sub.add_parser("teacher-agent", help="teacher-driven map agent per gamma strategy (Table IV shape)")
-    teach.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    teach.add_argument("--profile", choices=PROFILES, default="quick")
     teach.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
     teach.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
     teach.add_argument("--split", default="val_unseen")
@@ -204,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     teach.set_defaults(func=_cmd_teacher_agent)
 
     wp = sub.add_parser("train-waypoints", help="generate depth/heatmap pairs; train and evaluate the predictor")
-    wp.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    wp.add_argument("--profile", choices=PROFILES, default="quick")
     wp.add_argument("--poses", type=int, help="training poses per train scene (val_unseen: a quarter)")
     wp.add_argument("--epochs", type=int)
     wp.add_argument("--workers", type=int, default=2)
@@ -212,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     wp.set_defaults(func=_cmd_train_waypoints)
 
     ve = sub.add_parser("train-view-encoder", help="render labelled views; pretrain and evaluate the view encoder")
-    ve.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    ve.add_argument("--profile", choices=PROFILES, default="quick")
     ve.add_argument("--poses", type=int, help="panoramas per train scene (val_unseen: a quarter)")
     ve.add_argument("--epochs", type=int)
     ve.add_argument("--workers", type=int, default=2)
@@ -221,13 +222,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
     tr.add_argument("--config", required=True)
-    tr.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    tr.add_argument("--profile", choices=PROFILES, default="quick")
     tr.add_argument("--resume", action="store_true", help="continue the run in its folder")
     tr.add_argument("--workers", type=int, default=2)
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
-    ev.add_argument("--profile", choices=("smoke", "quick", "full"), default="quick")
+    ev.add_argument("--profile", choices=PROFILES, default="quick")
     ev.add_argument("--name", default="dgnav", help="planner run name (policy planner)")
     ev.add_argument("--policy", choices=("planner", "random", "teacher"), default="planner")
     ev.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
@@ -250,7 +251,7 @@ def build_parser() -> argparse.ArgumentParser:
     cmp.set_defaults(func=_cmd_compare)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
-    nbs.add_argument("--profile", choices=("smoke", "quick", "full"), default=None,
+    nbs.add_argument("--profile", choices=PROFILES, default=None,
                      help="default: $DGNAV_PROFILE or quick")
     nbs.add_argument("--notebooks", default="notebooks")
     nbs.add_argument("--cell-timeout", type=int, default=1800, help="seconds per cell")

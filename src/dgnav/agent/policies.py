@@ -62,6 +62,14 @@ class PlannerPolicy(ViewMemory):
         return token_to_action(record, k, record.num_visited), float(probs[0])
 
 
+def labelled_record(teacher: GeodesicTeacher, graph: TopoGraph, current: int, position, heading_rad: float):
+    """(teacher's choice, the step's record labelled with it)."""
+    choice = teacher.choose(graph, position)
+    record = step_record(graph, current, position, heading_rad)
+    record.label = label_of(record, choice)
+    return choice, record
+
+
 class RecordingTeacher(ViewMemory):
     """The geodesic teacher that records every step with its label (Stage A data, DESIGN.md 2.4b).
 
@@ -78,9 +86,7 @@ class RecordingTeacher(ViewMemory):
         self.records: list[StepRecord] = []
 
     def decide(self, graph, current, position, heading_rad, observation=None):
-        choice = self.teacher.choose(graph, position)
-        record = step_record(graph, current, position, heading_rad)
-        record.label = label_of(record, choice)
+        choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
         self.records.append(record)
         executed = choice
         if graph.num_ghosts and self.rng.random() < self.deviation_p:

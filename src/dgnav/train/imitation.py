@@ -23,9 +23,8 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from dgnav.agent.graph_inputs import label_of, step_record
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
-from dgnav.agent.policies import PlannerPolicy
+from dgnav.agent.policies import PlannerPolicy, labelled_record
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
@@ -72,9 +71,7 @@ class DAggerPolicy(PlannerPolicy):
         self.records = []
 
     def decide(self, graph, current, position, heading_rad, observation=None):
-        choice = self.teacher.choose(graph, position)
-        record = step_record(graph, current, position, heading_rad)
-        record.label = label_of(record, choice)
+        choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
         self.records.append(record)
         probs = self.scores(record)
         if self.rng.random() < self.ratio:
