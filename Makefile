@@ -28,6 +28,7 @@ run: setup
 
 smoke: setup
 	$(PY) -m dgnav.cli notebooks --profile smoke --cell-timeout 600
+	DGNAV_PROFILE=smoke $(PY) -m pytest -q -m notebook_outputs tests/test_notebook_outputs.py
 
 test: setup
 	$(PY) -m pytest -q

@@ -7,6 +7,7 @@ reuses what is already there when its config matches, and returns a small dict o
 * :func:`pretrain_view_encoder`  -> view_encoder/view_encoder.pt, accuracy on val_unseen views
 * :func:`train_run`              -> planners/<name>/planner.pt from configs/<name>.yaml
 * :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
+* :func:`evaluate_many`          -> the same for each gamma config of an ablation table
 * :func:`calibrate_sigma`        -> sigma_stats.json from a run's val_seen sigma_t
 """
 
@@ -81,6 +82,9 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     train_cfg = run.train
     if profile == "smoke":  # CI-sized
         train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
+    finished = _finished_history(out, train_cfg)
+    if finished is not None and run.dagger is None:  # trained already with this config: reuse it
+        return {"name": run.name, "reused": True, **finished["epochs"][-1]}
     from dgnav.train import distributed
 
     distributed.setup()  # a no-op outside torchrun
@@ -112,6 +116,43 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     return result
 
 
+def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
+             max_episodes: int | None = None) -> str:
+    """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned."""
+    plain = gamma.dispersion_mode == "linear" or gamma.strategy in ("fixed", "random")  # sigma not used
+    mode = "" if plain else f"_{gamma.dispersion_mode}"
+    fix = gamma.gamma_fix if gamma.strategy == "fixed" else ""
+    return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}_{waypoints}{'_shuffled' if shuffle else ''}"
+            f"{f'_n{max_episodes}' if max_episodes else ''}")
+
+
+def sigma_stats_path(profile: str, dispersion_mode: str = "linear") -> Path:
+    return RunPaths(profile).base / f"sigma_stats{'' if dispersion_mode == 'linear' else '_' + dispersion_mode}.json"
+
+
+def load_sigma_stats(profile: str, dispersion_mode: str = "linear"):
+    """The :class:`~dgnav.mapping.adaptive.SigmaStats` notebook 04 saved (``calibrate_sigma``)."""
+    from dgnav.errors import DgnavError
+    from dgnav.mapping.adaptive import SigmaStats
+
+    path = sigma_stats_path(profile, dispersion_mode)
+    if not path.exists():
+        raise DgnavError(f"{path} is missing: run notebook 04 (calibrate_sigma) for profile {profile!r} first")
+    return SigmaStats.from_json(path.read_text())
+
+
+def _finished_history(out: Path, train_cfg) -> dict | None:
+    """The history of a finished planner run in ``out`` trained with ``train_cfg``, else None."""
+    import json
+
+    path = out / "history.json"
+    if not (out / "planner.pt").exists() or not path.exists():
+        return None
+    history = json.loads(path.read_text())
+    same = history.get("config") == json.loads(json.dumps(json_safe(train_cfg.to_dict())))
+    return history if same and len(history.get("epochs", [])) == train_cfg.epochs else None
+
+
 def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gamma=None, dataset: str = "R2R_CE",
                  split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
@@ -124,14 +165,45 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     paths = RunPaths(profile)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
                         max_episodes=max_episodes, seed=seed)
-    tag = tag or f"{dataset}_{split}_{gamma.strategy}{gamma.gamma_fix if gamma.strategy == 'fixed' else ''}" \
-                 f"_{waypoints}{'_shuffled' if shuffle else ''}"
+    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
                                 fingerprint=spec.fingerprint())
     write_json(out / "summary.json", json_safe(summary))
     return summary, out
+
+
+def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE", split: str = "val_unseen",
+                  max_episodes: int | None = None, workers: int = 1, progress: bool = True) -> dict[str, dict]:
+    """:func:`evaluate_run` of planner ``name`` under each gamma config (a table's rows);
+    returns row -> {"summary", "dir", "gammas" (every step's gamma_t)}."""
+    from dgnav.eval.evaluate import read_records
+
+    out = {}
+    for row, gamma in gammas.items():
+        summary, folder = evaluate_run(profile, name, gamma=gamma, dataset=dataset, split=split,
+                                       max_episodes=max_episodes, workers=workers, progress=progress)
+        gammas_t = [g for r in read_records(folder / "records.jsonl") for g in r["gammas"] if g is not None]
+        out[row] = {"summary": summary, "dir": folder, "gammas": gammas_t}
+    return out
+
+
+def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = None, gamma=None,
+                  policy: str = "planner", dataset: str = "R2R_CE", split: str = "val_unseen",
+                  snapshot_steps: int = 3, seed: int = 0) -> dict:
+    """One episode, as :func:`evaluate_run` runs it, with per-step graph snapshots (Figs. 8, 9);
+    ``episode_id`` None takes the split's first episode."""
+    from dgnav.data.store import Benchmark
+    from dgnav.eval.evaluate import EvalConfig
+    from dgnav.eval.evaluate import trace_episode as trace
+    from dgnav.mapping.adaptive import GammaConfig
+
+    paths = RunPaths(profile)
+    if episode_id is None:
+        episode_id = str(Benchmark(paths.benchmark).episodes(dataset, split)[0].episode_id)
+    config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma or GammaConfig(), seed=seed)
+    return trace(paths.benchmark, config, ModelSpec(profile, policy, name)(), episode_id, snapshot_steps)
 
 
 def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE", dispersion_mode: str = "linear",
@@ -151,6 +223,5 @@ def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE
     sigmas = [s for r in read_records(out / "records.jsonl") for s in r["sigmas"]
               if s is not None and math.isfinite(s)]
     stats = calibrate(sigmas, max_quantile=max_quantile, dispersion_mode=dispersion_mode)
-    suffix = "" if dispersion_mode == "linear" else f"_{dispersion_mode}"
-    atomic_write_bytes(RunPaths(profile).base / f"sigma_stats{suffix}.json", stats.to_json().encode())
+    atomic_write_bytes(sigma_stats_path(profile, dispersion_mode), stats.to_json().encode())
     return stats, sigmas

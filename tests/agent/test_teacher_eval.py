@@ -1,10 +1,10 @@
 import pytest
 
 from dgnav.agent.map_agent import MapAgentConfig, summarise
-from dgnav.agent.teacher_eval import format_table, oracle_factory, run_teacher, table_iv_configs, unique_paths
+from dgnav.agent.teacher_eval import format_table, oracle_factory, run_teacher, unique_paths
 from dgnav.data.store import Benchmark
 from dgnav.errors import DatasetError
-from dgnav.mapping.adaptive import calibrate
+from dgnav.mapping.adaptive import calibrate, table_iii_configs, table_iv_configs
 
 
 def test_teacher_with_oracle_waypoints_succeeds_on_smoke_val_unseen(smoke_benchmark):
@@ -20,8 +20,10 @@ def test_teacher_with_oracle_waypoints_succeeds_on_smoke_val_unseen(smoke_benchm
     assert all(0.0 <= r.metrics["nDTW"] <= 1.0 for r in records)
     stats = calibrate([s for r in records for s in r.sigmas] * 4)
     configs = table_iv_configs(stats)
-    assert set(configs) == {"fixed 0.25", "fixed 0.40", "fixed 0.50", "random", "conditional_linear"}
-    assert configs["conditional_linear"].sigma_med == stats.sigma_med
+    assert set(configs) == {"fixed 0.25", "fixed 0.40", "fixed 0.50", "random", "dynamic"}
+    assert configs["dynamic"].sigma_med == stats.sigma_med and configs["dynamic"].strategy == "conditional_linear"
+    assert [c.strategy for c in table_iii_configs(stats).values()] == [
+        "global_linear", "conditional_linear", "sigmoid", "exponential"]
     assert "fixed 0.25" in format_table({"fixed 0.25": s})
 
 

@@ -79,7 +79,8 @@ def test_sharded_evaluation_merges_to_the_sequential_records(smoke_benchmark, tm
     root = smoke_benchmark[0]
     cfg = EvalConfig(policy="random", max_episodes=5)
     seq = evaluate(root, tmp_path / "seq", cfg, OracleModels(root)(), progress=False)
-    par = evaluate_parallel(root, tmp_path / "par", cfg, OracleModels(root), workers=2, progress=False)
+    par = evaluate_parallel(root, tmp_path / "par", cfg, OracleModels(root), workers=2, progress=False,
+                            min_per_worker=1)
     a = read_records(tmp_path / "seq" / "records.jsonl")
     b = read_records(tmp_path / "par" / "records.jsonl")
     assert [r["episode_id"] for r in a] == [r["episode_id"] for r in b]
@@ -93,9 +94,30 @@ def test_a_failing_worker_surfaces_its_traceback(smoke_benchmark, tmp_path):
 
     with pytest.raises(RuntimeError, match="model files are corrupt"):
         evaluate_parallel(smoke_benchmark[0], tmp_path, EvalConfig(policy="random", max_episodes=2),
-                          Broken(smoke_benchmark[0]), workers=2, progress=False)
+                          Broken(smoke_benchmark[0]), workers=2, progress=False, min_per_worker=1)
 
 
 class Broken(OracleModels):
     def __call__(self):
         raise RuntimeError("model files are corrupt")
+
+
+def test_episode_subset_spreads_over_the_split():
+    from dgnav.eval.evaluate import episode_subset
+
+    eps = list(range(10))
+    assert episode_subset(eps, None) == eps and episode_subset(eps, 50) == eps
+    assert episode_subset(eps, 3) == [0, 4, 9] and episode_subset(eps, 1) == [0]
+
+
+def test_episode_pickers_for_figures():
+    from dgnav.eval.evaluate import contrasting_episode, most_dispersed_start
+
+    def rec(i, sr, ne, sigma):
+        return {"episode_id": i, "metrics": {"SR": sr, "NE": ne}, "sigmas": [sigma]}
+
+    a = [rec("1", 0, 5.0, 1.0), rec("2", 0, 4.0, 2.5), rec("3", 1, 1.0, float("nan"))]
+    b = [rec("1", 1, 2.0, 1.0), rec("2", 1, 0.5, 2.5), rec("3", 1, 0.2, 0.1)]
+    assert contrasting_episode(a, b) == "2"  # b succeeds where a fails, with the larger NE gain
+    assert contrasting_episode(b, a) == "3"  # no win: the episode with no SR loss and the least NE lost
+    assert most_dispersed_start(a) == "2"

@@ -63,7 +63,7 @@ def test_padding_never_receives_attention_and_does_not_change_outputs():
     for layer in out["maps"]:
         assert torch.all(layer["attention"][..., -2:] == 0)
         assert torch.allclose(layer["attention"].sum(-1), torch.ones(()))
-        assert set(layer) == {"attention", "E_geo", "E_sem", "E_inst"}
+        assert set(layer) == {"attention", "E_geo", "E_sem", "E_inst", "E"}
     y = make_inputs(pad_ghosts=2)
     y.pos_features[:, -2:] += 100.0  # garbage in the padding slots
     y.dist_m[:, -2:, :] = 1e3

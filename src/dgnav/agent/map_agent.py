@@ -44,6 +44,7 @@ class MapAgentConfig:
     gamma: GammaConfig = field(default_factory=GammaConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     keep_snapshot: bool = False  # store the final graph in the record (for figures)
+    snapshot_steps: int = 0  # store the graph after each of the first k steps' update (for figures)
 
     def __post_init__(self):
         if self.max_planning_steps < 1:
@@ -70,6 +71,7 @@ class EpisodeRecord:
     stop_probs: list[float]
     trajectory: list[list[float]]
     snapshot: dict | None = None
+    step_snapshots: list = field(default_factory=list)  # graph, pose, gamma (+ the policy's step_info)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -90,7 +92,7 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
     current = graph.add_visited(env.position)
     if on_visit:
         on_visit(graph, current, obs)
-    sigmas, gammas, node_counts, actions, stop_probs = [], [], [], [], []
+    sigmas, gammas, node_counts, actions, stop_probs, step_snapshots = [], [], [], [], [], []
     end_reason, called_stop, t = "budget", False, 0
     for t in range(1, cfg.max_planning_steps + 1):
         angles, dists = waypoints.candidates(env.position, env.heading_rad, observation=obs)
@@ -106,6 +108,11 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         graph.set_stop_prob(current, stop_prob)
         actions.append(-1 if ghost is None else int(ghost))
         stop_probs.append(float(stop_prob))
+        if t <= cfg.snapshot_steps:
+            info = policy.step_info() if hasattr(policy, "step_info") else {}
+            step_snapshots.append({**graph.snapshot(), "step": t, "position": [float(v) for v in env.position],
+                                   "heading_rad": float(env.heading_rad), "sigma": float(sigma), "gamma": gamma,
+                                   "current": int(current), "action": actions[-1], **info})
         if ghost is None:
             end_reason = "stop" if graph.num_ghosts else "no_ghost"
             break
@@ -131,7 +138,7 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas, node_counts=node_counts,
         actions=actions, stop_probs=stop_probs,
         trajectory=np.round(np.array(env.trajectory), 4).tolist(),
-        snapshot=graph.snapshot() if cfg.keep_snapshot else None)
+        snapshot=graph.snapshot() if cfg.keep_snapshot else None, step_snapshots=step_snapshots)
 
 
 def candidate_view(angle_rad: float) -> int:

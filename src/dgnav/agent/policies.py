@@ -43,17 +43,28 @@ class PlannerPolicy(ViewMemory):
     """The learned planner: greedy over STOP and ghosts; stop probability = softmax at STOP."""
 
     def __init__(self, planner: DGNavPlanner, view_encoder: ViewEncoder, words: np.ndarray,
-                 sample: bool = False, rng: np.random.Generator | None = None):
+                 sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False):
         super().__init__(view_encoder)
         self.planner = planner.eval()
         self.words = np.asarray(words, np.float32)
         self.sample = sample
         self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.keep_maps = keep_maps  # keep the last step's scores and fused edge bias (step_info)
+        self._info: dict = {}
 
     @torch.no_grad()
     def scores(self, record: StepRecord) -> np.ndarray:
         inputs, _ = collate([record], [self.stacked()], [self.words])
-        return torch.softmax(self.planner(inputs)["logits"][0], dim=-1).numpy()
+        out = self.planner(inputs, return_maps=self.keep_maps)
+        probs = torch.softmax(out["logits"][0], dim=-1).numpy()
+        if self.keep_maps:  # the last layer's E over [visited..., ghosts...] (STOP left out)
+            self._info = {"probs": probs.round(5).tolist(),
+                          "edge_bias": out["maps"][-1]["E"][0, 1:, 1:].numpy().round(4).tolist()}
+        return probs
+
+    def step_info(self) -> dict:
+        """The last decision's token probabilities and fused edge bias E (when ``keep_maps``)."""
+        return dict(self._info)
 
     def decide(self, graph, current, position, heading_rad, observation=None):
         record = step_record(graph, current, position, heading_rad)

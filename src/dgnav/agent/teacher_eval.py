@@ -5,7 +5,7 @@ The geodesic teacher chooses among the ghosts the map offers, so its score measu
 gamma strategies are compared on one split:
 
 * fixed 0.25 / 0.40 / 0.50, random U[0.25, 0.50];
-* conditional_linear with sigma_med / sigma_max calibrated on val_seen rollouts of the same
+* dynamic (conditional_linear) with sigma_med / sigma_max calibrated on val_seen rollouts of the same
   agent at fixed gamma 0.5 (the paper calibrates on its converged baseline; with a teacher the
   sigma distribution reflects the waypoint source, which is what sigma measures).
 
@@ -23,11 +23,9 @@ from tqdm.auto import tqdm
 from dgnav.agent.map_agent import EpisodeRecord, MapAgentConfig, run_episode, summarise
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.store import Benchmark
-from dgnav.mapping.adaptive import GammaConfig, SigmaStats, calibrate
+from dgnav.mapping.adaptive import SigmaStats, calibrate, table_iv_configs
 from dgnav.mapping.heatmap import OracleWaypoints
 from dgnav.sim.env import EnvConfig, NavEnv
-
-TABLE_IV_STRATEGIES = ("fixed 0.25", "fixed 0.40", "fixed 0.50", "random", "conditional_linear")
 
 
 def unique_paths(episodes) -> list:
@@ -63,16 +61,6 @@ def run_teacher(bench: Benchmark, episodes, waypoints_for: Callable[[str], objec
     finally:
         env.close()
     return records
-
-
-def table_iv_configs(stats: SigmaStats) -> dict[str, GammaConfig]:
-    return {
-        "fixed 0.25": GammaConfig(gamma_fix=0.25),
-        "fixed 0.40": GammaConfig(gamma_fix=0.40),
-        "fixed 0.50": GammaConfig(gamma_fix=0.50),
-        "random": GammaConfig(strategy="random"),
-        "conditional_linear": GammaConfig.from_stats(stats, "conditional_linear"),
-    }
 
 
 def gamma_sweep(bench: Benchmark, waypoints_for, dataset: str = "R2R_CE", split: str = "val_unseen",

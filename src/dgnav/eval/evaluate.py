@@ -33,6 +33,7 @@ from dgnav.sim.env import NavEnv
 
 POLICIES = ("planner", "random", "teacher")
 PERCENT = ("OSR", "SR", "SPL", "nDTW", "SDTW")
+COUNT_KEYS = ("num_nodes", "steps", "collisions")  # per-episode counts, summarised like the metrics
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,7 @@ class EvalConfig:
     gamma: GammaConfig = field(default_factory=GammaConfig)
     max_planning_steps: int | None = None  # default 15 (R2R) / 25 (RxR)
     shuffle_instructions: bool = False
-    max_episodes: int | None = None
+    max_episodes: int | None = None  # an evenly spread subset (episode_subset)
     seed: int = 0
 
     def __post_init__(self):
@@ -64,6 +65,15 @@ class Models:
     view_encoder: object = None
     planner: object = None
     words_of: object = None
+
+
+def episode_subset(episodes: list, max_episodes: int | None) -> list:
+    """At most ``max_episodes`` episodes spread evenly over the split's order (so a subset
+    still covers every scene), in that order; all of them when None."""
+    if max_episodes is None or max_episodes >= len(episodes):
+        return list(episodes)
+    keep = np.unique(np.linspace(0, len(episodes) - 1, max(max_episodes, 1)).round().astype(int))
+    return [episodes[i] for i in keep]
 
 
 def read_records(path: str | Path) -> list[dict]:
@@ -123,7 +133,7 @@ def _claim(out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=No
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
 
 
-def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng):
+def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng, keep_maps: bool = False):
     if config.policy == "teacher":
         return make_teacher("ndtw" if config.dataset == "RxR_CE" else "spl", bench.navmesh(episode.scene_id), episode,
                             bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
@@ -133,7 +143,33 @@ def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words
         return RandomGhostPolicy(rng)
     from dgnav.agent.policies import PlannerPolicy
 
-    return PlannerPolicy(models.planner, models.view_encoder, words)
+    return PlannerPolicy(models.planner, models.view_encoder, words, keep_maps=keep_maps)
+
+
+def trace_episode(bench_root, config: EvalConfig, models: Models, episode_id: str, snapshot_steps: int = 3) -> dict:
+    """One episode of ``config``'s split run as :func:`evaluate` runs it (the same seed), with
+    the graph kept after each of the first ``snapshot_steps`` steps and, for the planner, its
+    token probabilities and fused edge bias (for Figs. 8 and 9). Nothing is written."""
+    bench = Benchmark(bench_root)
+    episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
+    index = {str(e.episode_id): k for k, e in enumerate(episodes)}
+    if str(episode_id) not in index:
+        raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episode {episode_id!r}")
+    k = index[str(episode_id)]
+    episode = episodes[k]
+    rng = np.random.default_rng([config.seed, k])
+    words = models.words_of([episode.instruction.instruction_text])[0] if config.policy == "planner" else None
+    policy = _policy(config, models, bench, episode, words, rng, keep_maps=True)
+    agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma,
+                           snapshot_steps=snapshot_steps, keep_snapshot=True)
+    env = NavEnv(bench.scenes([episode.scene_id]))
+    try:
+        rec = run_episode(env, episode, models.waypoints_for(episode.scene_id), policy, agent, rng,
+                          reference_xy=bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
+    finally:
+        env.close()
+    return {**rec.to_dict(), "instruction": episode.instruction.instruction_text,
+            "reference_path": [list(p) for p in episode.reference_path_xy]}
 
 
 def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,
@@ -145,7 +181,7 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     out_dir = Path(out_dir)
     _claim(out_dir, config, fingerprint, shard)
     bench = Benchmark(bench_root)
-    episodes = bench.episodes(config.dataset, config.split)[:config.max_episodes]
+    episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
     if not episodes:
         raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
     texts = [e.instruction.instruction_text for e in episodes]
@@ -183,9 +219,10 @@ def _run_shard(args) -> int:
 
 
 def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, workers: int = 2,
-                      progress: bool = True, fingerprint: dict | None = None) -> dict:
+                      progress: bool = True, fingerprint: dict | None = None, min_per_worker: int = 8) -> dict:
     """:func:`evaluate` split over ``workers`` processes (``make_models()`` builds the models in
-    each; it must be picklable). Shards live in ``out_dir/shard_<r>/``, each resumable; their
+    each; it must be picklable), at most one per ``min_per_worker`` episodes
+    (a worker takes about 10 s to load its models). Shards live in ``out_dir/shard_<r>/``, each resumable; their
     records are merged, in episode order, into ``out_dir/records.jsonl``. A worker's exception
     is re-raised here with the worker's traceback attached."""
     import multiprocessing as mp
@@ -194,6 +231,8 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     from dgnav.io import atomic_write_bytes
 
     out_dir = Path(out_dir)
+    episodes = episode_subset(Benchmark(bench_root).episodes(config.dataset, config.split), config.max_episodes)
+    workers = min(workers, max(1, len(episodes) // min_per_worker))
     if workers <= 1:
         return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint)
     _claim(out_dir, config, fingerprint, (0, workers))  # a different worker count needs another folder
@@ -202,8 +241,7 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         list(tqdm(pool.map(_run_shard, jobs), total=workers, desc=f"eval shards ({config.policy})",
                   disable=not progress))
-    order = {str(e.episode_id): k for k, e in
-             enumerate(Benchmark(bench_root).episodes(config.dataset, config.split)[:config.max_episodes])}
+    order = {str(e.episode_id): k for k, e in enumerate(episodes)}
     records = {rec["episode_id"]: rec for r in range(workers)
                for rec in read_records(out_dir / f"shard_{r}" / "records.jsonl")}
     if set(records) != set(order):
@@ -215,7 +253,8 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
 
 
 def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
-    """Means (success-type metrics in %) with bootstrap 95 % CIs, N_node, steps, from records."""
+    """Means with bootstrap 95 % CIs of the metrics (success-type in %) and of N_node, steps and
+    collisions, plus the mean gamma_t over all steps; computed from the records only."""
     if not records:
         return {"episodes": 0}
     out = {"episodes": len(records)}
@@ -223,8 +262,11 @@ def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
         scale = 100.0 if k in PERCENT else 1.0
         mean, lo, hi = bootstrap_ci([scale * r["metrics"][k] for r in records], n_boot)
         out[k] = {"mean": mean, "low": lo, "high": hi}
-    for k in ("num_nodes", "steps", "collisions"):
-        out[k] = float(np.mean([r[k] for r in records]))
+    for k in COUNT_KEYS:
+        mean, lo, hi = bootstrap_ci([float(r[k]) for r in records], n_boot)
+        out[k] = {"mean": mean, "low": lo, "high": hi}
+    gammas = [g for r in records for g in r.get("gammas", ()) if g is not None]
+    out["gamma_mean"] = float(np.mean(gammas)) if gammas else float("nan")
     return out
 
 
@@ -245,7 +287,7 @@ def format_summary(summary: dict) -> str:
             s = summary[k]
             parts.append(f"{k} {s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]")
     if "num_nodes" in summary:
-        parts.append(f"N_node {summary['num_nodes']:.2f}, steps {summary['steps']:.1f}")
+        parts.append(f"N_node {summary['num_nodes']['mean']:.2f}, steps {summary['steps']['mean']:.1f}")
     return "; ".join(parts)
 
 
@@ -264,3 +306,27 @@ def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "S
         out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
                                    [scale * b[e]["metrics"][k] for e in common])
     return out
+
+
+def contrasting_episode(records_a: list[dict], records_b: list[dict]) -> str:
+    """An episode both runs hold where b succeeds and a fails (the one with the largest NE gap),
+    else the one where b's NE is most below a's (for qualitative figures)."""
+    a = {r["episode_id"]: r["metrics"] for r in records_a}
+    common = [r for r in records_b if r["episode_id"] in a]
+    if not common:
+        raise DatasetError("contrasting_episode: the two runs share no episode")
+
+    def gap(r):
+        m = a[r["episode_id"]]
+        return (r["metrics"]["SR"] - m["SR"], m["NE"] - r["metrics"]["NE"])
+
+    return max(common, key=gap)["episode_id"]
+
+
+def most_dispersed_start(records: list[dict]) -> str:
+    """The episode whose first planning step has the largest sigma_t (where a dynamic gamma
+    departs most from a fixed one at the start)."""
+    finite = [r for r in records if r["sigmas"] and np.isfinite(r["sigmas"][0])]
+    if not finite:
+        raise DatasetError("most_dispersed_start: no record has a finite first sigma_t")
+    return max(finite, key=lambda r: r["sigmas"][0])["episode_id"]

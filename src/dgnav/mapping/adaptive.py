@@ -188,3 +188,22 @@ def calibrate(sigmas, max_quantile: float = 0.99, low_quantile: float = 0.05, ga
                       float(alpha), float(beta), gamma_min, gamma_max, p, dispersion_mode)
 
 
+
+
+def table_iii_configs(stats: SigmaStats) -> dict[str, GammaConfig]:
+    """Table III's rows (mapping strategy x function), calibrated by ``stats``."""
+    return {name: GammaConfig.from_stats(stats, strategy) for name, strategy in (
+        ("global linear", "global_linear"), ("conditional linear", "conditional_linear"),
+        ("conditional sigmoid", "sigmoid"), ("conditional exponential", "exponential"))}
+
+
+def table_iv_configs(stats: SigmaStats) -> dict[str, GammaConfig]:
+    """Table IV's rows: fixed 0.25 / 0.40 / 0.50, random U[gamma_min, gamma_max], and the dynamic
+    (conditional linear) threshold calibrated by ``stats``."""
+    return {
+        "fixed 0.25": GammaConfig(gamma_fix=0.25),
+        "fixed 0.40": GammaConfig(gamma_fix=0.40),
+        "fixed 0.50": GammaConfig(gamma_fix=0.50),
+        "random": GammaConfig(strategy="random"),
+        "dynamic": GammaConfig.from_stats(stats, "conditional_linear"),
+    }

@@ -70,7 +70,7 @@ class DynamicEdgeFusion(nn.Module):
     """Per-layer E_dynamic = E_geo + omega_1 E_sem + omega_2 E_inst (eq. 7).
 
     ``use_esem`` / ``use_einst`` switch the terms (both off: ETPNav's geometric bias only).
-    ``forward`` returns E_dynamic and a dict of the three terms (for figures).
+    ``forward`` returns E_dynamic and a dict of the three terms and E_dynamic as "E" (for figures).
     """
 
     def __init__(self, hidden: int, use_esem: bool = True, use_einst: bool = True, omega_init: float = 0.1,
@@ -90,4 +90,5 @@ class DynamicEdgeFusion(nn.Module):
         if self.instruction is not None:
             terms["E_inst"] = self.instruction(v, pooled_text)
             e = e + self.omega[1] * terms["E_inst"]
+        terms["E"] = e
         return e, terms

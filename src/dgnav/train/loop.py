@@ -128,7 +128,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     if log is not None:
         log.close()
     final = ckpt_io.load_checkpoint(out_dir / "best.pt" if spec.select_min else last, spec.kind)
-    if distributed.is_main():
+    if distributed.is_main() and (start < spec.epochs or not (out_dir / spec.final_name).exists()):
+        # (a finished run called again leaves its final file, and so its sha256, unchanged)
         ckpt_io.save_checkpoint(out_dir / spec.final_name, {**{k: final[k] for k in ("kind", "model", "model_config",
                                                                                       "step")}, "history": history})
     distributed.barrier()

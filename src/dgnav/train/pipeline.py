@@ -21,10 +21,12 @@ import numpy as np
 
 from dgnav.errors import DgnavError
 
-SIZES = {  # per profile: Stage A rollouts and epochs
-    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6},
-    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None},
-    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None},
+SIZES = {  # per profile: Stage A rollouts and epochs; episodes per ablation evaluation (None = the split)
+    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6, "ablation_episodes": 4},
+    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None,
+              "ablation_episodes": 120},
+    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None,
+             "ablation_episodes": None},
 }
 
 

@@ -127,8 +127,13 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",
                    select_min="val_loss" if cfg.select_best else None)
-    return fit(model, len(train.rollouts), batch_loss,
-               lambda: {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}, out_dir, spec, progress,
+    def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas
+        row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}
+        for layer, omega in enumerate(model.graph.omegas()):
+            row[f"omega_sem_l{layer}"], row[f"omega_inst_l{layer}"] = (float(w) for w in omega.detach())
+        return row
+
+    return fit(model, len(train.rollouts), batch_loss, report, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
                param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_rollouts,
                on_epoch_start=anneal)

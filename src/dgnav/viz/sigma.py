@@ -49,15 +49,22 @@ def draw_gamma_mappings(stats: SigmaStats, strategies=("global_linear", "conditi
     return fig
 
 
-def draw_gamma_histograms(gammas_by_strategy: dict[str, list[float]]) -> Figure:
-    """Distribution of gamma_t over all steps, one histogram per strategy."""
+def draw_gamma_histograms(gammas_by_strategy: dict[str, list[float]], exclude=(), title: str = "") -> Figure:
+    """Distribution of gamma_t over all steps, one histogram per strategy. ``exclude``: values
+    left out (Fig. 5 leaves out the bounds 0.25 and 0.5, where most steps sit)."""
     fig = Figure(figsize=(6, 3.6))
     ax = fig.subplots()
     bins = np.linspace(0.24, 0.51, 28)
     for name, g in gammas_by_strategy.items():
-        ax.hist(np.asarray(g, float), bins=bins, histtype="step", linewidth=1.5, label=f"{name} ({len(g)} steps)")
+        g = np.asarray(g, float)
+        kept = g[~np.isclose(g[:, None], np.asarray(exclude, float)[None, :]).any(1)] if len(exclude) else g
+        ax.hist(kept, bins=bins, histtype="step", linewidth=1.5,
+                label=f"{name} ({len(kept)} of {len(g)} steps)")
     ax.set_xlabel("gamma_t (m)")
     ax.set_ylabel("steps")
+    if exclude:
+        title = (title + " " if title else "") + f"(excluding gamma = {', '.join(f'{v:g}' for v in exclude)})"
+    ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig

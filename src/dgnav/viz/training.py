@@ -1,0 +1,30 @@
+"""Training curves from a run's history (``planners/<name>/history.json``)."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+
+def draw_omegas(histories: dict[str, dict], omega_init: float = 0.1) -> Figure:
+    """The learned fusion weights omega_1 (E_sem, solid) and omega_2 (E_inst, dashed) of every
+    layer over the epochs, one panel per run; epoch 0 is the initial value."""
+    fig = Figure(figsize=(4.2 * len(histories), 3.4))
+    axes = np.atleast_1d(fig.subplots(1, len(histories), squeeze=False)[0])
+    for ax, (name, history) in zip(axes, histories.items()):
+        rows = history["epochs"]
+        layers = sorted({int(k.rsplit("_l", 1)[1]) for k in rows[0] if k.startswith("omega_sem_l")})
+        epochs = np.arange(len(rows) + 1)
+        for layer in layers:
+            color = f"C{layer}"
+            for term, style in (("sem", "-"), ("inst", "--")):
+                values = [omega_init] + [r[f"omega_{term}_l{layer}"] for r in rows]
+                ax.plot(epochs, values, style, color=color, marker="o", ms=3,
+                        label=f"layer {layer} omega_{'1 (E_sem)' if term == 'sem' else '2 (E_inst)'}")
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_xlabel("epoch")
+        ax.set_ylabel("omega")
+        ax.set_title(f"{name}: learned fusion weights", fontsize=9)
+        ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    return fig
