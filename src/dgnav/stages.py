@@ -111,7 +111,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         predictor = load_predictor(paths.predictor)
         dag = dagger(load_planner(out / "planner.pt"), load_view_encoder(paths.view_encoder), lambda s: predictor,
                      bench, bench.episodes(run.dataset, "train"), words_lookup(paths), out / "dagger", run.dagger,
-                     progress=progress)
+                     progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"))
         result["dagger"] = dag["iterations"][-1]
     return result
 

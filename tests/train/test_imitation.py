@@ -41,12 +41,12 @@ def words_of(texts):
     return [np.full((2, 384), float(t[-1]), np.float32) for t in texts]
 
 
-def run(out_dir, iterations=3, kill_after=None, monkeypatch=None):
+def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0):
     torch.manual_seed(0)
     planner = DGNavPlanner(PLANNER)
     encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
     cfg = DAggerConfig(iterations=iterations, episodes_per_iter=2, decay=1, updates_per_iter=2, batch_size=4,
-                       max_planning_steps=5)
+                       max_planning_steps=5, val_every=val_every, val_episodes=2)
     if kill_after is not None:
         import dgnav.train.checkpoint as ck
 
@@ -60,7 +60,7 @@ def run(out_dir, iterations=3, kill_after=None, monkeypatch=None):
 
         monkeypatch.setattr(ck, "save_checkpoint", dies)
     return dagger(planner, encoder, lambda s: FanWaypoints(), Bench(), episodes(), words_of, out_dir, cfg,
-                  progress=False)
+                  progress=False, val_episodes=episodes())
 
 
 def test_dagger_schedule_and_history(tmp_path):
@@ -82,3 +82,14 @@ def test_dagger_resumes_at_the_next_iteration(tmp_path, monkeypatch):
     a = load_checkpoint(tmp_path / "a" / "planner.pt")["model"]
     b = load_checkpoint(tmp_path / "b" / "planner.pt")["model"]
     assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_dagger_keeps_the_best_checkpoint_by_val_spl(tmp_path):
+    history = run(tmp_path, iterations=3, val_every=2)
+    its = history["iterations"]
+    assert ["val_spl" in r for r in its] == [False, True, True]  # every 2nd iteration and the last
+    best = max((r for r in its if "val_spl" in r), key=lambda r: r["val_spl"])
+    assert history["best"] == {"iteration": best["iteration"], "val_spl": best["val_spl"]}
+    final, kept = load_checkpoint(tmp_path / "planner.pt"), load_checkpoint(tmp_path / "dagger_best.pt")
+    assert final["step"] == best["iteration"]
+    assert all(torch.equal(final["model"][k], kept["model"][k]) for k in kept["model"])

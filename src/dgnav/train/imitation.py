@@ -8,7 +8,8 @@ planner; at every step the executed action is the teacher's with probability
 and the planner's (greedy) otherwise; every visited step is labelled with the teacher's choice.
 The planner is then updated with cross-entropy on those steps (AdamW, omega group, clipping;
 non-finite losses are skipped and counted, and ``max_bad_steps`` in a row stop the run
-naming the episodes). gamma stays at gamma_fix. After each iteration ``dagger_last.pt``
+naming the episodes). gamma stays at gamma_fix. Every ``val_every`` iterations the greedy planner
+runs on a val_seen subset and the best checkpoint by SPL is kept. After each iteration ``dagger_last.pt``
 (model, optimizer, iteration, RNG states, history) is written atomically, so a killed run
 resumes at the next iteration; the result is ``planner.pt`` in the run folder.
 """
@@ -51,12 +52,16 @@ class DAggerConfig:
     max_planning_steps: int = 15
     max_bad_steps: int = 5
     teacher: str = "spl"  # "ndtw" for RxR
+    val_every: int = 5  # validate on val_seen every k iterations (and after the last); 0 = never
+    val_episodes: int = 24  # an evenly spread subset of the validation episodes
     seed: int = 0
 
     def __post_init__(self):
         if min(self.iterations, self.episodes_per_iter, self.decay, self.updates_per_iter, self.batch_size) < 1:
             raise ConfigError("DAggerConfig needs iterations, episodes_per_iter, decay, updates_per_iter, "
                               "batch_size >= 1")
+        if self.val_every < 0 or self.val_episodes < 1:
+            raise ConfigError("DAggerConfig needs val_every >= 0 and val_episodes >= 1")
 
     def sample_ratio(self, iteration: int) -> float:
         return 0.75 ** (iteration // self.decay + 1)
@@ -79,9 +84,24 @@ class DAggerPolicy(PlannerPolicy):
         return token_to_action(record, int(np.argmax(probs)), record.num_visited), float(probs[0])
 
 
+def validate(planner, view_encoder, waypoints_for, env, episodes, words_of, agent: MapAgentConfig,
+             seed: int = 0) -> dict[str, float]:
+    """SR and SPL (%) of the greedy planner on ``episodes``; episode k's RNG is (seed, k), so the
+    figure does not depend on when it is measured nor touch the training RNG."""
+    words = words_of([e.instruction.instruction_text for e in episodes])
+    recs = [run_episode(env, e, waypoints_for(e.scene_id), PlannerPolicy(planner, view_encoder, w), agent,
+                        np.random.default_rng([seed, k])) for k, (e, w) in enumerate(zip(episodes, words))]
+    return {"val_sr": 100 * float(np.mean([r.metrics["SR"] for r in recs])),
+            "val_spl": 100 * float(np.mean([r.metrics["SPL"] for r in recs]))}
+
+
 def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_dir, config: DAggerConfig | None = None,
-           progress: bool = True) -> dict:
-    """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`)."""
+           progress: bool = True, val_episodes=None) -> dict:
+    """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`).
+
+    With ``val_episodes`` (val_seen) and ``config.val_every``, the greedy planner is validated
+    periodically; the best checkpoint by val SPL is kept as ``dagger_best.pt`` and becomes
+    ``planner.pt`` (else the last iteration does)."""
     cfg = config or DAggerConfig()
     out_dir = Path(out_dir)
     rng = np.random.default_rng(cfg.seed)
@@ -98,7 +118,11 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
         ckpt_io.restore_rng(state["rng"], rng)
         history, start = state["history"], state["step"]
     agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
-    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    from dgnav.eval.evaluate import episode_subset
+
+    val_set = episode_subset(list(val_episodes), cfg.val_episodes) if val_episodes and cfg.val_every else []
+    env = NavEnv(bench.scenes(sorted({e.scene_id for e in list(episodes) + val_set})))
+    best_path = out_dir / "dagger_best.pt"
     bad_in_row = 0
     log = RunLog(out_dir)
     try:
@@ -137,6 +161,12 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             row = {"iteration": it + 1, "sample_ratio": ratio,
                    "loss": float(np.mean(losses)) if losses else float("nan"),
                    "train_sr": float(np.mean(srs)), "steps": len(samples)}
+            if val_set and ((it + 1) % cfg.val_every == 0 or it + 1 == cfg.iterations):
+                row.update(validate(planner, view_encoder, waypoints_for, env, val_set, words_of, agent, cfg.seed))
+                if row["val_spl"] > history.get("best", {}).get("val_spl", -1.0):
+                    history["best"] = {"iteration": it + 1, "val_spl": row["val_spl"]}
+                    ckpt_io.save_checkpoint(best_path, {"kind": KIND, "model": planner.state_dict(),
+                                                        "model_config": planner.config.to_dict(), "step": it + 1})
             history["iterations"].append(row)
             ckpt_io.save_checkpoint(last, {"kind": KIND, "model": planner.state_dict(),
                                            "model_config": planner.config.to_dict(), "train_config": asdict(cfg),
@@ -147,7 +177,11 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     finally:
         env.close()
         log.close()
+    step = cfg.iterations
+    if "best" in history:  # the best validated iteration, not the last
+        planner.load_state_dict(ckpt_io.load_checkpoint(best_path, KIND)["model"])
+        step = history["best"]["iteration"]
     ckpt_io.save_checkpoint(out_dir / "planner.pt", {"kind": KIND, "model": planner.state_dict(),
                                                      "model_config": planner.config.to_dict(),
-                                                     "step": cfg.iterations, "history": history})
+                                                     "step": step, "history": history})
     return history

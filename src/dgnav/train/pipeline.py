@@ -14,6 +14,7 @@ Layout under ``runs/<profile>/`` (each stage names the one that produces its inp
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,13 +22,11 @@ import numpy as np
 
 from dgnav.errors import DgnavError
 
-SIZES = {  # per profile: Stage A rollouts and epochs; episodes per ablation evaluation (None = the split)
+SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (None = the whole split)
     "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6, "ablation_episodes": 4},
-    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None,
-              "ablation_episodes": 120},
-    "full": {"rollouts_per_episode": 2, "max_episodes": None, "epochs": 5, "val_episodes": None,
-             "ablation_episodes": None},
-}
+    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": 120},
+    "full": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": None},
+}  # smoke also caps the planner's epochs (train_run); quick and full use the run config's
 
 
 @dataclass(frozen=True)
@@ -73,11 +72,34 @@ class RunPaths:
         return path
 
 
+@functools.lru_cache(maxsize=1)
+def _instruction_encoder():
+    from dgnav.model.encoders import InstructionEncoder
+
+    return InstructionEncoder()  # loaded once per process (about 5 s)
+
+
+@functools.lru_cache(maxsize=16)
+def _checkpoint(kind: str, path: str, sha256: str):
+    """A loaded frozen model, once per process and checkpoint content (sha256 in the key)."""
+    if kind == "predictor":
+        from dgnav.mapping.waypoints import load_predictor
+
+        return load_predictor(path)
+    if kind == "view_encoder":
+        from dgnav.model.view_encoder import load_view_encoder
+
+        return load_view_encoder(path)
+    from dgnav.train.planner import load_planner
+
+    return load_planner(path)
+
+
 def words_lookup(paths: RunPaths):
     """texts -> list of MiniLM word features (L, 384), through the disk cache."""
-    from dgnav.model.encoders import InstructionCache, InstructionEncoder
+    from dgnav.model.encoders import InstructionCache
 
-    cache = InstructionCache(InstructionEncoder(), paths.instruction_cache)
+    cache = InstructionCache(_instruction_encoder(), paths.instruction_cache)
     return lambda texts: [e.words for e in cache.get_many(list(texts))]
 
 
@@ -121,35 +143,35 @@ class ModelSpec:
     planner_name: str = "dgnav"
     waypoints: str = "learned"  # or "oracle"
 
-    def fingerprint(self) -> dict:
-        """sha256 of every checkpoint the evaluation uses (so a retrained model is never mixed up)."""
-        from dgnav.io import sha256_file
-
+    def files(self) -> dict[str, Path]:
         paths = RunPaths(self.profile)
         files = {} if self.waypoints == "oracle" else {"predictor": paths.predictor}
         if self.policy == "planner":
             files |= {"view_encoder": paths.view_encoder, "planner": paths.planner(self.planner_name)}
-        return {k: sha256_file(v) for k, v in files.items()}
+        return files
+
+    def fingerprint(self) -> dict:
+        """sha256 of every checkpoint the evaluation uses (so a retrained model is never mixed up)."""
+        from dgnav.io import sha256_file
+
+        return {k: sha256_file(v) for k, v in self.files().items()}
 
     def __call__(self):
         from dgnav.eval.evaluate import Models
-        from dgnav.mapping.waypoints import load_predictor
 
         paths = RunPaths(self.profile)
+        models = {k: _checkpoint(k, str(path), sha) for (k, path), sha in
+                  zip(self.files().items(), self.fingerprint().values())}
         if self.waypoints == "oracle":
             from dgnav.agent.teacher_eval import oracle_factory
             from dgnav.data.store import Benchmark
 
             waypoints_for = oracle_factory(Benchmark(paths.benchmark))
         else:
-            waypoints_for = _Shared(load_predictor(paths.predictor))
+            waypoints_for = _Shared(models["predictor"])
         if self.policy != "planner":
             return Models(waypoints_for)
-        from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.planner import load_planner
-
-        planner = load_planner(paths.planner(self.planner_name))
-        return Models(waypoints_for, load_view_encoder(paths.view_encoder), planner, words_lookup(paths))
+        return Models(waypoints_for, models["view_encoder"], models["planner"], words_lookup(paths))
 
 
 class _Shared:

@@ -35,7 +35,7 @@ KIND = "planner"
 
 @dataclass(frozen=True)
 class PlannerTrainConfig:
-    epochs: int = 5  # about 3 min an epoch on 2 cores for the quick profile's 12.5k steps
+    epochs: int = 3  # quick profile: val_seen loss is lowest at epoch 2 of 5; ~3.4 min an epoch on 2 cores
     rollouts_per_batch: int = 4  # a batch holds all steps of this many rollouts (~35 steps)
     lr: float = 3e-4
     omega_lr: float = 3e-3  # the paper's 10x ratio (1e-4 vs 1e-5), scaled to our base rate

@@ -165,12 +165,13 @@ def draw_graph_on_house(ax, spec: SceneSpec, snapshot: dict | None, view: TopVie
             row = e[cur, v:]
             if row.size:
                 lo, hi = row.min(), row.max()
-                for g, w in zip(snapshot["ghosts"], row):
+                for j, (g, w) in enumerate(zip(snapshot["ghosts"], row)):
                     x = 0.5 if hi - lo < 1e-9 else (w - lo) / (hi - lo)
                     ax.plot(*np.array([vis_xy[cur], g["position"]]).T, color=(0.6 * (1 - x), 0.0, 0.6 + 0.4 * x),
                             lw=0.8 + 4 * x, alpha=0.8, zorder=5)
-                    ax.annotate(f"{w:+.2f}", g["position"], fontsize=6, color="black", zorder=7,
-                                xytext=(3, 3), textcoords="offset points")
+                    if j in (int(np.argmax(row)), int(np.argmin(row))):  # label the extremes only
+                        ax.annotate(f"E {w:+.2f}", g["position"], fontsize=7, color="black", zorder=7,
+                                    xytext=(4, 4), textcoords="offset points")
                 handles.append(Line2D([], [], color=(0.3, 0.0, 0.8), lw=3,
                                       label="fused edge bias E, current -> ghost"))
         handles += [Line2D([], [], marker="o", color=VISITED_RGB, ls="-", label=f"visited ({len(vis_xy)})"),
@@ -195,8 +196,8 @@ def draw_steps_figure(spec: SceneSpec, rows: dict[str, dict], steps: int = 3, si
     for r, (label, trace) in enumerate(rows.items()):
         for k in range(steps):
             snap = trace["step_snapshots"][k] if k < len(trace["step_snapshots"]) else None
-            title = f"{label}, step {k}" + (f": gamma {snap['gamma']:.2f} m, sigma {snap['sigma']:.2f} rad, "
-                                            f"{len(snap['ghosts'])} ghosts" if snap else " (episode ended)")
+            title = f"{label}, step {k}\n" + (f"gamma {snap['gamma']:.2f} m, sigma {snap['sigma']:.2f} rad, "
+                                               f"{len(snap['ghosts'])} ghosts" if snap else "(the episode had ended)")
             draw_graph_on_house(axes[r, k], spec, snap, view, title=title)
             if snap:  # zoom on the agent's neighbourhood
                 x, y = snap["position"]
@@ -217,7 +218,11 @@ def draw_trajectories_figure(spec: SceneSpec, rows: dict[str, dict], size_px: in
         m = trace["metrics"]
         draw_graph_on_house(ax, spec, last, view, trajectory=trace["trajectory"], reference=trace["reference_path"],
                             edge_bias=last.get("edge_bias") if last else None,
-                            title=f"{label}: SR {m['SR']:.0f}, NE {m['NE']:.2f} m, TL {m['TL']:.1f} m, "
-                                  f"{trace['planning_steps']} steps")
+                            title=f"{label}\nSR {m['SR']:.0f}, NE {m['NE']:.2f} m, TL {m['TL']:.1f} m, "
+                                  f"{trace['planning_steps']} planning steps")
+        pts = np.concatenate([np.asarray(trace["trajectory"], float), np.asarray(trace["reference_path"], float)])
+        (x0, y0), (x1, y1) = pts.min(0) - 2.0, pts.max(0) + 2.0  # the part of the house the episode uses
+        ax.set_xlim(max(x0, -0.3), min(x1, spec.width_m + 0.3))
+        ax.set_ylim(max(y0, -0.3), min(y1, spec.depth_m + 0.3))
     fig.tight_layout()
     return fig
