@@ -30,7 +30,7 @@ def test_with_both_terms_off_the_bias_is_e_geo_only():
     fusion = DynamicEdgeFusion(hidden=8, use_esem=False, use_einst=False)
     e_geo = torch.randn(2, 3, 3)
     e, terms = fusion(torch.randn(2, 3, 8), torch.randn(2, 8), e_geo)
-    assert torch.equal(e, e_geo) and set(terms) == {"E_geo"}
+    assert torch.equal(e, e_geo) and set(terms) == {"E_geo", "E"}
 
 
 def test_omegas_zero_removes_esem_and_einst():
@@ -38,7 +38,7 @@ def test_omegas_zero_removes_esem_and_einst():
     fusion = DynamicEdgeFusion(hidden=8, omega_init=0.0)
     e_geo = torch.randn(1, 4, 4)
     e, terms = fusion(torch.randn(1, 4, 8), torch.randn(1, 8), e_geo)
-    assert torch.allclose(e, e_geo) and set(terms) == {"E_geo", "E_sem", "E_inst"}
+    assert torch.allclose(e, e_geo) and set(terms) == {"E_geo", "E_sem", "E_inst", "E"}
 
 
 def test_e_inst_is_the_outer_product_of_w():

@@ -43,3 +43,43 @@ def test_open3d_renders_headless():
     assert img.shape == (128, 128, 3)
     red = (img[..., 0] > 0.4) & (img[..., 1] < 0.3)
     assert red.mean() > 0.02  # the box is visible, not a blank frame
+
+
+def test_open3d_top_view_is_registered_to_metres(tmp_path):
+    """A red pillar rendered by Open3D lands where its world position says on the metre axes."""
+    o3d = pytest.importorskip("open3d")
+    from dgnav.viz.scene3d import TopView, render_top_view
+
+    spec = generate_house(2)
+    view = TopView.of(spec, 320)
+    x, y = spec.width_m * 0.3, spec.depth_m * 0.7
+    pillar = o3d.geometry.TriangleMesh.create_box(0.6, 0.6, 0.1)
+    pillar.translate((x - 0.3, y - 0.3, 0.0))
+    pillar.paint_uniform_color([1.0, 0.0, 0.0])
+    img = render_top_view([pillar], view)
+    red = (img[..., 0] > 0.5) & (img[..., 1] < 0.2) & (img[..., 2] < 0.2)
+    rows, cols = np.nonzero(red)
+    x0, x1, y0, y1 = view.extent()
+    px = x0 + (cols.mean() + 0.5) / img.shape[1] * (x1 - x0)
+    py = y1 - (rows.mean() + 0.5) / img.shape[0] * (y1 - y0)
+    assert abs(px - x) < 0.1 and abs(py - y) < 0.1
+
+
+def test_graph_on_house_figure(tmp_path):
+    pytest.importorskip("open3d")
+    from matplotlib.figure import Figure
+
+    from dgnav.viz.scene3d import TopView, draw_graph_on_house
+
+    spec = generate_house(3)
+    snap = {"visited": [[2.0, 2.0], [3.5, 2.5]], "edges": [[0, 1]], "current": 1,
+            "ghosts": [{"id": 0, "position": [5.0, 3.0], "fronts": [1]}, {"id": 1, "position": [3.5, 4.5], "fronts": [1]}]}
+    bias = np.zeros((4, 4))
+    bias[1, 2], bias[1, 3] = 0.5, -0.3
+    ax = Figure(figsize=(7, 6)).subplots()
+    draw_graph_on_house(ax, spec, snap, TopView.of(spec, 320), trajectory=[[2, 2], [3.5, 2.5]],
+                        reference=[[2, 2], [5, 3]], edge_bias=bias, title="t")
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "visited (2)" in labels and "ghost (2)" in labels and ax.get_xlabel() == "x (m)"
+    ax.figure.savefig(tmp_path / "graph.png", dpi=80)
+    assert_not_blank(tmp_path / "graph.png")

@@ -13,11 +13,14 @@ def draw_omegas(histories: dict[str, dict], omega_init: float = 0.1) -> Figure:
     axes = np.atleast_1d(fig.subplots(1, len(histories), squeeze=False)[0])
     for ax, (name, history) in zip(axes, histories.items()):
         rows = history["epochs"]
+        planner = history.get("config", {}).get("planner", {})
+        terms = [(t, style) for t, style, key in (("sem", "-", "use_esem"), ("inst", "--", "use_einst"))
+                 if planner.get(key, True)]  # a switched-off term's omega is never trained: not drawn
         layers = sorted({int(k.rsplit("_l", 1)[1]) for k in rows[0] if k.startswith("omega_sem_l")})
         epochs = np.arange(len(rows) + 1)
         for layer in layers:
             color = f"C{layer}"
-            for term, style in (("sem", "-"), ("inst", "--")):
+            for term, style in terms:
                 values = [omega_init] + [r[f"omega_{term}_l{layer}"] for r in rows]
                 ax.plot(epochs, values, style, color=color, marker="o", ms=3,
                         label=f"layer {layer} omega_{'1 (E_sem)' if term == 'sem' else '2 (E_inst)'}")
