@@ -73,7 +73,8 @@ def test_graph_on_house_figure(tmp_path):
 
     spec = generate_house(3)
     snap = {"visited": [[2.0, 2.0], [3.5, 2.5]], "edges": [[0, 1]], "current": 1,
-            "ghosts": [{"id": 0, "position": [5.0, 3.0], "fronts": [1]}, {"id": 1, "position": [3.5, 4.5], "fronts": [1]}]}
+            "ghosts": [{"id": 0, "position": [5.0, 3.0], "fronts": [1]},
+                       {"id": 1, "position": [3.5, 4.5], "fronts": [1]}]}
     bias = np.zeros((4, 4))
     bias[1, 2], bias[1, 3] = 0.5, -0.3
     ax = Figure(figsize=(7, 6)).subplots()
