@@ -23,12 +23,17 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q "torch==2.13.0" -e ".[dev]"
 	@touch $@
 
+# the results page: docs/results.md from the quick profile, runs/<profile>/results.md otherwise
+RESULTS := $(if $(filter quick,$(PROFILE)),docs/results.md,runs/$(PROFILE)/results.md)
+
 run: setup
 	$(PY) -m dgnav.cli notebooks --profile $(PROFILE)
+	$(PY) -m dgnav.cli results --profile $(PROFILE) --out $(RESULTS)
 
 smoke: setup
 	$(PY) -m dgnav.cli notebooks --profile smoke --cell-timeout 600
 	DGNAV_PROFILE=smoke $(PY) -m pytest -q -m notebook_outputs tests/test_notebook_outputs.py
+	$(PY) -m dgnav.cli results --profile smoke --out runs/smoke/results.md
 
 test: setup
 	$(PY) -m pytest -q

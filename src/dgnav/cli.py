@@ -164,6 +164,12 @@ def _cmd_notebooks(args) -> None:
     run_notebooks(args.profile, args.notebooks, cell_timeout_s=args.cell_timeout, only=args.only)
 
 
+def _cmd_results(args) -> None:
+    from dgnav.report import write_results
+
+    print(f"wrote {write_results(args.profile, args.out)}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dgnav", description="DGNav on procedurally generated houses")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -257,6 +263,10 @@ def build_parser() -> argparse.ArgumentParser:
     nbs.add_argument("--cell-timeout", type=int, default=1800, help="seconds per cell")
     nbs.add_argument("--only", nargs="*", help="run only notebooks whose names start with these")
     nbs.set_defaults(func=_cmd_notebooks)
+    res = sub.add_parser("results", help="assemble the results page from a profile's notebook outputs")
+    res.add_argument("--profile", default="quick", choices=PROFILES)
+    res.add_argument("--out", default="docs/results.md")
+    res.set_defaults(func=_cmd_results)
     return parser
 
 
