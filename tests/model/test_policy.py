@@ -119,3 +119,25 @@ def test_shared_group_inputs_equal_per_step_copies():
     copies, _ = collate(records, [views, views], [words, words])
     assert shared.views.shape[0] == 3 and copies.views.shape[0] == 6
     assert torch.allclose(model(shared)["logits"], model(copies)["logits"], atol=1e-5)
+
+
+def test_episode_cache_gives_the_uncached_scores():
+    """A policy's cache encodes the instruction once and each panorama once; scores are unchanged."""
+    from dgnav.model.batch import StepRecord, collate
+
+    torch.manual_seed(3)
+    model = DGNavPlanner(SMALL).eval()
+    rng = np.random.default_rng(0)
+    words = rng.normal(size=(6, 12)).astype(np.float32)
+    views = rng.normal(size=(4, 12, 10)).astype(np.float32)
+    cache = {}
+    for p in range(1, 5):  # step p: p visited panoramas, 3 ghosts
+        n = 1 + p + 3
+        record = StepRecord(p, [0, 1, 2], [[0], [p * 12 - 1], [5, 6]], rng.normal(size=(n, 7)).astype(np.float32),
+                            rng.uniform(0, 9, size=(n, n)).astype(np.float32))
+        x, _ = collate([record], [views[:p]], [words])
+        with torch.no_grad():
+            cached = model(x, cache=cache)["logits"]
+            fresh = model(x)["logits"]
+        assert torch.allclose(cached, fresh, atol=1e-5)
+        assert cache["pano"].shape[0] == p

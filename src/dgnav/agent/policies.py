@@ -51,11 +51,12 @@ class PlannerPolicy(ViewMemory):
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.keep_maps = keep_maps  # keep the last step's scores and fused edge bias (step_info)
         self._info: dict = {}
+        self._cache: dict = {}  # this episode's encoded instruction and panoramas
 
     @torch.no_grad()
     def scores(self, record: StepRecord) -> np.ndarray:
         inputs, _ = collate([record], [self.stacked()], [self.words])
-        out = self.planner(inputs, return_maps=self.keep_maps)
+        out = self.planner(inputs, return_maps=self.keep_maps, cache=self._cache)
         probs = torch.softmax(out["logits"][0], dim=-1).numpy()
         if self.keep_maps:  # the last layer's E over [visited..., ghosts...] (STOP left out)
             self._info = {"probs": probs.round(5).tolist(),

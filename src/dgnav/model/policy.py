@@ -116,12 +116,26 @@ class DGNavPlanner(nn.Module):
             w = self.text(w, src_key_padding_mask=~word_valid)
         return w, masked_mean(w, word_valid)  # (B, L, D), (B, D)
 
-    def forward(self, x: PlannerInputs, return_maps: bool = False) -> dict:
+    def forward(self, x: PlannerInputs, return_maps: bool = False, cache: dict | None = None) -> dict:
+        """Scores over [STOP, visited, ghosts]. ``cache`` (a dict kept by the caller across one
+        episode's steps, eval mode, one group whose panoramas are only ever appended) keeps the
+        encoded instruction and panoramas, so each is encoded once per episode, not per step."""
         b = x.node_type.shape[0]
-        group_words, group_pooled = self.encode_text(x.words, x.word_valid)  # once per group
+        if cache is not None and "text" in cache:
+            group_words, group_pooled = cache["text"]
+        else:
+            group_words, group_pooled = self.encode_text(x.words, x.word_valid)  # once per group
         words, word_valid = group_words[x.step_group], x.word_valid[x.step_group]  # (B, L, D), (B, L)
         pooled = group_pooled[x.step_group]  # (B, D)
-        pano = self.panorama(x.views[None])[0]  # (U, 12, D): each panorama once
+        done = cache.get("pano") if cache is not None else None
+        if done is None:
+            pano = self.panorama(x.views[None])[0]  # (U, 12, D): each panorama once
+        elif len(x.views) > len(done):  # panoramas are independent: encode only the new ones
+            pano = torch.cat([done, self.panorama(x.views[len(done):][None])[0]])
+        else:
+            pano = done
+        if cache is not None:
+            cache["text"], cache["pano"] = (group_words, group_pooled), pano
         tokens = torch.cat([self.stop_token.expand(b, 1, -1), visited_tokens(pano)[x.visited_index],
                             ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
         if tokens.shape[1] != x.node_type.shape[1]:
