@@ -77,6 +77,14 @@ def test_gives_up_in_a_dead_end_and_respects_the_step_cap():
     assert np.all(np.abs(env.position - [2.0, 2.0]) <= 0.3)  # still inside the box
 
 
+def test_a_stalled_walk_gives_up_long_before_the_step_cap():
+    walls = [_rect(1.5, 1.5, 2.5, 1.6), _rect(1.5, 2.4, 2.5, 2.5), _rect(1.5, 1.5, 1.6, 2.5), _rect(2.4, 1.5, 2.5, 2.5)]
+    env = make_env(make_scene(walls=walls), (2.0, 2.0), max_steps=2000)
+    result = Controller(env, ControllerConfig(stall_actions=60)).go_to([[5.0, 2.0]], render=False)
+    assert not result.reached and not env.done
+    assert env.steps <= 60 + 2 * 6 * 3  # the stall budget plus at most one tryout in progress
+
+
 def test_go_to_node_and_stop_calls_stop():
     env = make_env(make_scene(), (1.0, 2.0))
     graph = TopoGraph()

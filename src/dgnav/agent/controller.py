@@ -11,8 +11,10 @@ Executing a ghost g chosen at visited node c (DESIGN.md 2.1 step 7):
    the first step that moves ends the tryout and the walk re-aims at its target.
 
 A target is passed within ``node_reach_m`` (intermediate nodes) or one forward step (the
-last). The walk gives up when no tryout heading moves, after ``max_actions_per_target``
-actions toward one target, or at the environment's step cap. Then one panorama is rendered
+last). The walk gives up when no tryout heading moves, when ``stall_actions`` actions have
+brought the target no ``stall_gain_m`` closer (a ghost behind a wall would otherwise eat the
+episode's step budget in tryouts), after ``max_actions_per_target`` moves toward one target,
+or at the environment's step cap. Then one panorama is rendered
 for the next decision.
 """
 
@@ -33,13 +35,16 @@ from dgnav.sim.env import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, NavEnv
 class ControllerConfig:
     node_reach_m: float = 0.3
     tryout_offsets: int = 6
-    max_actions_per_target: int = 120
+    max_actions_per_target: int = 120  # moves (a turn, a step or a whole tryout) toward one target
+    stall_actions: int = 60  # give up when this many actions bring the target no 5 cm closer
+    stall_gain_m: float = 0.05
 
     def __post_init__(self):
         if self.node_reach_m <= 0:
             raise ConfigError(f"ControllerConfig.node_reach_m must be positive, got {self.node_reach_m}")
-        if self.tryout_offsets < 1 or self.max_actions_per_target < 1:
-            raise ConfigError("ControllerConfig.tryout_offsets and max_actions_per_target must be >= 1")
+        if self.tryout_offsets < 1 or self.max_actions_per_target < 1 or self.stall_actions < 1:
+            raise ConfigError("ControllerConfig.tryout_offsets, max_actions_per_target and stall_actions "
+                              "must be >= 1")
 
 
 @dataclass
@@ -86,11 +91,15 @@ class Controller:
 
     def _walk_to(self, target, tol_m: float) -> bool:
         target = np.asarray(target, float)
+        best_m, best_at = math.inf, self.env.steps
         for _ in range(self.config.max_actions_per_target):
-            if np.linalg.norm(target - self.env.position) <= tol_m:
+            dist_m = float(np.linalg.norm(target - self.env.position))
+            if dist_m <= tol_m:
                 return True
-            if self.env.done:
-                return False
+            if dist_m < best_m - self.config.stall_gain_m:
+                best_m, best_at = dist_m, self.env.steps
+            if self.env.done or self.env.steps - best_at >= self.config.stall_actions:
+                return False  # the step cap, or a stall (e.g. a ghost behind a wall)
             d = target - self.env.position
             diff = wrap_angle(math.atan2(d[1], d[0]) - self.env.heading_rad)
             if abs(diff) > self._turn_rad / 2:
