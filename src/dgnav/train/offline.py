@@ -24,6 +24,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import RecordingTeacher
 from dgnav.agent.teacher import make_teacher
@@ -95,8 +96,8 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     The first rollout of each episode follows the teacher exactly; the others deviate."""
     cfg = config or CollectConfig()
     out_dir = Path(out_dir)
-    meta = {"config": asdict(cfg), "waypoints": sha256_file(waypoints_path),
-            "view_encoder": sha256_file(view_encoder_path)}  # checkpoint contents, not just paths
+    meta = {"config": asdict(cfg), "waypoints": sha256_file(waypoints_path),  # checkpoint contents, not paths
+            "view_encoder": sha256_file(view_encoder_path), "controller": asdict(ControllerConfig())}
     meta_path = out_dir / "collection.json"
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: these shards were collected with another config or other model "
