@@ -43,11 +43,14 @@ def _need(path: Path, notebook: str, profile: str) -> Path:
 def language_check(profile: str) -> str:
     """The paired comparison DGNav (true instructions) vs the same checkpoint with shuffled ones."""
     from dgnav.eval.evaluate import compare_runs, read_records
+    from dgnav.mapping.adaptive import GammaConfig
+    from dgnav.stages import eval_tag
     from dgnav.train.pipeline import RunPaths
 
-    base = RunPaths(profile).eval_dir("dgnav", "R2R_CE_val_unseen_fixed0.5_learned")
-    true = read_records(_need(base / "records.jsonl", "05", profile))
-    shuffled = read_records(_need(base.with_name(base.name + "_shuffled") / "records.jsonl", "05", profile))
+    paths = RunPaths(profile)  # notebook 05's two evaluations (fixed gamma 0.5, learned waypoints)
+    true, shuffled = (read_records(_need(paths.eval_dir("dgnav", eval_tag("R2R_CE", "val_unseen", GammaConfig(),
+                                                                          shuffle=s)) / "records.jsonl", "05", profile))
+                      for s in (False, True))
     c = compare_runs(shuffled, true)
     sr = c["SR"]
     verdict = ("the planner uses the instruction" if sr["low"] > 0 else

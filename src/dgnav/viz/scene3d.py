@@ -129,7 +129,7 @@ def render_top_view(meshes: list, view: TopView) -> np.ndarray:
 
 
 def draw_graph_on_house(ax, spec: SceneSpec, snapshot: dict | None, view: TopView, *, trajectory=None,
-                        reference=None, edge_bias=None, title: str = "", size_px: int | None = None):
+                        reference=None, edge_bias=None, title: str = ""):
     """Render ``spec`` (and the snapshot's nodes) with Open3D onto ``ax`` in metres, then draw the
     visited-graph edges, ghost links, the agent's ``trajectory`` and the ``reference`` path.
 
