@@ -53,3 +53,19 @@ def test_the_seed_is_set_once_for_every_stage(tmp_path):
     p.write_text("name: x\ndagger: [1]\n")
     with pytest.raises(ConfigError, match="dagger: expected a mapping"):
         load_run_config(p)
+
+
+def test_a_finished_planner_is_reused_only_for_the_same_config_and_data(tmp_path):
+    import json
+
+    from dgnav.stages import _finished_history
+    from dgnav.train.planner import PlannerTrainConfig
+
+    cfg = PlannerTrainConfig(epochs=2)
+    data = {"train": "sha-a", "val_seen": "sha-b"}
+    (tmp_path / "planner.pt").write_bytes(b"")
+    history = {"config": json.loads(json.dumps(cfg.to_dict() | {"data": data})), "epochs": [{"epoch": 1}, {"epoch": 2}]}
+    (tmp_path / "history.json").write_text(json.dumps(history))
+    assert _finished_history(tmp_path, cfg, data) == history
+    assert _finished_history(tmp_path, cfg, {**data, "train": "sha-c"}) is None  # other rollouts
+    assert _finished_history(tmp_path, PlannerTrainConfig(epochs=3), data) is None  # another config

@@ -118,7 +118,8 @@ def _cmd_train(args) -> None:
     from dgnav.stages import train_run
 
     r = train_run(args.profile, args.config, args.resume, args.workers)
-    print(f"{r['name']} (Stage A, {r['train_steps']} steps): val_seen teacher agreement {r['val_accuracy']:.3f}, "
+    how = "reused, already trained" if r.get("reused") else f"Stage A, {r['train_steps']} steps"
+    print(f"{r['name']} ({how}): val_seen teacher agreement {r['val_accuracy']:.3f}, "
           f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")
     if "dagger" in r:
         print(f"{r['name']}: DAgger, last iteration {r['dagger']}")

@@ -14,6 +14,7 @@ reuses what is already there when its config matches, and returns a small dict o
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 from pathlib import Path
 
@@ -21,7 +22,7 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe, write_json
-from dgnav.train.pipeline import SIZES, ModelSpec, RunPaths, stage_a_samples
+from dgnav.train.pipeline import SIZES, ModelSpec, RunPaths, stage_a_fingerprint, stage_a_samples
 
 WAYPOINT_POSES = {"smoke": 16, "quick": 200, "full": 300}
 VIEW_POSES = {"smoke": 4, "quick": 40, "full": 60}
@@ -82,8 +83,9 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     train_cfg = run.train
     if profile == "smoke":  # CI-sized
         train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
-    finished = _finished_history(out, train_cfg)
-    if finished is not None and run.dagger is None:  # trained already with this config: reuse it
+    data = stage_a_fingerprint(paths, run.dataset, run.seed)
+    finished = _finished_history(out, train_cfg, data)
+    if finished is not None and run.dagger is None:  # trained already, same config and data: reuse it
         return {"name": run.name, "reused": True, **finished["epochs"][-1]}
     from dgnav.train import distributed
 
@@ -97,7 +99,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     distributed.barrier()
     if not distributed.is_main():
         train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress=False)
-    history = train_planner(train, val, out, train_cfg, progress=progress)
+    history = train_planner(train, val, out, train_cfg, progress=progress, data=data)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark
@@ -117,13 +119,18 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
 
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
-             max_episodes: int | None = None) -> str:
-    """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned."""
+             max_episodes: int | None = None, seed: int = 0) -> str:
+    """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned;
+    a calibrated rule carries a short hash of its config, so a recalibration gets new folders."""
+    import hashlib
+
     plain = gamma.dispersion_mode == "linear" or gamma.strategy in ("fixed", "random")  # sigma not used
     mode = "" if plain else f"_{gamma.dispersion_mode}"
     fix = gamma.gamma_fix if gamma.strategy == "fixed" else ""
-    return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}_{waypoints}{'_shuffled' if shuffle else ''}"
-            f"{f'_n{max_episodes}' if max_episodes else ''}")
+    calibrated = "" if gamma.strategy in ("fixed", "random") else \
+        "_" + hashlib.sha256(json.dumps(dataclasses.asdict(gamma), sort_keys=True).encode()).hexdigest()[:6]
+    return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}{calibrated}_{waypoints}{'_shuffled' if shuffle else ''}"
+            f"{f'_n{max_episodes}' if max_episodes else ''}{f'_seed{seed}' if seed else ''}")
 
 
 def sigma_stats_path(profile: str, dispersion_mode: str = "linear") -> Path:
@@ -141,15 +148,14 @@ def load_sigma_stats(profile: str, dispersion_mode: str = "linear"):
     return SigmaStats.from_json(path.read_text())
 
 
-def _finished_history(out: Path, train_cfg) -> dict | None:
-    """The history of a finished planner run in ``out`` trained with ``train_cfg``, else None."""
-    import json
-
+def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:
+    """The history of a finished planner run in ``out`` trained with ``train_cfg`` on ``data``
+    (a Stage A fingerprint), else None."""
     path = out / "history.json"
     if not (out / "planner.pt").exists() or not path.exists():
         return None
     history = json.loads(path.read_text())
-    same = history.get("config") == json.loads(json.dumps(json_safe(train_cfg.to_dict())))
+    same = history.get("config") == json.loads(json.dumps(json_safe(train_cfg.to_dict() | {"data": data})))
     return history if same and len(history.get("epochs", [])) == train_cfg.epochs else None
 
 
@@ -165,7 +171,7 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     paths = RunPaths(profile)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
                         max_episodes=max_episodes, seed=seed)
-    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes)
+    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
@@ -191,9 +197,10 @@ def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE"
 
 def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = None, gamma=None,
                   policy: str = "planner", dataset: str = "R2R_CE", split: str = "val_unseen",
-                  snapshot_steps: int = 3, seed: int = 0) -> dict:
-    """One episode, as :func:`evaluate_run` runs it, with per-step graph snapshots (Figs. 8, 9);
-    ``episode_id`` None takes the split's first episode."""
+                  max_episodes: int | None = None, snapshot_steps: int = 3, seed: int = 0) -> dict:
+    """One episode, as :func:`evaluate_run` with the same ``max_episodes`` runs it (the same
+    per-episode seed), with per-step graph snapshots (Figs. 8, 9); ``episode_id`` None takes the
+    split's first episode."""
     from dgnav.data.store import Benchmark
     from dgnav.eval.evaluate import EvalConfig
     from dgnav.eval.evaluate import trace_episode as trace
@@ -202,7 +209,8 @@ def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = No
     paths = RunPaths(profile)
     if episode_id is None:
         episode_id = str(Benchmark(paths.benchmark).episodes(dataset, split)[0].episode_id)
-    config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma or GammaConfig(), seed=seed)
+    config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma or GammaConfig(), seed=seed,
+                        max_episodes=max_episodes)
     return trace(paths.benchmark, config, ModelSpec(profile, policy, name)(), episode_id, snapshot_steps)
 
 

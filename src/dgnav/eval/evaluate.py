@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
+from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episode
 from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
@@ -121,12 +122,13 @@ def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarra
 
 
 def _claim(out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=None) -> None:
-    """Record config, model fingerprint (e.g. checkpoint sha256s) and shard in ``out_dir``;
+    """Record config, model fingerprint (e.g. checkpoint sha256s), the controller's settings and
+    the shard in ``out_dir``;
     refuse a folder that holds another evaluation, so stale records are never reused."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
     meta = json.loads(dumps_json({"config": asdict(config), "models": fingerprint or {},
-                                  "shard": list(shard) if shard else None}))
+                                  "controller": asdict(ControllerConfig()), "shard": list(shard) if shard else None}))
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other model "
                           f"checkpoints or another sharding; use another folder (tag) or delete it")
@@ -206,7 +208,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     finally:
         if env is not None:
             env.close()
-    return summarise_records(read_records(records_path))
+    mine = {str(e.episode_id) for k, e in enumerate(episodes) if shard is None or k % shard[1] == shard[0]}
+    return summarise_records([r for r in read_records(records_path) if r["episode_id"] in mine])
 
 
 def _run_shard(args) -> int:

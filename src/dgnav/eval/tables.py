@@ -7,7 +7,8 @@ in the paper's order. A cell is a summary entry of
 with its bootstrap 95 % interval; a plain number (e.g. the paper's reference value) prints
 alone; a missing entry prints "-".
 
-The paper's column sets (``PAPER_COLUMNS``): Table I / III ``N_node NE OSR SR SPL``, Table IV
+The paper's column sets (``PAPER_COLUMNS``): Table I ``TL NE OSR SR SPL``, Table III
+``N_node NE OSR SR SPL``, Table IV
 ``N_node TL NE OSR SR SPL`` (R2R) and ``N_node NE SR SPL nDTW SDTW`` (RxR), Table V
 ``steps TL NE OSR SR SPL``, Table VI ``TL NE OSR SR SPL``.
 """

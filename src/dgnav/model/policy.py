@@ -121,6 +121,10 @@ class DGNavPlanner(nn.Module):
         episode's steps, eval mode, one group whose panoramas are only ever appended) keeps the
         encoded instruction and panoramas, so each is encoded once per episode, not per step."""
         b = x.node_type.shape[0]
+        if cache is not None and (self.training or x.words.shape[0] != 1
+                                  or len(x.views) < len(cache.get("pano", ()))):
+            raise ValueError("the planner cache is for one episode's steps in eval mode (one group, "
+                             "panoramas only appended)")
         if cache is not None and "text" in cache:
             group_words, group_pooled = cache["text"]
         else:

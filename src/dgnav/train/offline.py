@@ -89,6 +89,13 @@ def _collect_shard(args) -> bytes:
     return buf.getvalue()
 
 
+def collection_meta(config: CollectConfig, waypoints_path, view_encoder_path) -> dict:
+    """What a collection depends on: its config, the checkpoints' contents (sha256, not paths)
+    and the controller's settings. Kept as ``collection.json`` beside the shards."""
+    return {"config": asdict(config), "waypoints": sha256_file(waypoints_path),
+            "view_encoder": sha256_file(view_encoder_path), "controller": asdict(ControllerConfig())}
+
+
 def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, config: CollectConfig | None = None,
                      workers: int = 1, progress: bool = True) -> list[Path]:
     """Write (or complete) the shards of a collection; returns their paths.
@@ -96,8 +103,7 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     The first rollout of each episode follows the teacher exactly; the others deviate."""
     cfg = config or CollectConfig()
     out_dir = Path(out_dir)
-    meta = {"config": asdict(cfg), "waypoints": sha256_file(waypoints_path),  # checkpoint contents, not paths
-            "view_encoder": sha256_file(view_encoder_path), "controller": asdict(ControllerConfig())}
+    meta = collection_meta(cfg, waypoints_path, view_encoder_path)
     meta_path = out_dir / "collection.json"
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: these shards were collected with another config or other model "

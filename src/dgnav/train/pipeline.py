@@ -103,18 +103,38 @@ def words_lookup(paths: RunPaths):
     return lambda texts: [e.words for e in cache.get_many(list(texts))]
 
 
+def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dict:
+    """The Stage A collections of a profile: split -> CollectConfig (train and val_seen)."""
+    from dgnav.train.offline import CollectConfig
+
+    size = SIZES[profile]
+    steps = 25 if dataset == "RxR_CE" else 15
+    return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
+                                 max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
+            for split, rollouts, cap in (("train", size["rollouts_per_episode"], size["max_episodes"]),
+                                         ("val_seen", 1, size["val_episodes"]))}
+
+
+def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0) -> dict:
+    """split -> sha256 of what its collection depends on (config, checkpoints, controller), so a
+    planner trained on other data is never taken for a finished run."""
+    import hashlib
+
+    from dgnav.io import dumps_json
+    from dgnav.train.offline import collection_meta
+
+    return {split: hashlib.sha256(dumps_json(collection_meta(cfg, paths.predictor, paths.view_encoder))
+                                  .encode()).hexdigest()
+            for split, cfg in stage_a_configs(paths.profile, dataset, seed).items()}
+
+
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both."""
-    from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
+    from dgnav.train.offline import collect_rollouts, load_rollouts
     from dgnav.train.planner import StepSamples
 
-    size = SIZES[paths.profile]
-    steps = 25 if dataset == "RxR_CE" else 15
     out = {}
-    for split, rollouts, cap in (("train", size["rollouts_per_episode"], size["max_episodes"]),
-                                 ("val_seen", 1, size["val_episodes"])):
-        cfg = CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
-                            max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
+    for split, cfg in stage_a_configs(paths.profile, dataset, seed).items():
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)

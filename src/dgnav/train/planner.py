@@ -111,7 +111,9 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
 
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
-                  config: PlannerTrainConfig | None = None, progress: bool = True) -> dict:
+                  config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None) -> dict:
+    """Stage A training; ``data`` (e.g. :func:`~dgnav.train.pipeline.stage_a_fingerprint`) is kept
+    with the training config, so resuming or reusing a run on other data is refused."""
     cfg = config or PlannerTrainConfig()
     torch.manual_seed(cfg.seed)
     model = DGNavPlanner(cfg.planner)
@@ -124,9 +126,11 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         inputs, labels = train.rollout_batch(rollout_ids)
         return F.cross_entropy(model(inputs)["logits"], labels)
 
-    spec = FitSpec(KIND, cfg.planner.to_dict(), cfg.to_dict(), cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
+    train_config = cfg.to_dict() | ({"data": data} if data else {})
+    spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",
                    select_min="val_loss" if cfg.select_best else None)
+
     def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas
         row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}
         for layer, omega in enumerate(model.graph.omegas()):

@@ -37,7 +37,8 @@ class TopView:
     height_px: int
 
     @classmethod
-    def of(cls, spec: SceneSpec, size_px: int = 640, height_m: float = 60.0, margin: float = 1.08) -> TopView:
+    def of(cls, spec: SceneSpec, size_px: int = 640, height_m: float = 200.0, margin: float = 1.08) -> TopView:
+        """High above, so objects 1.3 m up are drawn < 1 % off their floor position."""
         aspect = spec.depth_m / spec.width_m
         w = size_px if aspect <= 1 else int(round(size_px / aspect))
         h = int(round(w * aspect))

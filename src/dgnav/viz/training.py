@@ -6,14 +6,17 @@ import numpy as np
 from matplotlib.figure import Figure
 
 
-def draw_omegas(histories: dict[str, dict], omega_init: float = 0.1) -> Figure:
+def draw_omegas(histories: dict[str, dict]) -> Figure:
     """The learned fusion weights omega_1 (E_sem, solid) and omega_2 (E_inst, dashed) of every
     layer over the epochs, one panel per run; epoch 0 is the initial value."""
     fig = Figure(figsize=(4.2 * len(histories), 3.4))
     axes = np.atleast_1d(fig.subplots(1, len(histories), squeeze=False)[0])
     for ax, (name, history) in zip(axes, histories.items()):
         rows = history["epochs"]
+        if not rows:
+            raise ValueError(f"draw_omegas: run {name!r} has no finished epoch")
         planner = history.get("config", {}).get("planner", {})
+        omega_init = planner.get("omega_init", 0.1)
         terms = [(t, style) for t, style, key in (("sem", "-", "use_esem"), ("inst", "--", "use_einst"))
                  if planner.get(key, True)]  # a switched-off term's omega is never trained: not drawn
         layers = sorted({int(k.rsplit("_l", 1)[1]) for k in rows[0] if k.startswith("omega_sem_l")})
