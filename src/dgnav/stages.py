@@ -203,7 +203,7 @@ def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = No
     split's first episode."""
     from dgnav.data.store import Benchmark
     from dgnav.eval.evaluate import EvalConfig
-    from dgnav.eval.evaluate import trace_episode as trace
+    from dgnav.eval.trace import trace_episode as trace
     from dgnav.mapping.adaptive import GammaConfig
 
     paths = RunPaths(profile)

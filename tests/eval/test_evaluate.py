@@ -111,7 +111,7 @@ def test_episode_subset_spreads_over_the_split():
 
 
 def test_episode_pickers_for_figures():
-    from dgnav.eval.evaluate import contrasting_episode, most_dispersed_start
+    from dgnav.eval.trace import contrasting_episode, most_dispersed_start
 
     def rec(i, sr, ne, sigma):
         return {"episode_id": i, "metrics": {"SR": sr, "NE": ne}, "sigmas": [sigma]}

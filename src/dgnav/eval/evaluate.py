@@ -135,7 +135,9 @@ def _claim(out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=No
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
 
 
-def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng, keep_maps: bool = False):
+def episode_policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng,
+                   keep_maps: bool = False):
+    """The policy ``config`` names for one episode (planner, random ghost or teacher)."""
     if config.policy == "teacher":
         return make_teacher("ndtw" if config.dataset == "RxR_CE" else "spl", bench.navmesh(episode.scene_id), episode,
                             bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
@@ -146,32 +148,6 @@ def _policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words
     from dgnav.agent.policies import PlannerPolicy
 
     return PlannerPolicy(models.planner, models.view_encoder, words, keep_maps=keep_maps)
-
-
-def trace_episode(bench_root, config: EvalConfig, models: Models, episode_id: str, snapshot_steps: int = 3) -> dict:
-    """One episode of ``config``'s split run as :func:`evaluate` runs it (the same seed), with
-    the graph kept after each of the first ``snapshot_steps`` steps and, for the planner, its
-    token probabilities and fused edge bias (for Figs. 8 and 9). Nothing is written."""
-    bench = Benchmark(bench_root)
-    episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
-    index = {str(e.episode_id): k for k, e in enumerate(episodes)}
-    if str(episode_id) not in index:
-        raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episode {episode_id!r}")
-    k = index[str(episode_id)]
-    episode = episodes[k]
-    rng = np.random.default_rng([config.seed, k])
-    words = models.words_of([episode.instruction.instruction_text])[0] if config.policy == "planner" else None
-    policy = _policy(config, models, bench, episode, words, rng, keep_maps=True)
-    agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma,
-                           snapshot_steps=snapshot_steps, keep_snapshot=True)
-    env = NavEnv(bench.scenes([episode.scene_id]))
-    try:
-        rec = run_episode(env, episode, models.waypoints_for(episode.scene_id), policy, agent, rng,
-                          reference_xy=bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
-    finally:
-        env.close()
-    return {**rec.to_dict(), "instruction": episode.instruction.instruction_text,
-            "reference_path": [list(p) for p in episode.reference_path_xy]}
 
 
 def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,
@@ -201,7 +177,7 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
         for k, e in tqdm(todo, desc=f"eval {config.policy} {config.split}", disable=not progress):
             rng = np.random.default_rng([config.seed, k])
             words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
-            policy = _policy(config, models, bench, e, words, rng)
+            policy = episode_policy(config, models, bench, e, words, rng)
             rec = run_episode(env, e, models.waypoints_for(e.scene_id), policy, agent, rng,
                               reference_xy=gt.get(str(e.episode_id)))
             _append(records_path, {**rec.to_dict(), "instruction": texts[k]})
@@ -309,27 +285,3 @@ def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "S
         out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
                                    [scale * b[e]["metrics"][k] for e in common])
     return out
-
-
-def contrasting_episode(records_a: list[dict], records_b: list[dict]) -> str:
-    """An episode both runs hold where b succeeds and a fails (the one with the largest NE gap),
-    else the one where b's NE is most below a's (for qualitative figures)."""
-    a = {r["episode_id"]: r["metrics"] for r in records_a}
-    common = [r for r in records_b if r["episode_id"] in a]
-    if not common:
-        raise DatasetError("contrasting_episode: the two runs share no episode")
-
-    def gap(r):
-        m = a[r["episode_id"]]
-        return (r["metrics"]["SR"] - m["SR"], m["NE"] - r["metrics"]["NE"])
-
-    return max(common, key=gap)["episode_id"]
-
-
-def most_dispersed_start(records: list[dict]) -> str:
-    """The episode whose first planning step has the largest sigma_t (where a dynamic gamma
-    departs most from a fixed one at the start)."""
-    finite = [r for r in records if r["sigmas"] and np.isfinite(r["sigmas"][0])]
-    if not finite:
-        raise DatasetError("most_dispersed_start: no record has a finite first sigma_t")
-    return max(finite, key=lambda r: r["sigmas"][0])["episode_id"]
