@@ -261,7 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     nbs.add_argument("--profile", choices=PROFILES, default=None,
                      help="default: $DGNAV_PROFILE or quick")
     nbs.add_argument("--notebooks", default="notebooks")
-    nbs.add_argument("--cell-timeout", type=int, default=1800, help="seconds per cell")
+    nbs.add_argument("--cell-timeout", type=int, default=None,
+                     help="seconds per cell (default per profile: smoke 600, quick 4 h, full 48 h)")
     nbs.add_argument("--only", nargs="*", help="run only notebooks whose names start with these")
     nbs.set_defaults(func=_cmd_notebooks)
     res = sub.add_parser("results", help="assemble the results page from a profile's notebook outputs")
