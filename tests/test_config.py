@@ -69,3 +69,17 @@ def test_a_finished_planner_is_reused_only_for_the_same_config_and_data(tmp_path
     assert _finished_history(tmp_path, cfg, data) == history
     assert _finished_history(tmp_path, cfg, {**data, "train": "sha-c"}) is None  # other rollouts
     assert _finished_history(tmp_path, PlannerTrainConfig(epochs=3), data) is None  # another config
+
+
+def test_another_training_seed_trains_into_its_own_folder_on_the_same_stage_a_data(tmp_path):
+    from dgnav.config import seed_run_name
+
+    p = tmp_path / "r.yaml"
+    p.write_text("name: dgnav\ndagger: {iterations: 2}\n")
+    run = load_run_config(p)
+    assert run.with_training_seed(0) is run and seed_run_name("dgnav", 0) == "dgnav"
+    other = run.with_training_seed(2)
+    assert other.name == "dgnav_seed2" == seed_run_name("dgnav", 2)
+    assert other.train.seed == 2 and other.dagger.seed == 2
+    assert other.seed == 0  # the Stage A recordings are shared
+    assert other.planner == run.planner

@@ -117,7 +117,7 @@ def _cmd_train_view_encoder(args) -> None:
 def _cmd_train(args) -> None:
     from dgnav.stages import train_run
 
-    r = train_run(args.profile, args.config, args.resume, args.workers)
+    r = train_run(args.profile, args.config, args.resume, args.workers, seed=args.seed)
     how = "reused, already trained" if r.get("reused") else f"Stage A, {r['train_steps']} steps"
     print(f"{r['name']} ({how}): val_seen teacher agreement {r['val_accuracy']:.3f}, "
           f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")
@@ -232,6 +232,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--profile", choices=PROFILES, default="quick")
     tr.add_argument("--resume", action="store_true", help="continue the run in its folder")
     tr.add_argument("--workers", type=int, default=2)
+    tr.add_argument("--seed", type=int, default=None,
+                    help="training seed (default: the config's); k != 0 trains into planners/<name>_seed<k> "
+                         "on the same Stage A recordings")
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")

@@ -42,10 +42,24 @@ class RunConfig:
         if self.dataset not in ("R2R_CE", "RxR_CE"):
             raise ConfigError(f"RunConfig.dataset must be R2R_CE or RxR_CE, got {self.dataset!r}")
 
+    def with_training_seed(self, seed: int) -> RunConfig:
+        """The same run trained with another seed (initialisation, batch order, DAgger), into
+        ``planners/<name>_seed<k>`` (:func:`seed_run_name`); the Stage A data keep ``self.seed``."""
+        if seed == self.train.seed:
+            return self
+        dagger = None if self.dagger is None else dataclasses.replace(self.dagger, seed=seed)
+        return dataclasses.replace(self, name=seed_run_name(self.name, seed),
+                                   train=dataclasses.replace(self.train, seed=seed), dagger=dagger)
+
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["train"].pop("planner")
         return d
+
+
+def seed_run_name(name: str, seed: int) -> str:
+    """The planner folder of run ``name`` trained with ``seed``: ``name`` for seed 0, else ``name_seed<k>``."""
+    return name if seed == 0 else f"{name}_seed{seed}"
 
 
 def _build(cls, data, where: str, fixed: dict | None = None):

@@ -69,12 +69,17 @@ def pretrain_view_encoder(profile: str, seed: int = 0, poses: int | None = None,
 
 
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
-              progress: bool = True) -> dict:
-    """Stage A (and DAgger when the config asks) for one run config; returns its last epoch row."""
+              progress: bool = True, seed: int | None = None) -> dict:
+    """Stage A (and DAgger when the config asks) for one run config; returns its last epoch row.
+
+    ``seed`` (default: the config's) is the training seed; a seed other than 0 trains into
+    ``planners/<name>_seed<k>`` on the same Stage A recordings (:meth:`RunConfig.with_training_seed`)."""
     from dgnav.config import load_run_config
     from dgnav.train.planner import train_planner
 
     run = load_run_config(config_path)
+    if seed is not None:
+        run = run.with_training_seed(seed)
     paths = RunPaths(profile)
     out = paths.planner_dir(run.name)
     if (out / "last.pt").exists() and not resume and not (out / "planner.pt").exists():
@@ -116,6 +121,30 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
                      progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"))
         result["dagger"] = dag["iterations"][-1]
     return result
+
+
+def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool = True, workers: int = 2,
+                progress: bool = True) -> dict[int, dict]:
+    """:func:`train_run` once per training seed (default: the profile's ``SIZES[...]["training_seeds"]``);
+    returns seed -> its result."""
+    seeds = training_seeds(profile) if seeds is None else seeds
+    return {s: train_run(profile, config_path, resume, workers, progress, seed=s) for s in seeds}
+
+
+def training_seeds(profile: str) -> tuple[int, ...]:
+    return tuple(SIZES[profile]["training_seeds"])
+
+
+def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict, list[Path]]:
+    """:func:`evaluate_run` of planner ``name`` trained with each seed (default: the profile's);
+    returns (:func:`~dgnav.eval.evaluate.summarise_seeds` of their summaries, their folders in seed order).
+    With one seed the summary is that evaluation's own, with bootstrap CIs."""
+    from dgnav.config import seed_run_name
+    from dgnav.eval.evaluate import summarise_seeds
+
+    seeds = training_seeds(profile) if seeds is None else seeds
+    runs = [evaluate_run(profile, seed_run_name(name, s), **kwargs) for s in seeds]
+    return summarise_seeds([summary for summary, _ in runs]), [folder for _, folder in runs]
 
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,

@@ -29,3 +29,20 @@ def test_rows_and_columns_are_checked():
     t = ResultTable("T", ("Model",), (ColumnGroup("val", PAPER_COLUMNS["VI"]),))
     with pytest.raises(ConfigError, match="needs 1 labels and 1 summaries"):
         t.add(("a", "b"), summary(1.0))
+
+
+def test_rows_over_several_training_seeds_print_mean_and_std():
+    from dgnav.eval.evaluate import summarise_seeds
+
+    seeds = [{"episodes": 10, "SR": {"mean": m, "low": 0.0, "high": 100.0}, "gamma_mean": 0.4}
+             for m in (40.0, 50.0, 60.0)]
+    s = summarise_seeds(seeds)
+    assert s["seeds"] == 3 and s["episodes"] == 10 and s["gamma_mean"] == pytest.approx(0.4)
+    assert s["SR"] == {"mean": pytest.approx(50.0), "std": pytest.approx(10.0), "seeds": 3}
+    assert summarise_seeds(seeds[:1]) is seeds[0]  # one seed keeps its bootstrap CI
+    with pytest.raises(ConfigError):
+        summarise_seeds([])
+    t = ResultTable("T", ("Model",), (ColumnGroup("val", ("SR",)),)).add(("a",), s).add(("b",), seeds[0])
+    assert "| a | 50.00 ± 10.00 |" in t.markdown() and "| b | 40.00 [0.00, 100.00] |" in t.markdown()
+    assert "mean ± std across training seeds" in t.markdown()
+    assert "50.00 $\\pm$ 10.00" in t.latex()

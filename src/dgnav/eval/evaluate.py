@@ -27,7 +27,7 @@ from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episode
 from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.eval.stats import bootstrap_ci
+from dgnav.eval.stats import across_seeds, bootstrap_ci
 from dgnav.io import dumps_json, json_safe
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.sim.env import NavEnv
@@ -249,6 +249,24 @@ def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
     return out
 
 
+def summarise_seeds(summaries: list[dict]) -> dict:
+    """One summary from the evaluations of several training seeds on the same episodes: each
+    metric becomes ``{"mean", "std", "seeds"}``, the mean and sample std of the per-seed means
+    (:func:`~dgnav.eval.stats.across_seeds`). One seed's summary is returned as it is (with its CIs)."""
+    if not summaries:
+        raise ConfigError("summarise_seeds needs at least one summary")
+    if len(summaries) == 1:
+        return summaries[0]
+    out = {"episodes": min(s["episodes"] for s in summaries), "seeds": len(summaries)}
+    for k, v in summaries[0].items():
+        if isinstance(v, dict) and "mean" in v:
+            mean, std = across_seeds([s[k]["mean"] for s in summaries])
+            out[k] = {"mean": mean, "std": std, "seeds": len(summaries)}
+        elif k == "gamma_mean":
+            out[k] = float(np.mean([s[k] for s in summaries]))
+    return out
+
+
 def leaderboard(records: list[dict]) -> dict:
     """VLN-CE leaderboard style: {episode_id: [{"position": [x, height, z], "stop": bool}, ...]},
     positions in Habitat's frame (headings are not recorded per position)."""
@@ -260,11 +278,12 @@ def leaderboard(records: list[dict]) -> dict:
 
 
 def format_summary(summary: dict) -> str:
-    parts = [f"{summary['episodes']} episodes"]
+    parts = [f"{summary['episodes']} episodes" + (f" x {summary['seeds']} seeds" if "seeds" in summary else "")]
     for k in SUMMARY_KEYS:
         if k in summary:
             s = summary[k]
-            parts.append(f"{k} {s['mean']:.2f} [{s['low']:.2f}, {s['high']:.2f}]")
+            spread = f"± {s['std']:.2f}" if "std" in s else f"[{s['low']:.2f}, {s['high']:.2f}]"
+            parts.append(f"{k} {s['mean']:.2f} {spread}")
     if "num_nodes" in summary:
         parts.append(f"N_node {summary['num_nodes']['mean']:.2f}, steps {summary['steps']['mean']:.1f}")
     return "; ".join(parts)

@@ -80,6 +80,9 @@ class ResultTable:
         if entry is None:
             return "-"
         d = self.decimals
+        if isinstance(entry, dict) and "std" in entry:  # several training seeds: mean +- std across them
+            pm = "$\\pm$" if latex else "±"
+            return f"{entry['mean']:.{d}f} {pm} {entry['std']:.{d}f}"
         if isinstance(entry, dict):
             ci = f"[{entry['low']:.{d}f}, {entry['high']:.{d}f}]"
             return f"{entry['mean']:.{d}f}" + (f"\\,{{\\tiny {ci}}}" if latex else f" {ci}")
@@ -94,9 +97,16 @@ class ResultTable:
         for labels, summaries in self.rows:
             cells = list(labels) + [self._cell(s, c, False) for g, s in zip(self.groups, summaries) for c in g.columns]
             lines.append("| " + " | ".join(cells) + " |")
+        spread = "mean [bootstrap 95 % CI]" + ("; mean ± std across training seeds where a row has several"
+                                                if self._has_seeds() else "")
         if len(self.groups) == 1:
-            lines.insert(1, f"({self.groups[0].title}; mean [bootstrap 95 % CI])")
+            lines.insert(1, f"({self.groups[0].title}; {spread})")
+        else:
+            lines.insert(1, f"({spread})")
         return "\n".join(lines) + "\n"
+
+    def _has_seeds(self) -> bool:
+        return any(isinstance(s, dict) and "seeds" in s for _, summaries in self.rows for s in summaries)
 
     def latex(self) -> str:
         n_labels = len(self.label_headers)

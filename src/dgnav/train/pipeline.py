@@ -22,10 +22,14 @@ import numpy as np
 
 from dgnav.errors import DgnavError
 
-SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (None = the whole split)
-    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6, "ablation_episodes": 4},
-    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": 120},
-    "full": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": None},
+SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (None = the whole split);
+    # the training seeds of every trained model in notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
+    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6, "ablation_episodes": 4,
+              "training_seeds": (0,)},
+    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": 120,
+              "training_seeds": (0,)},
+    "full": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": None,
+             "training_seeds": (0, 1, 2)},
 }  # smoke also caps the planner's epochs (train_run); quick and full use the run config's
 
 
