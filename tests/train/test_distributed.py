@@ -1,4 +1,5 @@
-"""Two CPU ranks under torchrun (gloo): disjoint shares of each batch, identical final weights."""
+"""Two CPU ranks under torchrun (gloo): disjoint shares of each batch, identical final weights,
+and a killed 2-rank run resumes with each rank's own RNG state (bit-identical to an uninterrupted run)."""
 
 import json
 import subprocess
@@ -7,7 +8,7 @@ import sys
 import pytest
 
 SCRIPT = r'''
-import json, sys
+import json, os, sys
 from pathlib import Path
 import torch
 from dgnav.train import distributed
@@ -15,35 +16,58 @@ from dgnav.train.loop import FitSpec, fit
 
 distributed.setup()
 torch.manual_seed(0)
-out = Path(sys.argv[1])
+out, kill_at = Path(sys.argv[1]), int(sys.argv[2])  # kill_at: die when this epoch starts (0: never)
 x, y = torch.randn(40, 3), torch.randn(40, 1)
-model = torch.nn.Linear(3, 1)
+model = torch.nn.Sequential(torch.nn.Linear(3, 16), torch.nn.Dropout(0.5), torch.nn.Linear(16, 1))
 seen = []
 
 def batch_loss(idx):
     seen.extend(idx.tolist())
     return torch.nn.functional.mse_loss(model(x[idx]), y[idx])
 
-spec = FitSpec("toy", {}, {"n": 40}, epochs=2, batch_size=4, lr=0.05, weight_decay=0.0, seed=0,
+def on_epoch_start(epoch):
+    if epoch + 1 == kill_at:
+        os._exit(1)  # like SIGKILL: no cleanup, last.pt of the previous epoch is all that is left
+
+spec = FitSpec("toy", {}, {"n": 40}, epochs=3, batch_size=4, lr=0.05, weight_decay=0.0, seed=0,
                final_name="toy.pt")
-history = fit(model, 40, batch_loss, lambda: {}, out, spec, progress=False)
+history = fit(model, 40, batch_loss, lambda: {}, out, spec, progress=False, on_epoch_start=on_epoch_start)
 r = distributed.rank()
 (out / f"rank{r}.json").write_text(json.dumps({"seen": seen, "world": distributed.world_size(),
-                                               "weight": model.weight.detach().tolist()}))
+                                               "weights": [p.detach().tolist() for p in model.parameters()],
+                                               "losses": [e["train_loss"] for e in history["epochs"]]}))
 '''
 
 
-@pytest.mark.slow
-def test_two_cpu_ranks(tmp_path):
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
-           str(tmp_path / "script.py"), str(tmp_path)]
+def _torchrun(tmp_path, out, kill_at=0):
     (tmp_path / "script.py").write_text(SCRIPT)
-    subprocess.run(cmd, check=True, timeout=240, capture_output=True)
-    ranks = [json.loads((tmp_path / f"rank{r}.json").read_text()) for r in (0, 1)]
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+           str(tmp_path / "script.py"), str(out), str(kill_at)]
+    return subprocess.run(cmd, timeout=240, capture_output=True, text=True)
+
+
+def _ranks(out):
+    return [json.loads((out / f"rank{r}.json").read_text()) for r in (0, 1)]
+
+
+@pytest.mark.slow
+def test_two_cpu_ranks_and_a_killed_run_resumes_bit_identically(tmp_path):
+    whole = _torchrun(tmp_path, tmp_path / "whole")
+    assert whole.returncode == 0, whole.stderr[-2000:]
+    ranks = _ranks(tmp_path / "whole")
     assert all(r["world"] == 2 for r in ranks)
-    assert len(ranks[0]["seen"]) == len(ranks[1]["seen"]) == 40  # 20 per rank per epoch
-    for epoch in (0, 1):  # each epoch's samples are split between the ranks
+    assert len(ranks[0]["seen"]) == len(ranks[1]["seen"]) == 60  # 20 per rank per epoch
+    for epoch in range(3):  # each epoch's samples are split between the ranks
         a, b = (set(r["seen"][20 * epoch:20 * (epoch + 1)]) for r in ranks)
         assert not a & b and a | b == set(range(40))
-    assert ranks[0]["weight"] == ranks[1]["weight"]  # averaged gradients keep the replicas equal
-    assert (tmp_path / "toy.pt").exists() and (tmp_path / "last.pt").exists()
+    assert ranks[0]["weights"] == ranks[1]["weights"]  # averaged gradients keep the replicas equal
+    assert (tmp_path / "whole" / "toy.pt").exists() and (tmp_path / "whole" / "last.pt").exists()
+
+    killed = _torchrun(tmp_path, tmp_path / "resumed", kill_at=3)
+    assert killed.returncode != 0 and not (tmp_path / "resumed" / "toy.pt").exists()
+    resumed = _torchrun(tmp_path, tmp_path / "resumed")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    again = _ranks(tmp_path / "resumed")
+    assert [len(r["seen"]) for r in again] == [20, 20]  # only the third epoch ran
+    assert again[0]["losses"] == ranks[0]["losses"]  # dropout masks differ per rank and are restored per rank
+    assert again[0]["weights"] == ranks[0]["weights"] == again[1]["weights"]

@@ -66,6 +66,15 @@ def average_gradients(parameters, weight: float = 1.0) -> None:
         p.grad /= total.clamp(min=1e-12)
 
 
+def gather_objects(obj) -> list:
+    """Every rank's ``obj`` (picklable), in rank order, on every rank; ``[obj]`` outside torchrun."""
+    if not dist.is_initialized():
+        return [obj]
+    out = [None] * dist.get_world_size()
+    dist.all_gather_object(out, obj)
+    return out
+
+
 def all_true(flag: bool) -> bool:
     """True on every rank only if ``flag`` is True on every rank."""
     if not dist.is_initialized():

@@ -57,8 +57,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     ``spec.max_bad_batches`` in a row stop the run with a :class:`DgnavError` naming the batch
     (``describe_batch``)."""
     out_dir = Path(out_dir)
-    torch.manual_seed(spec.seed)
-    rng = np.random.default_rng(spec.seed)
+    torch.manual_seed(spec.seed + distributed.rank())  # dropout differs across ranks; rank 0 = one process
+    rng = np.random.default_rng(spec.seed)  # the sample order: the same on every rank
     groups = param_groups or [{"params": [p for p in model.parameters() if p.requires_grad]}]
     if spec.optimizer not in ("adam", "adamw"):
         raise ConfigError(f"FitSpec.optimizer must be 'adam' or 'adamw', got {spec.optimizer!r}")
@@ -74,7 +74,11 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
-        ckpt_io.restore_rng(state["rng"], rng)
+        ranks = state.get("rng_ranks") or [state["rng"]]
+        if len(ranks) != distributed.world_size():
+            raise ConfigError(f"{last}: written by {len(ranks)} rank(s), resumed with {distributed.world_size()}; "
+                              f"resume with the same number of ranks")
+        ckpt_io.restore_rng(ranks[distributed.rank()], rng)  # each rank its own torch / python state
         history, start = state["history"], state["step"]
     log = RunLog(out_dir) if distributed.is_main() else None
     per_rank, world = spec.batch_size, distributed.world_size()
@@ -111,6 +115,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
+        rng_ranks = distributed.gather_objects(ckpt_io.rng_state(rng))  # a collective: every rank calls it
         if distributed.is_main():
             if progress and summary is not None:
                 tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
@@ -121,7 +126,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             ckpt_io.save_checkpoint(last, {
                 "kind": spec.kind, "model": model.state_dict(), "model_config": spec.model_config,
                 "train_config": spec.train_config, "optimizer": opt.state_dict(), "scheduler": sched.state_dict(),
-                "step": epoch + 1, "rng": ckpt_io.rng_state(rng), "history": history})
+                "step": epoch + 1, "rng": rng_ranks[0], "rng_ranks": rng_ranks, "history": history})
             write_json(out_dir / "history.json", json_safe(history))
             log.log(epoch + 1, row)  # after the checkpoint: a resumed run never logs an epoch twice
         distributed.barrier()
