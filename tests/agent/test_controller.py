@@ -85,6 +85,21 @@ def test_a_stalled_walk_gives_up_long_before_the_step_cap():
     assert env.steps <= 60 + 2 * 6 * 3  # the stall budget plus at most one tryout in progress
 
 
+def test_a_failed_walk_links_the_new_node_to_where_the_agent_got_not_to_the_front():
+    # Walled into a box at node a; node b and the ghost seen from it lie outside. The walk to b
+    # fails at once, so the position reached (inside the box) must link to a, not to the front b.
+    walls = [_rect(1.5, 1.5, 2.5, 1.6), _rect(1.5, 2.4, 2.5, 2.5), _rect(1.5, 1.5, 1.6, 2.5), _rect(2.4, 1.5, 2.5, 2.5)]
+    env = make_env(make_scene(walls=walls), (2.0, 2.0), max_steps=2000)
+    graph = TopoGraph()
+    a = graph.add_visited([2.0, 2.0])
+    b = graph.add_visited([4.0, 2.0], link_to=a)
+    graph.update(b, [[5.0, 2.0]], gamma_m=0.5)
+    link, result = Controller(env, ControllerConfig(stall_actions=60)).execute_ghost(graph, a, 0, render=False)
+    assert not result.reached and link == a
+    new = graph.consume_ghost(0, env.position, came_from=link)
+    assert (a, new) in graph.edges and (b, new) not in graph.edges and (new, b) not in graph.edges
+
+
 def test_go_to_node_and_stop_calls_stop():
     env = make_env(make_scene(), (1.0, 2.0))
     graph = TopoGraph()

@@ -134,12 +134,19 @@ class Controller:
 
     def execute_ghost(self, graph: TopoGraph, current: int, ghost_id: int, render: bool = True
                       ) -> tuple[int, MoveResult]:
-        """Walk to a ghost via its best front; returns (front node, result). The ghost is not consumed."""
+        """Walk to a ghost via its best front; returns (the visited node the position reached links
+        to, result). That node is the front when the ghost was reached; after a failed walk (stalled,
+        blocked, step cap) it is the node of the route nearest to where the agent stopped, not a
+        front it may never have got to. The ghost is not consumed."""
         front = self.best_front(graph, current, ghost_id)
         pos = graph.visited_positions()
-        route = [pos[n] for n in graph.shortest_node_path(current, front)[1:]]
-        route.append(graph.ghosts[ghost_id].position)
-        return front, self.go_to(np.array(route), render=render)
+        nodes = graph.shortest_node_path(current, front)
+        route = [pos[n] for n in nodes[1:]] + [graph.ghosts[ghost_id].position]
+        move = self.go_to(np.array(route), render=render)
+        if move.reached:
+            return front, move
+        gaps_m = np.linalg.norm(pos[nodes] - self.env.position, axis=1)
+        return nodes[int(np.argmin(gaps_m))], move
 
     def go_to_node_and_stop(self, graph: TopoGraph, current: int, node: int) -> bool:
         """Walk the visited graph to ``node`` and call STOP (DESIGN.md 2.1 step 8).

@@ -10,7 +10,8 @@ Per planning step t, at visited node c:
 4. the *policy* decides: ``policy.decide(graph, c, position, heading, observation)`` returns
    ``(ghost_id or None for STOP, stop_prob)``; the stop probability is stored on c;
 5. a ghost is executed by the :class:`~dgnav.agent.controller.Controller` and consumed: the
-   position reached becomes a new visited node linked to the front the agent left from.
+   position reached becomes a new visited node linked to the front the agent left from (after a
+   failed walk, to the route node nearest to where it stopped).
 
 A policy may define ``on_visit(graph, node, observation)`` (called for every new visited node,
 e.g. to encode its panorama) and ``needs_observation`` (render a panorama after every move).
@@ -118,9 +119,9 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
             break
         if t == cfg.max_planning_steps:  # the last step scores the current node, then stops
             break
-        front, move = controller.execute_ghost(graph, current, ghost, render=needs_obs)
+        link, move = controller.execute_ghost(graph, current, ghost, render=needs_obs)
         obs = move.observation
-        current = graph.consume_ghost(ghost, env.position, came_from=front)
+        current = graph.consume_ghost(ghost, env.position, came_from=link)
         if on_visit:
             on_visit(graph, current, obs)
         if env.done:
