@@ -137,7 +137,8 @@ def _cmd_eval(args) -> None:
             raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
-                                args.waypoints, args.max_episodes, args.workers, args.tag, args.seed)
+                                args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
+                                lockstep=args.lockstep)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
 
 
@@ -253,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--tag", help="name of the evaluation folder")
     ev.add_argument("--workers", type=int, default=1, help="processes (episodes sharded, records merged)")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--lockstep", type=int, default=1,
+                    help="episodes run at once per process, the planner batched over them (worth it on a GPU)")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")

@@ -191,8 +191,9 @@ def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:
 def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gamma=None, dataset: str = "R2R_CE",
                  split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
-                 progress: bool = True) -> tuple[dict, Path]:
-    """Evaluate (or finish evaluating) one policy; returns (summary, its folder)."""
+                 progress: bool = True, lockstep: int = 1) -> tuple[dict, Path]:
+    """Evaluate (or finish evaluating) one policy; returns (summary, its folder). ``lockstep``:
+    episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`)."""
     from dgnav.eval.evaluate import EvalConfig, evaluate_parallel
     from dgnav.mapping.adaptive import GammaConfig
 
@@ -204,7 +205,7 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
-                                fingerprint=spec.fingerprint())
+                                fingerprint=spec.fingerprint(), lockstep=lockstep)
     write_json(out / "summary.json", json_safe(summary))
     return summary, out
 

@@ -89,6 +89,19 @@ def test_sharded_evaluation_merges_to_the_sequential_records(smoke_benchmark, tm
     assert len(read_records(tmp_path / "par" / "shard_1" / "records.jsonl")) == 2
 
 
+@pytest.mark.slow
+def test_lockstep_evaluation_gives_the_sequential_records(smoke_benchmark, tmp_path):
+    root = smoke_benchmark[0]
+    cfg = EvalConfig(policy="random", max_episodes=5)
+    seq = evaluate(root, tmp_path / "seq", cfg, OracleModels(root)(), progress=False)
+    lock = evaluate(root, tmp_path / "lock", cfg, OracleModels(root)(), progress=False, lockstep=3)
+    a = {r["episode_id"]: r for r in read_records(tmp_path / "seq" / "records.jsonl")}
+    b = {r["episode_id"]: r for r in read_records(tmp_path / "lock" / "records.jsonl")}  # in finishing order
+    assert a.keys() == b.keys() and len(a) == 5
+    assert all(a[k]["trajectory"] == b[k]["trajectory"] and a[k]["metrics"] == b[k]["metrics"] for k in a)
+    assert seq["SR"] == lock["SR"]
+
+
 def test_a_failing_worker_surfaces_its_traceback(smoke_benchmark, tmp_path):
     from dgnav.eval.evaluate import evaluate_parallel
 

@@ -41,12 +41,12 @@ def words_of(texts):
     return [np.full((2, 384), float(t[-1]), np.float32) for t in texts]
 
 
-def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0):
+def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0, rollout_envs=4):
     torch.manual_seed(0)
     planner = DGNavPlanner(PLANNER)
     encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
     cfg = DAggerConfig(iterations=iterations, episodes_per_iter=2, decay=1, updates_per_iter=2, batch_size=4,
-                       max_planning_steps=5, val_every=val_every, val_episodes=2)
+                       max_planning_steps=5, val_every=val_every, val_episodes=2, rollout_envs=rollout_envs)
     if kill_after is not None:
         import dgnav.train.checkpoint as ck
 
@@ -69,6 +69,14 @@ def test_dagger_schedule_and_history(tmp_path):
     assert [r["sample_ratio"] for r in its] == pytest.approx([0.75, 0.5625, 0.421875])
     assert all(r["steps"] > 0 for r in its)
     assert (tmp_path / "planner.pt").exists() and (tmp_path / "dagger_history.json").exists()
+
+
+def test_batched_rollouts_give_the_rollouts_of_one_environment(tmp_path):
+    one = run(tmp_path / "one", iterations=2, rollout_envs=1, val_every=1)
+    three = run(tmp_path / "three", iterations=2, rollout_envs=3, val_every=1)
+    keys = ("steps", "train_sr", "val_sr", "val_spl")
+    assert [[r[k] for k in keys] for r in one["iterations"]] == [[r[k] for k in keys] for r in three["iterations"]]
+    assert [r["loss"] for r in one["iterations"]] == pytest.approx([r["loss"] for r in three["iterations"]], abs=1e-5)
 
 
 def test_dagger_resumes_at_the_next_iteration(tmp_path, monkeypatch):

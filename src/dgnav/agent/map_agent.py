@@ -78,11 +78,82 @@ class EpisodeRecord:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class Decision:
+    """What the policy is asked at a planning step (its ``decide`` arguments)."""
+
+    graph: TopoGraph
+    current: int
+    position: np.ndarray
+    heading_rad: float
+    observation: dict | None
+
+
 def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig | None = None,
                 rng: np.random.Generator | None = None, reference_xy=None) -> EpisodeRecord:
     """Run one episode (an :class:`~dgnav.data.episode.Episode`) and measure it.
 
     ``reference_xy``: the dense ground-truth path for nDTW (see :func:`episode_metrics`)."""
+    loop = episode_loop(env, episode, waypoints, policy, config, rng, reference_xy)
+    request = next(loop)
+    while True:
+        try:
+            request = loop.send(policy.decide(request.graph, request.current, request.position,
+                                              request.heading_rad, request.observation))
+        except StopIteration as done:
+            return done.value
+
+
+def run_episodes(envs: list[NavEnv], jobs, decide_batch=None, config: MapAgentConfig | None = None,
+                 on_record=None) -> list[EpisodeRecord]:
+    """Run episodes in lock-step over several environments: at every round each running episode
+    asks for its decision and ``decide_batch(policies, requests)`` answers all of them at once
+    (e.g. :meth:`~dgnav.agent.policies.PlannerPolicy.decide_batch`: one planner forward for the
+    whole batch). A finished episode's environment takes the next job.
+
+    ``jobs`` (any iterable, read as environments free up): dicts with ``episode``, ``waypoints``,
+    ``policy`` (one per episode: it keeps that episode's memory) and optionally ``rng`` and
+    ``reference_xy``. ``on_record(i, record)`` is called as job i finishes. Returns the records in
+    job order; each is the record :func:`run_episode` gives for the same job when the policy
+    decides the same way one at a time (the default ``decide_batch`` calls each ``decide``)."""
+    decide_batch = decide_batch or _decide_each
+    records: dict[int, EpisodeRecord] = {}
+    pending = enumerate(jobs)
+    running: dict[int, tuple] = {}  # env slot -> (job index, job, its loop, its request)
+
+    def start(slot: int) -> None:
+        i, job = next(pending, (None, None))
+        if job is not None:
+            loop = episode_loop(envs[slot], job["episode"], job["waypoints"], job["policy"], config, job.get("rng"),
+                                job.get("reference_xy"))
+            running[slot] = (i, job, loop, next(loop))
+
+    for slot in range(len(envs)):
+        start(slot)
+    while running:
+        slots = sorted(running)
+        answers = decide_batch([running[k][1]["policy"] for k in slots], [running[k][3] for k in slots])
+        for slot, answer in zip(slots, answers):
+            i, job, loop, _ = running.pop(slot)
+            try:
+                running[slot] = (i, job, loop, loop.send(answer))
+            except StopIteration as done:
+                records[i] = done.value
+                if on_record is not None:
+                    on_record(i, done.value)
+                start(slot)
+    return [records[i] for i in sorted(records)]
+
+
+def _decide_each(policies, requests) -> list:
+    return [p.decide(r.graph, r.current, r.position, r.heading_rad, r.observation) for p, r in zip(policies, requests)]
+
+
+def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig | None = None,
+                 rng: np.random.Generator | None = None, reference_xy=None):
+    """The episode as a generator: it yields a :class:`Decision` at every planning step, is sent
+    back ``(ghost id or None for STOP, stop probability)``, and returns the :class:`EpisodeRecord`.
+    The policy is used here only for its hooks (``on_visit``, ``needs_observation``, ``step_info``)."""
     cfg = config or MapAgentConfig()
     rng = rng if rng is not None else np.random.default_rng(0)
     controller = Controller(env, cfg.controller, rng)
@@ -105,7 +176,7 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
         graph.update(current, polar_to_xy(env.position, env.heading_rad, angles, dists), gamma,
                      sources=[(current, k) for k in views])
         node_counts.append(graph.num_nodes)
-        ghost, stop_prob = policy.decide(graph, current, env.position, env.heading_rad, obs)
+        ghost, stop_prob = yield Decision(graph, current, env.position.copy(), env.heading_rad, obs)
         graph.set_stop_prob(current, stop_prob)
         actions.append(-1 if ghost is None else int(ghost))
         stop_probs.append(float(stop_prob))

@@ -68,10 +68,41 @@ class PlannerPolicy(ViewMemory):
         return dict(self._info)
 
     def decide(self, graph, current, position, heading_rad, observation=None):
-        record = step_record(graph, current, position, heading_rad)
-        probs = self.scores(record)
+        record = self._record(graph, current, position, heading_rad)
+        return self._choose(record, self.scores(record))
+
+    def _record(self, graph, current, position, heading_rad) -> StepRecord:
+        return step_record(graph, current, position, heading_rad)
+
+    def _choose(self, record: StepRecord, probs: np.ndarray):
         k = int(self.rng.choice(len(probs), p=probs / probs.sum())) if self.sample else int(np.argmax(probs))
         return token_to_action(record, k, record.num_visited), float(probs[0])
+
+    @staticmethod
+    @torch.no_grad()
+    def decide_batch(policies: list[PlannerPolicy], requests) -> list:
+        """``decide`` for several episodes at once (:func:`~dgnav.agent.map_agent.run_episodes`):
+        one planner forward over all their steps, padded; each policy then chooses from its own
+        tokens' probabilities, so the choice is the one ``decide`` makes (up to float rounding)."""
+        planner = policies[0].planner
+        if any(p.planner is not planner for p in policies):
+            raise DgnavError("PlannerPolicy.decide_batch: the policies must share one planner")
+        records = [p._record(r.graph, r.current, r.position, r.heading_rad) for p, r in zip(policies, requests)]
+        inputs, _ = collate(records, [p.stacked() for p in policies], [p.words for p in policies])
+        out = planner(inputs, return_maps=any(p.keep_maps for p in policies))
+        probs = torch.softmax(out["logits"], dim=-1).numpy()  # (B, N_max), 0 at padding
+        p_max = max(r.num_visited for r in records)  # the padded layout: STOP, visited 1..p_max, ghosts
+        answers = []
+        for i, (policy, record) in enumerate(zip(policies, records)):
+            pv, gv = record.num_visited, len(record.ghost_ids)
+            index = np.concatenate([[0], 1 + np.arange(pv), 1 + p_max + np.arange(gv)])  # this step's tokens
+            mine = probs[i, index]
+            if policy.keep_maps:
+                policy._info = {"probs": mine.round(5).tolist(),
+                                "edge_bias": out["maps"][-1]["E"][i][np.ix_(index[1:], index[1:])].numpy()
+                                .round(4).tolist()}
+            answers.append(policy._choose(record, mine))
+        return answers
 
 
 def labelled_record(teacher: GeodesicTeacher, graph: TopoGraph, current: int, position, heading_rad: float):

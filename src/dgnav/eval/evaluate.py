@@ -23,7 +23,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from dgnav.agent.controller import ControllerConfig
-from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episode
+from dgnav.agent.map_agent import SUMMARY_KEYS, MapAgentConfig, run_episodes
 from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
@@ -151,11 +151,15 @@ def episode_policy(config: EvalConfig, models: Models, bench: Benchmark, episode
 
 
 def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,
-             shard: tuple[int, int] | None = None, fingerprint: dict | None = None) -> dict:
+             shard: tuple[int, int] | None = None, fingerprint: dict | None = None, lockstep: int = 1) -> dict:
     """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records.
 
     ``shard=(r, n)`` keeps the episodes whose index k has k % n == r. Episode k's seed is
-    (seed, k) whatever the sharding, so shards merge into exactly the unsharded records."""
+    (seed, k) whatever the sharding, so shards merge into exactly the unsharded records.
+    ``lockstep`` > 1 runs that many episodes at once in lock-step
+    (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
+    batched forward; the records are the same up to float rounding in the planner's scores
+    (a near-tie may then flip), and they are appended as episodes finish."""
     out_dir = Path(out_dir)
     _claim(out_dir, config, fingerprint, shard)
     bench = Benchmark(bench_root)
@@ -172,38 +176,58 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma)
     todo = [(k, e) for k, e in enumerate(episodes)
             if str(e.episode_id) not in done and (shard is None or k % shard[1] == shard[0])]
-    env = NavEnv(bench.scenes(sorted({e.scene_id for _, e in todo}))) if todo else None
-    try:
-        for k, e in tqdm(todo, desc=f"eval {config.policy} {config.split}", disable=not progress):
+    if lockstep < 1:
+        raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
+    scenes = bench.scenes(sorted({e.scene_id for _, e in todo})) if todo else []
+    envs = [NavEnv(scenes) for _ in range(min(lockstep, len(todo)))]
+    bar = tqdm(total=len(todo), desc=f"eval {config.policy} {config.split}", disable=not progress)
+
+    def jobs():
+        for k, e in todo:
             rng = np.random.default_rng([config.seed, k])
             words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
-            policy = episode_policy(config, models, bench, e, words, rng)
-            rec = run_episode(env, e, models.waypoints_for(e.scene_id), policy, agent, rng,
-                              reference_xy=gt.get(str(e.episode_id)))
-            _append(records_path, {**rec.to_dict(), "instruction": texts[k]})
+            yield {"episode": e, "waypoints": models.waypoints_for(e.scene_id), "rng": rng,
+                   "policy": episode_policy(config, models, bench, e, words, rng),
+                   "reference_xy": gt.get(str(e.episode_id))}
+
+    def on_record(i: int, rec) -> None:
+        _append(records_path, {**rec.to_dict(), "instruction": texts[todo[i][0]]})
+        bar.update()
+
+    batched = None
+    if lockstep > 1 and config.policy == "planner":
+        from dgnav.agent.policies import PlannerPolicy
+
+        batched = PlannerPolicy.decide_batch  # lockstep 1 keeps decide() and its per-episode cache
+    try:
+        run_episodes(envs, jobs(), batched, agent, on_record)
     finally:
-        if env is not None:
+        bar.close()
+        for env in envs:
             env.close()
     mine = {str(e.episode_id) for k, e in enumerate(episodes) if shard is None or k % shard[1] == shard[0]}
     return summarise_records([r for r in read_records(records_path) if r["episode_id"] in mine])
 
 
 def _run_shard(args) -> int:
-    bench_root, out_dir, config, make_models, r, n, fingerprint = args
+    bench_root, out_dir, config, make_models, r, n, fingerprint, lockstep = args
     import torch
 
     torch.set_num_threads(1)
-    evaluate(bench_root, out_dir, config, make_models(), progress=False, shard=(r, n), fingerprint=fingerprint)
+    evaluate(bench_root, out_dir, config, make_models(), progress=False, shard=(r, n), fingerprint=fingerprint,
+             lockstep=lockstep)
     return r
 
 
 def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, workers: int = 2,
-                      progress: bool = True, fingerprint: dict | None = None, min_per_worker: int = 8) -> dict:
+                      progress: bool = True, fingerprint: dict | None = None, min_per_worker: int = 8,
+                      lockstep: int = 1) -> dict:
     """:func:`evaluate` split over ``workers`` processes (``make_models()`` builds the models in
     each; it must be picklable), at most one per ``min_per_worker`` episodes
     (a worker takes about 10 s to load its models). Shards live in ``out_dir/shard_<r>/``, each resumable; their
     records are merged, in episode order, into ``out_dir/records.jsonl``. A worker's exception
-    is re-raised here with the worker's traceback attached."""
+    is re-raised here with the worker's traceback attached. ``lockstep``: episodes run at once in
+    each process (see :func:`evaluate`)."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
@@ -213,9 +237,10 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     episodes = episode_subset(Benchmark(bench_root).episodes(config.dataset, config.split), config.max_episodes)
     workers = min(workers, max(1, len(episodes) // min_per_worker))
     if workers <= 1:
-        return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint)
+        return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint,
+                        lockstep=lockstep)
     _claim(out_dir, config, fingerprint, (0, workers))  # a different worker count needs another folder
-    jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers, fingerprint)
+    jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers, fingerprint, lockstep)
             for r in range(workers)]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         list(tqdm(pool.map(_run_shard, jobs), total=workers, desc=f"eval shards ({config.policy})",

@@ -24,7 +24,7 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
-from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.policies import PlannerPolicy, labelled_record
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
 from dgnav.errors import ConfigError, DgnavError
@@ -54,12 +54,14 @@ class DAggerConfig:
     teacher: str = "spl"  # "ndtw" for RxR
     val_every: int = 5  # validate on val_seen every k iterations (and after the last); 0 = never
     val_episodes: int = 24  # an evenly spread subset of the validation episodes
+    rollout_envs: int = 4  # environments stepped in lock-step, the planner batched over them
     seed: int = 0
 
     def __post_init__(self):
-        if min(self.iterations, self.episodes_per_iter, self.decay, self.updates_per_iter, self.batch_size) < 1:
+        if min(self.iterations, self.episodes_per_iter, self.decay, self.updates_per_iter, self.batch_size,
+               self.rollout_envs) < 1:
             raise ConfigError("DAggerConfig needs iterations, episodes_per_iter, decay, updates_per_iter, "
-                              "batch_size >= 1")
+                              "batch_size, rollout_envs >= 1")
         if self.val_every < 0 or self.val_episodes < 1:
             raise ConfigError("DAggerConfig needs val_every >= 0 and val_episodes >= 1")
 
@@ -75,22 +77,25 @@ class DAggerPolicy(PlannerPolicy):
         self.teacher, self.ratio = teacher, ratio
         self.records = []
 
-    def decide(self, graph, current, position, heading_rad, observation=None):
-        choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
+    def _record(self, graph, current, position, heading_rad):
+        self._teacher_choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
         self.records.append(record)
-        probs = self.scores(record)
+        return record
+
+    def _choose(self, record, probs):
         if self.rng.random() < self.ratio:
-            return choice, float(probs[0])
+            return self._teacher_choice, float(probs[0])
         return token_to_action(record, int(np.argmax(probs)), record.num_visited), float(probs[0])
 
 
-def validate(planner, view_encoder, waypoints_for, env, episodes, words_of, agent: MapAgentConfig,
+def validate(planner, view_encoder, waypoints_for, envs, episodes, words_of, agent: MapAgentConfig,
              seed: int = 0) -> dict[str, float]:
-    """SR and SPL (%) of the greedy planner on ``episodes``; episode k's RNG is (seed, k), so the
-    figure does not depend on when it is measured nor touch the training RNG."""
+    """SR and SPL (%) of the greedy planner on ``episodes``, in lock-step over ``envs``; episode k's
+    RNG is (seed, k), so the figure does not depend on when it is measured nor touch the training RNG."""
     words = words_of([e.instruction.instruction_text for e in episodes])
-    recs = [run_episode(env, e, waypoints_for(e.scene_id), PlannerPolicy(planner, view_encoder, w), agent,
-                        np.random.default_rng([seed, k])) for k, (e, w) in enumerate(zip(episodes, words))]
+    jobs = [{"episode": e, "waypoints": waypoints_for(e.scene_id), "policy": PlannerPolicy(planner, view_encoder, w),
+             "rng": np.random.default_rng([seed, k])} for k, (e, w) in enumerate(zip(episodes, words))]
+    recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)
     return {"val_sr": 100 * float(np.mean([r.metrics["SR"] for r in recs])),
             "val_spl": 100 * float(np.mean([r.metrics["SPL"] for r in recs]))}
 
@@ -121,7 +126,8 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     from dgnav.eval.evaluate import episode_subset
 
     val_set = episode_subset(list(val_episodes), cfg.val_episodes) if val_episodes and cfg.val_every else []
-    env = NavEnv(bench.scenes(sorted({e.scene_id for e in list(episodes) + val_set})))
+    scenes = bench.scenes(sorted({e.scene_id for e in list(episodes) + val_set}))
+    envs = [NavEnv(scenes) for _ in range(cfg.rollout_envs)]
     best_path = out_dir / "dagger_best.pt"
     bad_in_row = 0
     log = RunLog(out_dir)
@@ -131,14 +137,17 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             ratio = cfg.sample_ratio(it)
             chosen = [episodes[int(k)] for k in rng.choice(len(episodes), cfg.episodes_per_iter, replace=False)]
             words = words_of([e.instruction.instruction_text for e in chosen])
-            rollouts, srs = [], []
-            for e, w in zip(chosen, words):
+            jobs = []
+            for e, w, seed in zip(chosen, words, rng.integers(2 ** 63, size=len(chosen))):
+                episode_rng = np.random.default_rng(seed)  # its own stream: lock-step order does not matter
                 teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e)
-                policy = DAggerPolicy(planner, view_encoder, w, teacher, ratio, rng)
-                rec = run_episode(env, e, waypoints_for(e.scene_id), policy, agent, rng)
-                srs.append(rec.metrics["SR"])
-                rollouts.append({"episode_id": str(e.episode_id), "instruction": e.instruction.instruction_text,
-                                 "views": policy.stacked().astype(np.float32), "records": policy.records})
+                jobs.append({"episode": e, "waypoints": waypoints_for(e.scene_id), "rng": episode_rng,
+                             "policy": DAggerPolicy(planner, view_encoder, w, teacher, ratio, episode_rng)})
+            recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)  # batched rollouts
+            srs = [rec.metrics["SR"] for rec in recs]
+            rollouts = [{"episode_id": str(e.episode_id), "instruction": e.instruction.instruction_text,
+                         "views": j["policy"].stacked().astype(np.float32), "records": j["policy"].records}
+                        for e, j in zip(chosen, jobs)]
             samples = StepSamples(rollouts, {e.instruction.instruction_text: w for e, w in zip(chosen, words)})
             planner.train()
             losses = []
@@ -162,7 +171,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                    "loss": float(np.mean(losses)) if losses else float("nan"),
                    "train_sr": float(np.mean(srs)), "steps": len(samples)}
             if val_set and ((it + 1) % cfg.val_every == 0 or it + 1 == cfg.iterations):
-                row.update(validate(planner, view_encoder, waypoints_for, env, val_set, words_of, agent, cfg.seed))
+                row.update(validate(planner, view_encoder, waypoints_for, envs, val_set, words_of, agent, cfg.seed))
                 if row["val_spl"] > history.get("best", {}).get("val_spl", -1.0):
                     history["best"] = {"iteration": it + 1, "val_spl": row["val_spl"]}
                     ckpt_io.save_checkpoint(best_path, {"kind": KIND, "model": planner.state_dict(),
@@ -175,7 +184,8 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             write_json(out_dir / "dagger_history.json", json_safe(history))
             log.log(it + 1, row)  # after the checkpoint: a resumed run never logs an iteration twice
     finally:
-        env.close()
+        for env in envs:
+            env.close()
         log.close()
     step = cfg.iterations
     if "best" in history:  # the best validated iteration, not the last

@@ -1,0 +1,73 @@
+"""Lock-step episodes (run_episodes): a batched planner decision per round gives the same
+episodes as running them one at a time."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from dgnav.agent.map_agent import MapAgentConfig, run_episode, run_episodes
+from dgnav.agent.policies import PlannerPolicy
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
+from dgnav.sim.env import EnvConfig, NavEnv
+from dgnav.sim.world import WorldConfig
+from tests.agent.test_map_agent import Episode
+from tests.conftest import make_scene
+
+
+class VaryingWaypoints:
+    """2-5 candidates whose angles and count depend on the position, so graphs differ in size."""
+
+    needs_observation = False
+
+    def candidates(self, position, heading_rad, observation=None):
+        k = 2 + int(abs(position[0] * 7 + position[1] * 3)) % 4
+        angles = np.linspace(-math.pi, math.pi, k, endpoint=False) + 0.3 * math.sin(position[0] + position[1])
+        return angles, np.full(k, 1.2)
+
+
+def episodes():
+    out = []
+    for i, (start, goal) in enumerate([((1.0, 2.0), (5.0, 2.0)), ((4.5, 1.0), (1.0, 3.0)), ((2.0, 3.0), (5.0, 1.0)),
+                                       ((3.0, 2.0), (1.0, 1.0)), ((5.0, 3.0), (3.0, 1.0))]):
+        e = Episode()
+        e.episode_id, e.start_xy, e.goal_xy = f"e{i}", start, goal
+        e.reference_path_xy = np.array([start, goal])
+        e.geodesic_distance_m = float(np.linalg.norm(np.subtract(goal, start)))
+        out.append(e)
+    return out
+
+
+@pytest.mark.slow
+def test_lockstep_batched_planner_matches_one_episode_at_a_time():
+    torch.manual_seed(0)
+    planner = DGNavPlanner(PlannerConfig(hidden=32, heads=4, graph_layers=2, text_layers=1, pano_layers=1,
+                                         view_dim=8, dropout=0.0)).eval()
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    words = [np.random.default_rng(i).normal(size=(6 + i, 384)).astype(np.float32) for i in range(5)]
+    scene = make_scene()
+    config = MapAgentConfig(max_planning_steps=6)
+    env_config = EnvConfig(world=WorldConfig(resolution_px=8))
+
+    def jobs():
+        # sampled decisions (an untrained planner would STOP at once), each policy with its own seeded RNG
+        return [{"episode": e, "waypoints": VaryingWaypoints(), "rng": np.random.default_rng(i),
+                 "policy": PlannerPolicy(planner, encoder, w, sample=True, rng=np.random.default_rng(100 + i))}
+                for i, (e, w) in enumerate(zip(episodes(), words))]
+
+    env = NavEnv(scene, env_config)
+    one_by_one = [run_episode(env, j["episode"], j["waypoints"], j["policy"], config, j["rng"]) for j in jobs()]
+    env.close()
+    envs = [NavEnv(scene, env_config) for _ in range(2)]
+    batched = run_episodes(envs, jobs(), PlannerPolicy.decide_batch, config)
+    for e in envs:
+        e.close()
+
+    assert [r.episode_id for r in batched] == [f"e{i}" for i in range(5)]
+    assert max(r.planning_steps for r in one_by_one) >= 3  # the episodes really take several decisions
+    assert len({r.num_nodes for r in one_by_one}) > 1
+    for a, b in zip(one_by_one, batched):
+        assert a.actions == b.actions and a.trajectory == b.trajectory and a.metrics == b.metrics
+        assert np.allclose(a.stop_probs, b.stop_probs, atol=1e-5)
