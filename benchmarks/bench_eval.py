@@ -1,6 +1,6 @@
 """Evaluation benchmark: episodes per second of the learned agent, and where a step's time goes.
 
-Run: .venv/bin/python benchmarks/bench_eval.py [--profile quick] [--episodes 10]
+Run: .venv/bin/python benchmarks/bench_eval.py [--profile quick] [--episodes 10] [--lockstep 4]
 
 Runs the planner policy (the profile's trained planner, view encoder and waypoint predictor
 when present, otherwise freshly initialised ones: timing does not depend on the weights) on
@@ -9,7 +9,9 @@ val_unseen episodes and times each component through wrappers: render (panoramas
 planner (step record + forward) and control (low-level actions), plus everything else
 (including building each scene's pybullet world once). Prints
 episodes per second, milliseconds per planning step per component, and the ratio of total time
-to pure panorama rendering time.
+to pure panorama rendering time. ``--lockstep B`` runs B episodes at once
+(:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
+batched forward; its planner time per step is then the batched forward's share.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dgnav.agent.map_agent import MapAgentConfig, run_episode
+from dgnav.agent.map_agent import MapAgentConfig, run_episode, run_episodes
 from dgnav.agent.policies import PlannerPolicy
 from dgnav.data.store import Benchmark
 from dgnav.mapping.topo_graph import TopoGraph
@@ -54,6 +56,7 @@ def main():
     parser.add_argument("--profile", default="quick")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--planner", default="dgnav")
+    parser.add_argument("--lockstep", type=int, default=1, help="episodes run at once, the planner batched")
     args = parser.parse_args()
     base = Path("runs") / args.profile
     torch.manual_seed(0)
@@ -63,26 +66,38 @@ def main():
     planner = load_or_init(base / "planners" / args.planner / "planner.pt", load_planner,
                            lambda: DGNavPlanner().eval())
     episodes = bench.episodes("R2R_CE", "val_unseen")[:args.episodes]
-    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    scenes = bench.scenes(sorted({e.scene_id for e in episodes}))
+    envs = [NavEnv(scenes) for _ in range(args.lockstep)]
     words = np.random.default_rng(0).normal(size=(30, 384)).astype(np.float32)
-    env.observe = timed("render", env.observe)
-    env.act = timed("control", env.act)
+    for env in envs:
+        env.observe = timed("render", env.observe)
+        env.act = timed("control", env.act)
     predictor.candidates = timed("waypoints", predictor.candidates)
     original_update = TopoGraph.update
     TopoGraph.update = timed("graph", original_update)
     steps = 0
     t0 = time.perf_counter()
-    for k, e in enumerate(episodes):
-        policy = PlannerPolicy(planner, encoder, words)
-        policy.on_visit = timed("encode", policy.on_visit)
-        policy.decide = timed("planner", policy.decide)
-        rec = run_episode(env, e, predictor, policy, MapAgentConfig(), np.random.default_rng(k))
-        steps += rec.planning_steps
+    if args.lockstep == 1:
+        for k, e in enumerate(episodes):
+            policy = PlannerPolicy(planner, encoder, words)
+            policy.on_visit = timed("encode", policy.on_visit)
+            policy.decide = timed("planner", policy.decide)
+            rec = run_episode(envs[0], e, predictor, policy, MapAgentConfig(), np.random.default_rng(k))
+            steps += rec.planning_steps
+    else:
+        jobs = []
+        for k, e in enumerate(episodes):
+            policy = PlannerPolicy(planner, encoder, words)
+            policy.on_visit = timed("encode", policy.on_visit)
+            jobs.append({"episode": e, "waypoints": predictor, "policy": policy, "rng": np.random.default_rng(k)})
+        recs = run_episodes(envs, jobs, timed("planner", PlannerPolicy.decide_batch), MapAgentConfig())
+        steps = sum(r.planning_steps for r in recs)
     total = time.perf_counter() - t0
     TopoGraph.update = original_update
-    env.close()
-    print(f"{len(episodes)} episodes, {steps} planning steps in {total:.1f} s: {len(episodes) / total:.3f} episodes/s, "
-          f"{1e3 * total / steps:.1f} ms per planning step")
+    for env in envs:
+        env.close()
+    print(f"{len(episodes)} episodes (lock-step {args.lockstep}), {steps} planning steps in {total:.1f} s: "
+          f"{len(episodes) / total:.3f} episodes/s, {1e3 * total / steps:.1f} ms per planning step")
     other = total - sum(TIMES.values())
     for name in ("render", "waypoints", "graph", "encode", "planner", "control"):
         print(f"  {name:<10} {1e3 * TIMES[name] / steps:8.2f} ms/step  ({100 * TIMES[name] / total:5.1f} %)")
