@@ -61,6 +61,17 @@ def language_check(profile: str) -> str:
             f"SPL {c['SPL']['diff']:+.2f} [{c['SPL']['low']:+.2f}, {c['SPL']['high']:+.2f}]. So: {verdict}.")
 
 
+def _spread_note(profile: str) -> str:
+    from dgnav.stages import training_seeds
+
+    seeds = training_seeds(profile)
+    if len(seeds) == 1:
+        return f"Intervals are bootstrap 95 % over episodes (one training seed, {seeds[0]})."
+    return (f"Trained models are run with {len(seeds)} training seeds ({', '.join(map(str, seeds))}): their cells "
+            "give the mean ± std across seeds; other cells and the language check (first seed) give bootstrap "
+            "95 % intervals over episodes.")
+
+
 def write_results(profile: str = "quick", out: str | Path = "docs/results.md", runs_root: str | Path = "runs") -> Path:
     """Assemble the results page of ``profile``; figures go to ``<out dir>/figures/``."""
     run = Path(runs_root) / profile
@@ -77,7 +88,7 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
         f"from the notebooks' outputs in `runs/{profile}/` (commit {commit or 'unknown'}). Every number is ours, "
         "measured on our procedurally generated benchmark (pybullet houses, generated instructions) with our "
         "CPU-sized models; the paper's numbers, measured on Matterport3D with a BERT-sized planner, are shown "
-        "beside them for reference only. Intervals are bootstrap 95 % over episodes (one training seed).", "",
+        "beside them for reference only. " + _spread_note(profile), "",
         "## The benchmark and the pretrained parts", "",
         "Episodes per set and split: " + ", ".join(f"{k} {v}" for k, v in manifest["counts"].items()) + ".", "",
         f"- Waypoint predictor on val_unseen: matched (of min(true, 5)) {wp['learned']['matched_frac_top5']:.3f} "
