@@ -39,11 +39,13 @@ def draw_gamma_mappings(stats: SigmaStats, strategies=("global_linear", "conditi
     for name in strategies:
         cfg = GammaConfig.from_stats(stats, name)
         ax.plot(x, [gamma_from_sigma(v, cfg) for v in x], label=name)
-    ax.axvline(stats.sigma_med, color="black", linestyle="--", linewidth=0.8)
-    ax.axvline(stats.sigma_max, color="grey", linestyle=":", linewidth=0.8)
+    ax.axvline(stats.sigma_med, color="black", linestyle="--", linewidth=0.8,
+               label=f"sigma_med = {stats.sigma_med:.2f}")
+    ax.axvline(stats.sigma_max, color="grey", linestyle=":", linewidth=0.8,
+               label=f"sigma_max = {stats.sigma_max:.2f}")
     ax.set_xlabel("sigma_t (rad)")
     ax.set_ylabel("gamma_t (m)")
-    ax.set_title("merge threshold mappings (calibrated)", fontsize=9)
+    ax.set_title("Fig. 6: merge threshold mappings gamma(sigma), calibrated on val_seen", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
