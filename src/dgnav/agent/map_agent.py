@@ -16,6 +16,11 @@ Per planning step t, at visited node c:
 A policy may define ``on_visit(graph, node, observation)`` (called for every new visited node,
 e.g. to encode its panorama) and ``needs_observation`` (render a panorama after every move).
 
+:func:`episode_loop` is the loop as a generator that yields each step's :class:`Decision`;
+:func:`run_episodes` steps several of them in lock-step over several environments, answering
+a round's decisions with one batched call (the planner's forward over the whole batch), and
+:func:`run_episode` is the one-environment case.
+
 On STOP, at the last planning step (as in ETPNav), or when no ghost is left, the agent walks
 to the visited node with the highest stored stop probability and stops there (DESIGN.md 2.1
 step 8). If the
@@ -94,14 +99,8 @@ def run_episode(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig 
     """Run one episode (an :class:`~dgnav.data.episode.Episode`) and measure it.
 
     ``reference_xy``: the dense ground-truth path for nDTW (see :func:`episode_metrics`)."""
-    loop = episode_loop(env, episode, waypoints, policy, config, rng, reference_xy)
-    request = next(loop)
-    while True:
-        try:
-            request = loop.send(policy.decide(request.graph, request.current, request.position,
-                                              request.heading_rad, request.observation))
-        except StopIteration as done:
-            return done.value
+    job = {"episode": episode, "waypoints": waypoints, "policy": policy, "rng": rng, "reference_xy": reference_xy}
+    return run_episodes([env], [job], config=config)[0]
 
 
 def run_episodes(envs: list[NavEnv], jobs, decide_batch=None, config: MapAgentConfig | None = None,
