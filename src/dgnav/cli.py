@@ -117,7 +117,7 @@ def _cmd_train_view_encoder(args) -> None:
 def _cmd_train(args) -> None:
     from dgnav.stages import train_run
 
-    r = train_run(args.profile, args.config, args.resume, args.workers)
+    r = train_run(args.profile, args.config, args.resume, args.workers, seed=args.seed)
     how = "reused, already trained" if r.get("reused") else f"Stage A, {r['train_steps']} steps"
     print(f"{r['name']} ({how}): val_seen teacher agreement {r['val_accuracy']:.3f}, "
           f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")
@@ -137,7 +137,8 @@ def _cmd_eval(args) -> None:
             raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
-                                args.waypoints, args.max_episodes, args.workers, args.tag, args.seed)
+                                args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
+                                lockstep=args.lockstep)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
 
 
@@ -232,6 +233,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--profile", choices=PROFILES, default="quick")
     tr.add_argument("--resume", action="store_true", help="continue the run in its folder")
     tr.add_argument("--workers", type=int, default=2)
+    tr.add_argument("--seed", type=int, default=None,
+                    help="training seed (default: the config's); k != 0 trains into planners/<name>_seed<k> "
+                         "on the same Stage A recordings")
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
@@ -250,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--tag", help="name of the evaluation folder")
     ev.add_argument("--workers", type=int, default=1, help="processes (episodes sharded, records merged)")
     ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--lockstep", type=int, default=1,
+                    help="episodes run at once per process, the planner batched over them (worth it on a GPU)")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")
