@@ -169,11 +169,11 @@ def draw_graph_on_house(ax, spec: SceneSpec, snapshot: dict | None, view: TopVie
                 for j, (g, w) in enumerate(zip(snapshot["ghosts"], row)):
                     x = 0.5 if hi - lo < 1e-9 else (w - lo) / (hi - lo)
                     ax.plot(*np.array([vis_xy[cur], g["position"]]).T, color=(0.6 * (1 - x), 0.0, 0.6 + 0.4 * x),
-                            lw=0.8 + 4 * x, alpha=0.8, zorder=5)
+                            lw=0.4 + 2.0 * x, alpha=0.55, zorder=2.5)  # under the paths and nodes
                     if j in (int(np.argmax(row)), int(np.argmin(row))):  # label the extremes only
                         ax.annotate(f"E {w:+.2f}", g["position"], fontsize=7, color="black", zorder=7,
                                     xytext=(4, 4), textcoords="offset points")
-                handles.append(Line2D([], [], color=(0.3, 0.0, 0.8), lw=3,
+                handles.append(Line2D([], [], color=(0.3, 0.0, 0.8), lw=2,
                                       label="fused edge bias E, current -> ghost"))
         handles += [Line2D([], [], marker="o", color=VISITED_RGB, ls="-", label=f"visited ({len(vis_xy)})"),
                     Line2D([], [], marker="o", color=GHOST_RGB, ls=":", label=f"ghost ({len(snapshot['ghosts'])})"),
