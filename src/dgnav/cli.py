@@ -126,7 +126,7 @@ def _cmd_train(args) -> None:
 
 
 def _cmd_eval(args) -> None:
-    from dgnav.eval.evaluate import format_summary
+    from dgnav.eval.summary import format_summary
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
     from dgnav.stages import evaluate_run
 
@@ -143,7 +143,8 @@ def _cmd_eval(args) -> None:
 
 
 def _cmd_compare(args) -> None:
-    from dgnav.eval.evaluate import compare_runs, read_records
+    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.summary import compare_runs
 
     runs = []
     for run in (args.run_a, args.run_b):

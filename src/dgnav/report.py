@@ -42,7 +42,8 @@ def _need(path: Path, notebook: str, profile: str) -> Path:
 
 def language_check(profile: str) -> str:
     """The paired comparison DGNav (true instructions) vs the same checkpoint with shuffled ones."""
-    from dgnav.eval.evaluate import compare_runs, read_records
+    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.summary import compare_runs
     from dgnav.mapping.adaptive import GammaConfig
     from dgnav.stages import eval_tag
     from dgnav.train.pipeline import RunPaths

@@ -137,10 +137,10 @@ def training_seeds(profile: str) -> tuple[int, ...]:
 
 def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict, list[Path]]:
     """:func:`evaluate_run` of planner ``name`` trained with each seed (default: the profile's);
-    returns (:func:`~dgnav.eval.evaluate.summarise_seeds` of their summaries, their folders in seed order).
+    returns (:func:`~dgnav.eval.summary.summarise_seeds` of their summaries, their folders in seed order).
     With one seed the summary is that evaluation's own, with bootstrap CIs."""
     from dgnav.config import seed_run_name
-    from dgnav.eval.evaluate import summarise_seeds
+    from dgnav.eval.summary import summarise_seeds
 
     seeds = training_seeds(profile) if seeds is None else seeds
     runs = [evaluate_run(profile, seed_run_name(name, s), **kwargs) for s in seeds]

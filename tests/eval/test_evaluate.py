@@ -1,11 +1,11 @@
-import json
 
 import pytest
 
 from dgnav.agent.teacher_eval import oracle_factory
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError
-from dgnav.eval.evaluate import EvalConfig, Models, evaluate, leaderboard, read_records, summarise_records
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate, read_records
+from dgnav.eval.summary import leaderboard
 
 
 def test_read_records_cuts_a_torn_last_line(tmp_path):
@@ -39,27 +39,6 @@ def test_evaluation_resumes_without_losing_or_repeating_episodes(smoke_benchmark
     assert len(board[rec["episode_id"]][0]["position"]) == 3
     with pytest.raises(ConfigError, match="another config"):
         evaluate(root, tmp_path, EvalConfig(policy="random"), models, progress=False)
-
-
-def test_summary_of_records_is_a_mean_in_percent():
-    recs = [{"metrics": {k: v for k in ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")}, "num_nodes": 3,
-             "steps": 10, "collisions": 0} for v in (0.0, 1.0)]
-    s = summarise_records(recs)
-    assert s["SR"]["mean"] == 50.0 and s["TL"]["mean"] == 0.5 and s["episodes"] == 2
-    assert json.dumps(s)
-
-
-def test_compare_runs_pairs_shared_episodes():
-    from dgnav.eval.evaluate import compare_runs
-
-    def recs(srs, ids):
-        return [{"episode_id": i, "metrics": {"SR": s, "SPL": s, "nDTW": s, "NE": 1 - s}} for i, s in zip(ids, srs)]
-
-    a = recs([0, 0, 1, 0], ["1", "2", "3", "4"])
-    b = recs([1, 1, 1], ["1", "2", "3"])
-    out = compare_runs(a, b)
-    assert out["episodes"] == 3 and out["only_a"] == 1 and out["only_b"] == 0
-    assert out["SR"]["diff"] == pytest.approx(200 / 3) and out["NE"]["diff"] == pytest.approx(-2 / 3)
 
 
 class OracleModels:

@@ -32,7 +32,7 @@ def test_rows_and_columns_are_checked():
 
 
 def test_rows_over_several_training_seeds_print_mean_and_std():
-    from dgnav.eval.evaluate import summarise_seeds
+    from dgnav.eval.summary import summarise_seeds
 
     seeds = [{"episodes": 10, "SR": {"mean": m, "low": 0.0, "high": 100.0}, "gamma_mean": 0.4}
              for m in (40.0, 50.0, 60.0)]

@@ -3,7 +3,7 @@
 A :class:`ResultTable` has label columns (e.g. "Model", "gamma") and one or more column
 groups (e.g. "R2R-CE (val_unseen)" and "RxR-CE (val_unseen)"), each with its metric columns
 in the paper's order. A cell is a summary entry of
-:func:`~dgnav.eval.evaluate.summarise_records`: ``{"mean", "low", "high"}`` prints as the mean
+:func:`~dgnav.eval.summary.summarise_records`: ``{"mean", "low", "high"}`` prints as the mean
 with its bootstrap 95 % interval; a plain number (e.g. the paper's reference value) prints
 alone; a missing entry prints "-".
 

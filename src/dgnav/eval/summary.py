@@ -1,0 +1,94 @@
+"""Summaries of evaluation records: VLN-CE means with bootstrap CIs, seeds, paired comparisons.
+
+* :func:`summarise_records`: per-metric mean and bootstrap 95 % CI (success-type metrics in %),
+  plus N_node, steps, collisions and the mean gamma_t, from ``records.jsonl`` lines only.
+* :func:`summarise_seeds`: several training seeds' summaries -> mean +- std across seeds.
+* :func:`compare_runs`: paired difference of two evaluations on the episodes both hold.
+* :func:`format_summary` (one line) and :func:`leaderboard` (VLN-CE leaderboard format).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dgnav.agent.map_agent import SUMMARY_KEYS
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.eval.stats import across_seeds, bootstrap_ci
+
+PERCENT = ("OSR", "SR", "SPL", "nDTW", "SDTW")
+COUNT_KEYS = ("num_nodes", "steps", "collisions")  # per-episode counts, summarised like the metrics
+
+
+def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
+    """Means with bootstrap 95 % CIs of the metrics (success-type in %) and of N_node, steps and
+    collisions, plus the mean gamma_t over all steps; computed from the records only."""
+    if not records:
+        return {"episodes": 0}
+    out = {"episodes": len(records)}
+    for k in SUMMARY_KEYS:
+        scale = 100.0 if k in PERCENT else 1.0
+        mean, lo, hi = bootstrap_ci([scale * r["metrics"][k] for r in records], n_boot)
+        out[k] = {"mean": mean, "low": lo, "high": hi}
+    for k in COUNT_KEYS:
+        mean, lo, hi = bootstrap_ci([float(r[k]) for r in records], n_boot)
+        out[k] = {"mean": mean, "low": lo, "high": hi}
+    gammas = [g for r in records for g in r.get("gammas", ()) if g is not None]
+    out["gamma_mean"] = float(np.mean(gammas)) if gammas else float("nan")
+    return out
+
+
+def summarise_seeds(summaries: list[dict]) -> dict:
+    """One summary from the evaluations of several training seeds on the same episodes: each
+    metric becomes ``{"mean", "std", "seeds"}``, the mean and sample std of the per-seed means
+    (:func:`~dgnav.eval.stats.across_seeds`). One seed's summary is returned as it is (with its CIs)."""
+    if not summaries:
+        raise ConfigError("summarise_seeds needs at least one summary")
+    if len(summaries) == 1:
+        return summaries[0]
+    out = {"episodes": min(s["episodes"] for s in summaries), "seeds": len(summaries)}
+    for k, v in summaries[0].items():
+        if isinstance(v, dict) and "mean" in v:
+            mean, std = across_seeds([s[k]["mean"] for s in summaries])
+            out[k] = {"mean": mean, "std": std, "seeds": len(summaries)}
+        elif k == "gamma_mean":
+            out[k] = float(np.mean([s[k] for s in summaries]))
+    return out
+
+
+def leaderboard(records: list[dict]) -> dict:
+    """VLN-CE leaderboard style: {episode_id: [{"position": [x, height, z], "stop": bool}, ...]},
+    positions in Habitat's frame (headings are not recorded per position)."""
+    from dgnav.data.coords import to_habitat_position
+
+    return {r["episode_id"]: [{"position": to_habitat_position(p),
+                               "stop": i == len(r["trajectory"]) - 1 and r["called_stop"]}
+                              for i, p in enumerate(r["trajectory"])] for r in records}
+
+
+def format_summary(summary: dict) -> str:
+    parts = [f"{summary['episodes']} episodes" + (f" x {summary['seeds']} seeds" if "seeds" in summary else "")]
+    for k in SUMMARY_KEYS:
+        if k in summary:
+            s = summary[k]
+            spread = f"± {s['std']:.2f}" if "std" in s else f"[{s['low']:.2f}, {s['high']:.2f}]"
+            parts.append(f"{k} {s['mean']:.2f} {spread}")
+    if "num_nodes" in summary:
+        parts.append(f"N_node {summary['num_nodes']['mean']:.2f}, steps {summary['steps']['mean']:.1f}")
+    return "; ".join(parts)
+
+
+def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE")) -> dict:
+    """Paired comparison (b - a) on the episodes both runs hold, per metric (success-type in %)."""
+    from dgnav.eval.stats import paired_comparison
+
+    a = {r["episode_id"]: r for r in records_a}
+    b = {r["episode_id"]: r for r in records_b}
+    common = sorted(set(a) & set(b))
+    if not common:
+        raise DatasetError("compare_runs: the two runs share no episode")
+    out = {"episodes": len(common), "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
+    for k in metrics:
+        scale = 100.0 if k in PERCENT else 1.0
+        out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
+                                   [scale * b[e]["metrics"][k] for e in common])
+    return out
