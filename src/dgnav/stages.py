@@ -95,15 +95,16 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     from dgnav.train import distributed
 
     distributed.setup()  # a no-op outside torchrun
+    words = (train_cfg.planner.text_layer, train_cfg.paraphrases)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
         out.mkdir(parents=True, exist_ok=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
         (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
                                                         sort_keys=False))
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress)
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *words)
     distributed.barrier()
     if not distributed.is_main():
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress=False)
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *words)
     history = train_planner(train, val, out, train_cfg, progress=progress, data=data)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
@@ -116,8 +117,10 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
 
         bench = Benchmark(paths.benchmark)
         predictor = load_predictor(paths.predictor)
-        dag = dagger(load_planner(out / "planner.pt"), load_view_encoder(paths.view_encoder), lambda s: predictor,
-                     bench, bench.episodes(run.dataset, "train"), words_lookup(paths), out / "dagger", run.dagger,
+        planner = load_planner(out / "planner.pt")
+        dag = dagger(planner, load_view_encoder(paths.view_encoder), lambda s: predictor, bench,
+                     bench.episodes(run.dataset, "train"), words_lookup(paths, planner.config.text_layer),
+                     out / "dagger", run.dagger,
                      progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"))
         result["dagger"] = dag["iterations"][-1]
     return result

@@ -44,8 +44,31 @@ def test_cache_encodes_each_text_once(encoder, tmp_path, monkeypatch):
     assert np.allclose(first[0].words, encoder.__class__.encode(encoder, TEXTS[:1])[0].words, atol=2e-2)
 
 
+@pytest.mark.slow
+def test_layer_picks_the_hidden_state_and_keys_the_cache(encoder, tmp_path):
+    from transformers import AutoModel, AutoTokenizer
+
+    path = bundled_minilm_path()
+    tok = AutoTokenizer.from_pretrained(path, local_files_only=True)
+    model = AutoModel.from_pretrained(path, local_files_only=True).eval()
+    batch = tok(TEXTS[0], return_tensors="pt")
+    with torch.no_grad():
+        states = model(**batch, output_hidden_states=True).hidden_states  # embeddings + 6 layers
+    first = InstructionEncoder(InstructionEncoderConfig(layer=0))
+    assert np.allclose(first.encode(TEXTS[:1])[0].words, states[0][0].numpy(), atol=1e-5)
+    assert np.allclose(InstructionEncoder(InstructionEncoderConfig(layer=6)).encode(TEXTS[:1])[0].words,
+                       encoder.encode(TEXTS[:1])[0].words, atol=1e-6)  # 6 is the last layer, as -1
+    assert first.cache_key(TEXTS[0]) != encoder.cache_key(TEXTS[0])
+    cached = InstructionCache(first, tmp_path).get(TEXTS[0]).words
+    assert np.allclose(cached, states[0][0].numpy(), atol=2e-2)  # float16 on disk
+    with pytest.raises(ConfigError, match="has 6 layers"):
+        InstructionEncoder(InstructionEncoderConfig(layer=7))
+
+
 def test_config_validation(tmp_path):
     with pytest.raises(ConfigError, match="not a folder"):
         InstructionEncoderConfig(model_path=str(tmp_path / "missing"))
     with pytest.raises(ConfigError, match="max_tokens"):
         InstructionEncoderConfig(max_tokens=2)
+    with pytest.raises(ConfigError, match="layer"):
+        InstructionEncoderConfig(layer=-2)

@@ -8,7 +8,7 @@ import torch
 import torch.nn.functional as F
 
 from dgnav.model.batch import StepRecord, collate
-from dgnav.model.encoders import InstructionEncoder
+from dgnav.model.encoders import InstructionEncoder, InstructionEncoderConfig
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 
 VERBS = ("Turn", "Go", "Face", "Bear", "Head")
@@ -32,7 +32,8 @@ def test_planner_learns_left_and_right_from_words_and_generalises():
     rng = np.random.default_rng(0)
     texts = [f"{v} {d}{e}" for v in VERBS for d in ("left", "right") for e in ENDINGS]
     sides = [1 if " left" in t else -1 for t in texts]
-    words = [e.words for e in InstructionEncoder().encode(texts)]
+    encoder = InstructionEncoder(InstructionEncoderConfig(layer=PlannerConfig().text_layer))  # the planner's features
+    words = [e.words for e in encoder.encode(texts)]
     held_out = set(range(0, len(texts), 5))  # one ending per verb and side is never trained on
     train = [i for i in range(len(texts)) if i not in held_out]
     views = np.zeros((1, 12, 32), np.float32)

@@ -75,6 +75,35 @@ def test_train_planner_offline_and_act_with_it(rollouts, tmp_path):
     assert len(policy.views) == rec.num_visited
 
 
+def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
+    data, _ = rollouts
+    extra = {t: np.full((3, 384), k, np.float32) for k, t in enumerate(["alt a", "alt b"], start=100)}
+    samples = StepSamples(data, words() | extra, {data[0]["episode_id"]: ["alt a", "alt b"]})
+    drawn = set()
+    for epoch in range(12):
+        samples.draw_instructions(seed=0, epoch=epoch)
+        drawn.add(float(samples.words[0][0, 0]) if samples.words[0] is not samples.own_words[0] else "own")
+        assert all(samples.words[i] is samples.own_words[i] for i in range(1, len(data)))  # no alternatives
+        first = samples.words[0]
+        samples.draw_instructions(seed=0, epoch=epoch)  # a resumed epoch draws the same
+        assert samples.words[0] is first
+    assert drawn == {"own", 100.0, 101.0}
+
+
+def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_path):
+    from dgnav.model.policy import DGNavPlanner
+    from dgnav.train.checkpoint import save_checkpoint
+
+    model = DGNavPlanner(PLANNER)
+    old_config = {k: v for k, v in PLANNER.to_dict().items() if k != "text_layer"}
+    save_checkpoint(tmp_path / "old.pt", {"kind": "planner", "model": model.state_dict(), "model_config": old_config,
+                                          "step": 0})
+    assert load_planner(tmp_path / "old.pt").config.text_layer == -1
+    save_checkpoint(tmp_path / "new.pt", {"kind": "planner", "model": model.state_dict(),
+                                          "model_config": PLANNER.to_dict(), "step": 0})
+    assert load_planner(tmp_path / "new.pt").config.text_layer == PLANNER.text_layer == 0
+
+
 def test_non_finite_losses_stop_the_run_naming_episodes(rollouts, tmp_path, monkeypatch):
     data, _ = rollouts
     samples = StepSamples(data, words())

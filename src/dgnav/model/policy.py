@@ -3,7 +3,8 @@
 Token layout per sample (N = 1 + P + G): ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``,
 padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 padding).
 
-1. Text: frozen MiniLM word features (B, L, 384) -> Linear + LN -> ``text_layers``
+1. Text: frozen MiniLM word features (B, L, 384), taken from MiniLM's hidden state
+   ``text_layer`` (0 = its embedding layer; see :mod:`dgnav.model.encoders`) -> Linear + LN -> ``text_layers``
    transformer layers -> W (B, L, D); W_L = masked mean of W.
 2. Panoramas: :class:`~dgnav.model.panorama.PanoramaEncoder` over cached view features;
    visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
@@ -40,6 +41,7 @@ class PlannerConfig:
     text_layers: int = 2
     pano_layers: int = 2
     text_dim: int = 384  # MiniLM
+    text_layer: int = 0  # MiniLM hidden state of the word features (0 = embeddings, -1 = last layer)
     view_dim: int = 256  # the view encoder's feature_dim
     dropout: float = 0.1
     use_esem: bool = True
@@ -54,6 +56,8 @@ class PlannerConfig:
             raise ConfigError(f"PlannerConfig.hidden ({self.hidden}) must be even and divide by heads ({self.heads})")
         if min(self.graph_layers, self.text_dim, self.view_dim) < 1 or min(self.text_layers, self.pano_layers) < 0:
             raise ConfigError("PlannerConfig needs graph_layers, text_dim, view_dim >= 1 and text/pano layers >= 0")
+        if self.text_layer < -1:
+            raise ConfigError(f"PlannerConfig.text_layer must be >= -1 (-1 = MiniLM's last), got {self.text_layer}")
         if not 0 <= self.geo_dropout_p <= 1 or not 0 <= self.dropout < 1:
             raise ConfigError("PlannerConfig needs geo_dropout_p in [0, 1] and dropout in [0, 1)")
 

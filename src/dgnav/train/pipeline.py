@@ -76,11 +76,11 @@ class RunPaths:
         return path
 
 
-@functools.lru_cache(maxsize=1)
-def _instruction_encoder():
-    from dgnav.model.encoders import InstructionEncoder
+@functools.lru_cache(maxsize=2)
+def _instruction_encoder(layer: int):
+    from dgnav.model.encoders import InstructionEncoder, InstructionEncoderConfig
 
-    return InstructionEncoder()  # loaded once per process (about 5 s)
+    return InstructionEncoder(InstructionEncoderConfig(layer=layer))  # loaded once per process (about 5 s)
 
 
 @functools.lru_cache(maxsize=16)
@@ -99,11 +99,12 @@ def _checkpoint(kind: str, path: str, sha256: str):
     return load_planner(path)
 
 
-def words_lookup(paths: RunPaths):
-    """texts -> list of MiniLM word features (L, 384), through the disk cache."""
+def words_lookup(paths: RunPaths, layer: int):
+    """texts -> list of MiniLM word features (L, 384) from hidden state ``layer`` (a planner's
+    ``text_layer``), through the disk cache."""
     from dgnav.model.encoders import InstructionCache
 
-    cache = InstructionCache(_instruction_encoder(), paths.instruction_cache)
+    cache = InstructionCache(_instruction_encoder(layer), paths.instruction_cache)
     return lambda texts: [e.words for e in cache.get_many(list(texts))]
 
 
@@ -132,8 +133,11 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
             for split, cfg in stage_a_configs(paths.profile, dataset, seed).items()}
 
 
-def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True):
-    """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both."""
+def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
+                    text_layer: int = 0, paraphrases: int = 0):
+    """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
+    with word features from MiniLM's hidden state ``text_layer`` and, for train, ``paraphrases``
+    generated instructions per episode (:mod:`dgnav.data.augment`) to draw from."""
     from dgnav.train.offline import collect_rollouts, load_rollouts
     from dgnav.train.planner import StepSamples
 
@@ -142,9 +146,19 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
-    texts = sorted({r["instruction"] for rs in out.values() for r in rs})
-    words = dict(zip(texts, words_lookup(paths)(texts)))
-    return StepSamples(out["train"], words), StepSamples(out["val_seen"], words)
+    alternatives = {}
+    if paraphrases:
+        from dgnav.data.augment import paraphrases as generate
+        from dgnav.data.store import Benchmark
+
+        bench = Benchmark(paths.benchmark)
+        wanted = {r["episode_id"] for r in out["train"]}
+        alternatives = generate(bench, dataset, [e for e in bench.episodes(dataset, "train")
+                                                 if str(e.episode_id) in wanted], paraphrases, seed)
+    texts = {r["instruction"] for rs in out.values() for r in rs} | {t for v in alternatives.values() for t in v}
+    texts = sorted(texts)
+    words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
+    return StepSamples(out["train"], words, alternatives), StepSamples(out["val_seen"], words)
 
 
 def shuffled_copy(samples, seed: int = 0):
@@ -153,8 +167,9 @@ def shuffled_copy(samples, seed: int = 0):
 
     perm = np.random.default_rng(seed).permutation(len(samples.rollouts))
     copy = StepSamples.__new__(StepSamples)
-    copy.rollouts, copy.index = samples.rollouts, samples.index
+    copy.rollouts, copy.index, copy.steps_of = samples.rollouts, samples.index, samples.steps_of
     copy.words = [samples.words[i] for i in perm]
+    copy.own_words, copy.alternatives = list(copy.words), [[] for _ in perm]
     return copy
 
 
@@ -195,7 +210,8 @@ class ModelSpec:
             waypoints_for = _Shared(models["predictor"])
         if self.policy != "planner":
             return Models(waypoints_for)
-        return Models(waypoints_for, models["view_encoder"], models["planner"], words_lookup(paths))
+        planner = models["planner"]
+        return Models(waypoints_for, models["view_encoder"], planner, words_lookup(paths, planner.config.text_layer))
 
 
 class _Shared:

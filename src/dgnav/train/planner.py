@@ -43,23 +43,33 @@ class PlannerTrainConfig:
     grad_clip: float = 1.0
     geo_anneal: bool = False
     select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
+    paraphrases: int = 0  # generated instructions per train episode to draw from (dgnav.data.augment)
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
     def __post_init__(self):
         if self.epochs < 1 or self.rollouts_per_batch < 1 or not self.lr > 0 or not self.omega_lr > 0:
             raise ConfigError("PlannerTrainConfig needs epochs, rollouts_per_batch >= 1 and positive learning rates")
+        if self.paraphrases < 0:
+            raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 class StepSamples:
-    """Flattened (rollout, step) samples with their rollouts' views and words."""
+    """Flattened (rollout, step) samples with their rollouts' views and words.
 
-    def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray]):
+    ``alternatives`` (episode id -> more instructions for its path, :mod:`dgnav.data.augment`)
+    lets :meth:`draw_instructions` give each rollout one of its path's instructions per epoch."""
+
+    def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
+                 alternatives: dict[str, list[str]] | None = None):
         self.rollouts = rollouts
-        self.words = [words_of[r["instruction"]] for r in rollouts]
+        self.own_words = [words_of[r["instruction"]] for r in rollouts]
+        self.words = list(self.own_words)
+        alternatives = alternatives or {}
+        self.alternatives = [[words_of[t] for t in alternatives.get(r["episode_id"], ())] for r in rollouts]
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
                       if r["records"][j].label >= 0]
         if not self.index:
@@ -67,6 +77,13 @@ class StepSamples:
         self.steps_of = [[] for _ in rollouts]  # rollout -> its positions in self.index
         for k, (i, _) in enumerate(self.index):
             self.steps_of[i].append(k)
+
+    def draw_instructions(self, seed: int, epoch: int) -> None:
+        """Each rollout takes its own instruction or one of its alternatives, drawn uniformly from
+        (seed, epoch, rollout) alone, so a resumed run draws what an uninterrupted one did."""
+        for i, alts in enumerate(self.alternatives):
+            k = int(np.random.default_rng([seed, epoch, i]).integers(1 + len(alts))) if alts else 0
+            self.words[i] = self.own_words[i] if k == 0 else alts[k - 1]
 
     def __len__(self) -> int:
         return len(self.index)
@@ -118,7 +135,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     torch.manual_seed(cfg.seed)
     model = DGNavPlanner(cfg.planner)
 
-    def anneal(epoch: int) -> None:
+    def start_epoch(epoch: int) -> None:
+        train.draw_instructions(cfg.seed, epoch)
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
@@ -140,13 +158,14 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     return fit(model, len(train.rollouts), batch_loss, report, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
                param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_rollouts,
-               on_epoch_start=anneal)
+               on_epoch_start=start_epoch)
 
 
 def load_planner(path: str | Path) -> DGNavPlanner:
     from dgnav.train.checkpoint import load_checkpoint
 
     ckpt = load_checkpoint(path, KIND)
-    model = DGNavPlanner(replace(PlannerConfig(), **ckpt["model_config"]))
+    # planners saved before text_layer existed read MiniLM's last layer
+    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]}))
     model.load_state_dict(ckpt["model"])
     return model.eval()
