@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm.auto import tqdm
 
 from dgnav.errors import ConfigError
 from dgnav.io import atomic_write_bytes
@@ -117,12 +118,14 @@ class InstructionCache:
     def get_many(self, texts: list[str], batch_size: int = 32) -> list[EncodedInstruction]:
         keys = [self.encoder.cache_key(t) for t in texts]
         todo = sorted({k: t for k, t in zip(keys, texts) if not self._path(k).exists()}.items())
-        for i in range(0, len(todo), batch_size):
-            chunk = todo[i:i + batch_size]
-            for (key, _), enc in zip(chunk, self.encoder.encode([t for _, t in chunk], batch_size)):
-                buf = io.BytesIO()
-                np.save(buf, enc.words.astype(np.float16))
-                atomic_write_bytes(self._path(key), buf.getvalue())
+        with tqdm(total=len(todo), desc="encoding instructions", disable=len(todo) < 500) as bar:
+            for i in range(0, len(todo), batch_size):
+                chunk = todo[i:i + batch_size]
+                for (key, _), enc in zip(chunk, self.encoder.encode([t for _, t in chunk], batch_size)):
+                    buf = io.BytesIO()
+                    np.save(buf, enc.words.astype(np.float16))
+                    atomic_write_bytes(self._path(key), buf.getvalue())
+                bar.update(len(chunk))
         out = []
         for k in keys:
             words = np.load(self._path(k)).astype(np.float32)
