@@ -18,8 +18,6 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from dgnav.errors import DgnavError
 
 SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (None = the whole split);
@@ -29,8 +27,10 @@ SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (No
     "quick": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": 120,
               "training_seeds": (0,)},
     "full": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": None,
-             "training_seeds": (0, 1, 2)},
-}  # smoke also caps the planner's epochs (train_run); quick and full use the run config's
+             "training_seeds": (0, 1, 2), "max_paraphrases": 4},
+}  # smoke also caps the planner's epochs (train_run); quick and full use the run config's.
+# full caps the generated instructions per train episode: its 10.8k episodes x 20 would hold ~13 GB
+# of word features in memory (quick: 720 x 20, ~1 GB); its ~3.6k paths need them less.
 
 
 @dataclass(frozen=True)
@@ -159,18 +159,6 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
     return StepSamples(out["train"], words, alternatives), StepSamples(out["val_seen"], words)
-
-
-def shuffled_copy(samples, seed: int = 0):
-    """The same steps with instructions permuted across rollouts (a language-use control)."""
-    from dgnav.train.planner import StepSamples
-
-    perm = np.random.default_rng(seed).permutation(len(samples.rollouts))
-    copy = StepSamples.__new__(StepSamples)
-    copy.rollouts, copy.index, copy.steps_of = samples.rollouts, samples.index, samples.steps_of
-    copy.words = [samples.words[i] for i in perm]
-    copy.own_words, copy.alternatives = list(copy.words), [[] for _ in perm]
-    return copy
 
 
 @dataclass(frozen=True)
