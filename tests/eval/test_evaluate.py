@@ -41,6 +41,23 @@ def test_evaluation_resumes_without_losing_or_repeating_episodes(smoke_benchmark
         evaluate(root, tmp_path, EvalConfig(policy="random"), models, progress=False)
 
 
+def test_an_evaluation_folder_refuses_other_episodes(smoke_benchmark, tmp_path):
+    import shutil
+
+    from dgnav.data.episode import load_dataset, save_episodes
+
+    root = tmp_path / "bench"
+    shutil.copytree(smoke_benchmark[0], root)
+    models = Models(oracle_factory(Benchmark(root)))
+    cfg = EvalConfig(policy="random", max_episodes=2)
+    evaluate(root, tmp_path / "eval", cfg, models, progress=False)
+    split = Benchmark(root).split_path("R2R_CE", "val_unseen")
+    episodes, vocab = load_dataset(split)
+    save_episodes(split, episodes[::-1], vocab)  # the benchmark was rebuilt with other episodes
+    with pytest.raises(ConfigError, match="other episodes"):
+        evaluate(root, tmp_path / "eval", cfg, models, progress=False)
+
+
 class OracleModels:
     """Picklable: builds the oracle waypoint sources in each worker."""
 

@@ -1,11 +1,12 @@
 import pytest
 import torch
 
+from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.train.checkpoint import save_checkpoint
-from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
+from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts, one_per_instruction
 
 
 @pytest.fixture(scope="module")
@@ -21,9 +22,9 @@ def models(tmp_path_factory):
     return d / "wp.pt", d / "ve.pt"
 
 
-def test_collection_is_sharded_resumable_and_labelled(smoke_benchmark, models, tmp_path):
+def test_collection_is_per_path_sharded_resumable_and_labelled(smoke_benchmark, models, tmp_path):
     root = smoke_benchmark[0]
-    cfg = CollectConfig(split="val_unseen", max_episodes=3, shard_size=2, rollouts_per_episode=2,
+    cfg = CollectConfig(split="val_unseen", max_paths=3, shard_size=2, rollouts_per_path=2,
                         max_planning_steps=3, teacher="ndtw")
     paths = collect_rollouts(root, tmp_path, *models, cfg, progress=False)
     assert [p.name for p in paths] == ["shard_00000.pt", "shard_00001.pt"]
@@ -33,12 +34,41 @@ def test_collection_is_sharded_resumable_and_labelled(smoke_benchmark, models, t
     assert again == paths and paths[1].exists() and paths[0].stat().st_mtime_ns == before
     rollouts = load_rollouts(paths)
     assert len(rollouts) == 6 and [r["rollout"] for r in rollouts[:2]] == [0, 1]
+    episodes = Benchmark(root).episodes("R2R_CE", "val_unseen")
+    path_ids = list(dict.fromkeys(str(e.trajectory_id) for e in episodes))[:3]
+    assert [r["trajectory_id"] for r in rollouts] == [t for t in path_ids for _ in range(2)]
+    for r in rollouts:  # each rollout holds all its path's instructions (R2R: three)
+        mine = [e for e in episodes if str(e.trajectory_id) == r["trajectory_id"]]
+        assert r["episode_ids"] == [str(e.episode_id) for e in mine] and len(mine) == 3
+        assert r["instructions"] == [e.instruction.instruction_text for e in mine]
+    val = one_per_instruction(rollouts[:2])  # validation pairs each rollout with each instruction
+    assert [v["episode_id"] for v in val] == rollouts[0]["episode_ids"] * 2
+    assert all(len(v["instructions"]) == 1 and v["records"] is rollouts[k // 3]["records"] for k, v in enumerate(val))
     for r in rollouts:
         assert r["views"].shape[1:] == (12, 8) and len(r["views"]) >= len(r["records"])
         assert len(r["records"]) >= 1 and all(rec.label >= 0 for rec in r["records"])
         assert r["records"][0].num_visited == 1
     with pytest.raises(ConfigError, match="another config"):
-        collect_rollouts(root, tmp_path, *models, CollectConfig(split="val_unseen", max_episodes=3), progress=False)
+        collect_rollouts(root, tmp_path, *models, CollectConfig(split="val_unseen", max_paths=3), progress=False)
     paths[1].unlink()
     with pytest.raises(DatasetError, match="missing rollout shard"):
         load_rollouts(paths)
+
+
+def test_a_collection_depends_on_its_splits_episodes(smoke_benchmark, models, tmp_path):
+    import shutil
+
+    from dgnav.data.episode import load_dataset, save_episodes
+    from dgnav.train.offline import collection_meta
+
+    root = tmp_path / "bench"
+    shutil.copytree(smoke_benchmark[0], root)
+    cfg = CollectConfig(split="train")
+    before = collection_meta(cfg, root, *models)
+    assert set(before["episodes"]) == {"train.json.gz", "train_gt.json.gz"}
+    split = Benchmark(root).split_path("R2R_CE", "val_unseen")
+    save_episodes(split, load_dataset(split)[0][::-1])  # another split changed: the train collection holds
+    assert collection_meta(cfg, root, *models) == before
+    split = Benchmark(root).split_path("R2R_CE", "train")
+    save_episodes(split, load_dataset(split)[0][::-1])
+    assert collection_meta(cfg, root, *models) != before

@@ -36,7 +36,7 @@ def rollouts():
                                   rng=np.random.default_rng(k))
         rec = run_episode(env, ep, FanWaypoints(), policy, MapAgentConfig(max_planning_steps=6),
                           np.random.default_rng(k))
-        out.append({"episode_id": ep.episode_id, "instruction": "right" if goal[0] > 3 else "left",
+        out.append({"episode_id": ep.episode_id, "instructions": ["right" if goal[0] > 3 else "left"],
                     "views": policy.stacked().astype(np.float32), "records": policy.records, "record": rec})
     env.close()
     return out, encoder
@@ -77,17 +77,20 @@ def test_train_planner_offline_and_act_with_it(rollouts, tmp_path):
 
 def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
     data, _ = rollouts
-    extra = {t: np.full((3, 384), k, np.float32) for k, t in enumerate(["alt a", "alt b"], start=100)}
+    extra = {t: np.full((3, 384), k, np.float32) for k, t in enumerate(["own b", "alt a", "alt b"], start=100)}
+    data = [{**data[0], "instructions": ["right", "own b"]}] + data[1:]  # a path with two instructions
     samples = StepSamples(data, words() | extra, {data[0]["episode_id"]: ["alt a", "alt b"]})
+    own = list(samples.words)  # before any draw: each path's first instruction
+    assert own[0] is samples.options[0][0] and float(own[0][0, 0]) == float(words()["right"][0, 0])
     drawn = set()
-    for epoch in range(12):
+    for epoch in range(20):
         samples.draw_instructions(seed=0, epoch=epoch)
-        drawn.add(float(samples.words[0][0, 0]) if samples.words[0] is not samples.own_words[0] else "own")
-        assert all(samples.words[i] is samples.own_words[i] for i in range(1, len(data)))  # no alternatives
+        drawn.add("right" if samples.words[0] is own[0] else float(samples.words[0][0, 0]))
+        assert all(samples.words[i] is own[i] for i in range(1, len(data)))  # one instruction, no alternatives
         first = samples.words[0]
         samples.draw_instructions(seed=0, epoch=epoch)  # a resumed epoch draws the same
         assert samples.words[0] is first
-    assert drawn == {"own", 100.0, 101.0}
+    assert drawn == {"right", 100.0, 101.0, 102.0}
 
 
 def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_path):

@@ -75,6 +75,8 @@ def test_train_checkpoints_resume_and_reload(pairs, tmp_path):
     with pytest.raises(ConfigError, match="another training config"):
         train_waypoint_predictor(train_path, val_path, tmp_path, WaypointTrainConfig(epochs=2, lr=0.1, model=MODEL),
                                  progress=False)
+    with pytest.raises(ConfigError, match="other data"):  # pairs made from other houses: not taken for this run
+        train_waypoint_predictor(val_path, val_path, tmp_path, cfg, progress=False)
     model = load_predictor(tmp_path / "predictor.pt")
     d = torch.from_numpy(load_pairs(val_path)["depth"][:2].astype(np.float32))
     again = load_predictor(tmp_path / "predictor.pt")

@@ -56,7 +56,7 @@ class BenchmarkConfig:
     train_scenes: int = 12
     val_unseen_scenes: int = 4
     test_scenes: int = 4
-    r2r_train_paths: int = 20
+    r2r_train_paths: int = 60  # 720 paths in 12 houses; with 20 (240 paths) the planner barely read the instruction
     r2r_val_seen_paths: int = 2
     r2r_unseen_paths: int = 20
     r2r_instructions_per_path: int = 3

@@ -21,11 +21,15 @@ from dgnav.io import atomic_write_bytes
 
 
 def scene_meta(bench_root: str | Path, split: str, config) -> str:
+    """What a split's per-scene data depends on: the generator config and the sha256 of each of
+    the split's scene files (not the episode counts: more paths in the same houses reuse it)."""
     manifest = Path(bench_root) / "manifest.json"
     if not manifest.exists():
         raise DatasetError(f"{bench_root}: no manifest.json (build the benchmark first)")
+    m = json.loads(manifest.read_text())
+    scenes = m["scenes"]["train" if split == "val_seen" else split]
     return json.dumps({"split": split, "config": asdict(config),
-                       "benchmark": json.loads(manifest.read_text())["config"]}, sort_keys=True)
+                       "scenes": {s: m["files"][f"scenes/{s}.json.gz"] for s in scenes}}, sort_keys=True)
 
 
 def is_current(out_path: Path, meta: str) -> bool:

@@ -99,4 +99,4 @@ def generate_views(bench_root: str | Path, split: str, out_path: str | Path, con
 
 
 def load_views(path: str | Path) -> dict[str, np.ndarray]:
-    return load_npz(path, ("rgb", "depth", "categories", "colors", "room", "scene"), "labelled views")
+    return load_npz(path, ("rgb", "depth", "categories", "colors", "room", "scene", "meta"), "labelled views")

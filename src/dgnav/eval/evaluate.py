@@ -28,7 +28,7 @@ from dgnav.agent.teacher import make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.summary import summarise_records
-from dgnav.io import dumps_json, json_safe
+from dgnav.io import dumps_json, json_safe, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.sim.env import NavEnv
 
@@ -119,17 +119,18 @@ def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarra
     raise DatasetError("cannot shuffle instructions across paths: one path holds most episodes")
 
 
-def _claim(out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=None) -> None:
-    """Record config, model fingerprint (e.g. checkpoint sha256s), the controller's settings and
-    the shard in ``out_dir``;
+def _claim(bench_root, out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=None) -> None:
+    """Record config, the split's episode file (sha256), model fingerprint (e.g. checkpoint
+    sha256s), the controller's settings and the shard in ``out_dir``;
     refuse a folder that holds another evaluation, so stale records are never reused."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
-    meta = json.loads(dumps_json({"config": asdict(config), "models": fingerprint or {},
+    episodes = sha256_file(Benchmark(bench_root).split_path(config.dataset, config.split))
+    meta = json.loads(dumps_json({"config": asdict(config), "episodes": episodes, "models": fingerprint or {},
                                   "controller": asdict(ControllerConfig()), "shard": list(shard) if shard else None}))
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other model "
-                          f"checkpoints or another sharding; use another folder (tag) or delete it")
+        raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other episodes, "
+                          f"other model checkpoints or another sharding; use another folder (tag) or delete it")
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
 
 
@@ -159,7 +160,7 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     batched forward; the records are the same up to float rounding in the planner's scores
     (a near-tie may then flip), and they are appended as episodes finish."""
     out_dir = Path(out_dir)
-    _claim(out_dir, config, fingerprint, shard)
+    _claim(bench_root, out_dir, config, fingerprint, shard)
     bench = Benchmark(bench_root)
     episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
     if not episodes:
@@ -237,7 +238,7 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     if workers <= 1:
         return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint,
                         lockstep=lockstep)
-    _claim(out_dir, config, fingerprint, (0, workers))  # a different worker count needs another folder
+    _claim(bench_root, out_dir, config, fingerprint, (0, workers))  # a different worker count needs another folder
     jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers, fingerprint, lockstep)
             for r in range(workers)]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:

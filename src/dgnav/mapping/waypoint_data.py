@@ -113,7 +113,8 @@ def generate_pairs(bench_root: str | Path, split: str, out_path: str | Path, con
 
 
 def load_pairs(path: str | Path) -> dict[str, np.ndarray]:
-    return load_npz(path, ("depth", "heatmap", "targets", "pose", "scene", "scene_ids"), "waypoint pairs")
+    return load_npz(path, ("depth", "heatmap", "targets", "pose", "scene", "scene_ids", "meta"),
+                    "waypoint pairs")
 
 
 def heatmap_metrics(heats: np.ndarray, targets: np.ndarray, config: HeatmapConfig | None = None,

@@ -145,7 +145,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                              "policy": DAggerPolicy(planner, view_encoder, w, teacher, ratio, episode_rng)})
             recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)  # batched rollouts
             srs = [rec.metrics["SR"] for rec in recs]
-            rollouts = [{"episode_id": str(e.episode_id), "instruction": e.instruction.instruction_text,
+            rollouts = [{"episode_id": str(e.episode_id), "instructions": [e.instruction.instruction_text],
                          "views": j["policy"].stacked().astype(np.float32), "records": j["policy"].records}
                         for e, j in zip(chosen, jobs)]
             samples = StepSamples(rollouts, {e.instruction.instruction_text: w for e, w in zip(chosen, words)})

@@ -70,7 +70,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     if last.exists():
         state = ckpt_io.load_checkpoint(last, spec.kind)
         if state["train_config"] != spec.train_config:
-            raise ConfigError(f"{last}: written with another training config; use a new run folder or delete it")
+            raise ConfigError(f"{last}: written with another training config or on other data; use a new run "
+                              f"folder or delete it")
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])

@@ -1,13 +1,16 @@
 """Stage A data (DESIGN.md 2.4b): teacher rollouts recorded once with cached features.
 
-For each training episode, ``rollouts_per_episode`` rollouts of the map agent driven by a
-:class:`~dgnav.agent.policies.RecordingTeacher` (learned waypoints, gamma fixed at gamma_fix,
-random deviations with probability ``deviation_p``) store per step the planner's
-:class:`~dgnav.model.batch.StepRecord` with the teacher's label, and per rollout the frozen view
-features of every visited panorama. Instructions are encoded once through the
-:class:`~dgnav.model.encoders.InstructionCache`.
+Rollouts are recorded per *path* (the episodes sharing a ``trajectory_id``): the teacher
+heads for the path's goal whatever the instruction says, so the three R2R instructions of a
+path would give three copies of one rollout. For each path, ``rollouts_per_path`` rollouts of
+the map agent driven by a :class:`~dgnav.agent.policies.RecordingTeacher` (learned waypoints,
+gamma fixed at gamma_fix, random deviations with probability ``deviation_p`` from the second
+rollout on) store per step the planner's :class:`~dgnav.model.batch.StepRecord` with the
+teacher's label, per rollout the frozen view features of every visited panorama and the path's
+instructions (``instructions``, ``episode_ids``): training draws one of them per epoch,
+validation pairs the rollout with each (:func:`one_per_instruction`).
 
-Episodes are processed in shards of ``shard_size``; each shard is one file
+Paths are processed in shards of ``shard_size``; each shard is one file
 ``shard_00000.pt`` written atomically, so a killed collection resumes at the first missing
 shard and never mixes half-written data.
 """
@@ -40,18 +43,20 @@ from dgnav.sim.env import NavEnv
 class CollectConfig:
     dataset: str = "R2R_CE"
     split: str = "train"
-    rollouts_per_episode: int = 1
+    rollouts_per_path: int = 1
     deviation_p: float = 0.2
     max_planning_steps: int = 15
     gamma_fix: float = 0.5
-    shard_size: int = 40
-    max_episodes: int | None = None
+    shard_size: int = 40  # paths per shard
+    max_paths: int | None = None
     teacher: str = "spl"  # "spl" (R2R) or "ndtw" (RxR: follow the reference path)
     seed: int = 0
 
     def __post_init__(self):
-        if self.rollouts_per_episode < 1 or self.shard_size < 1:
-            raise ConfigError("CollectConfig needs rollouts_per_episode >= 1 and shard_size >= 1")
+        if self.rollouts_per_path < 1 or self.shard_size < 1:
+            raise ConfigError("CollectConfig needs rollouts_per_path >= 1 and shard_size >= 1")
+        if self.max_paths is not None and self.max_paths < 1:
+            raise ConfigError(f"CollectConfig.max_paths must be >= 1 or None, got {self.max_paths}")
         if not 0 <= self.deviation_p <= 1:
             raise ConfigError(f"CollectConfig.deviation_p must be in [0, 1], got {self.deviation_p}")
         if self.teacher not in ("spl", "ndtw"):
@@ -59,28 +64,31 @@ class CollectConfig:
 
 
 def _collect_shard(args) -> bytes:
-    root, episode_ids, shard, cfg, waypoints_path, view_encoder_path = args
+    root, paths, shard, cfg, waypoints_path, view_encoder_path = args  # paths: trajectory ids
     from dgnav.mapping.waypoints import load_predictor
     from dgnav.model.view_encoder import load_view_encoder
 
     torch.set_num_threads(1)
     bench = Benchmark(root)
-    wanted = set(episode_ids)
-    episodes = [e for e in bench.episodes(cfg.dataset, cfg.split) if str(e.episode_id) in wanted]
+    by_path = episodes_by_path(bench.episodes(cfg.dataset, cfg.split))
+    groups = [by_path[t] for t in paths]
+    episodes = [g[0] for g in groups]  # the rollouts start and end where every episode of the path does
     predictor, encoder = load_predictor(waypoints_path), load_view_encoder(view_encoder_path)
     agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
     env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
     gt = bench.gt_locations(cfg.dataset, cfg.split) if cfg.teacher == "ndtw" else {}
     rollouts = []
     try:
-        for k, e in enumerate(episodes):
-            for r in range(cfg.rollouts_per_episode):
+        for k, (e, group) in enumerate(zip(episodes, groups)):
+            for r in range(cfg.rollouts_per_path):
                 rng = np.random.default_rng([cfg.seed, shard, k, r])
                 teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e, gt.get(str(e.episode_id)))
                 policy = RecordingTeacher(teacher, encoder, cfg.deviation_p if r else 0.0, rng)
                 run_episode(env, e, predictor, policy, agent, rng)
-                rollouts.append({"episode_id": str(e.episode_id), "rollout": r,
-                                 "instruction": e.instruction.instruction_text, "views": policy.stacked(),
+                rollouts.append({"episode_id": str(e.episode_id), "trajectory_id": str(e.trajectory_id),
+                                 "rollout": r, "episode_ids": [str(g.episode_id) for g in group],
+                                 "instructions": [g.instruction.instruction_text for g in group],
+                                 "views": policy.stacked(),
                                  "records": [rec.to_dict() for rec in policy.records]})
     finally:
         env.close()
@@ -89,28 +97,47 @@ def _collect_shard(args) -> bytes:
     return buf.getvalue()
 
 
-def collection_meta(config: CollectConfig, waypoints_path, view_encoder_path) -> dict:
-    """What a collection depends on: its config, the checkpoints' contents (sha256, not paths)
-    and the controller's settings. Kept as ``collection.json`` beside the shards."""
-    return {"config": asdict(config), "waypoints": sha256_file(waypoints_path),
-            "view_encoder": sha256_file(view_encoder_path), "controller": asdict(ControllerConfig())}
+def episodes_by_path(episodes) -> dict[str, list]:
+    """trajectory id -> its episodes, in the split's order (paths in order of first appearance)."""
+    out: dict[str, list] = {}
+    for e in episodes:
+        out.setdefault(str(e.trajectory_id), []).append(e)
+    return out
+
+
+def one_per_instruction(rollouts: list[dict]) -> list[dict]:
+    """Each rollout once per instruction of its path (shallow copies: records and views shared),
+    as the episodes themselves would have been recorded; for validation."""
+    return [{**r, "episode_id": eid, "episode_ids": [eid], "instructions": [text]}
+            for r in rollouts for eid, text in zip(r["episode_ids"], r["instructions"])]
+
+
+def collection_meta(config: CollectConfig, bench_root, waypoints_path, view_encoder_path) -> dict:
+    """What a collection depends on: its config, the split's episode files and the checkpoints
+    (sha256 of their contents, not paths) and the controller's settings. Kept as
+    ``collection.json`` beside the shards."""
+    split = Benchmark(bench_root).split_path(config.dataset, config.split)
+    files = [split, split.with_name(split.name.replace(".json.gz", "_gt.json.gz"))]
+    return {"config": asdict(config), "episodes": {f.name: sha256_file(f) for f in files if f.exists()},
+            "waypoints": sha256_file(waypoints_path), "view_encoder": sha256_file(view_encoder_path),
+            "controller": asdict(ControllerConfig())}
 
 
 def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, config: CollectConfig | None = None,
                      workers: int = 1, progress: bool = True) -> list[Path]:
     """Write (or complete) the shards of a collection; returns their paths.
 
-    The first rollout of each episode follows the teacher exactly; the others deviate."""
+    The first rollout of each path follows the teacher exactly; the others deviate."""
     cfg = config or CollectConfig()
     out_dir = Path(out_dir)
-    meta = collection_meta(cfg, waypoints_path, view_encoder_path)
+    meta = collection_meta(cfg, bench_root, waypoints_path, view_encoder_path)
     meta_path = out_dir / "collection.json"
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: these shards were collected with another config or other model "
-                          f"checkpoints; delete the folder to collect again")
+        raise ConfigError(f"{meta_path}: these shards were collected with another config, other episodes or "
+                          f"other model checkpoints; delete the folder to collect again")
     write_json(meta_path, meta)
     bench = Benchmark(bench_root)
-    ids = [str(e.episode_id) for e in bench.episodes(cfg.dataset, cfg.split)][:cfg.max_episodes]
+    ids = list(episodes_by_path(bench.episodes(cfg.dataset, cfg.split)))[:cfg.max_paths]
     if not ids:
         raise DatasetError(f"{bench.split_path(cfg.dataset, cfg.split)}: no episodes")
     shards = [ids[i:i + cfg.shard_size] for i in range(0, len(ids), cfg.shard_size)]

@@ -20,17 +20,18 @@ from pathlib import Path
 
 from dgnav.errors import DgnavError
 
-SIZES = {  # per profile: Stage A rollouts; episodes per ablation evaluation (None = the whole split);
-    # the training seeds of every trained model in notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
-    "smoke": {"rollouts_per_episode": 1, "max_episodes": 12, "epochs": 1, "val_episodes": 6, "ablation_episodes": 4,
+SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train, val_seen); episodes per
+    # ablation evaluation (None = the whole split); the training seeds of every trained model in
+    # notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
+    "smoke": {"rollouts_per_path": 1, "max_paths": 12, "epochs": 1, "val_paths": 2, "ablation_episodes": 4,
               "training_seeds": (0,)},
-    "quick": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": 120,
+    "quick": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": 120,
               "training_seeds": (0,)},
-    "full": {"rollouts_per_episode": 2, "max_episodes": None, "val_episodes": None, "ablation_episodes": None,
+    "full": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": None,
              "training_seeds": (0, 1, 2), "max_paraphrases": 4},
 }  # smoke also caps the planner's epochs (train_run); quick and full use the run config's.
-# full caps the generated instructions per train episode: its 10.8k episodes x 20 would hold ~13 GB
-# of word features in memory (quick: 720 x 20, ~1 GB); its ~3.6k paths need them less.
+# full caps the generated instructions per train path: its 3.6k paths x 20 would hold ~5 GB of word
+# features in memory (quick: 720 x 20, ~1 GB).
 
 
 @dataclass(frozen=True)
@@ -114,21 +115,22 @@ def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dic
 
     size = SIZES[profile]
     steps = 25 if dataset == "RxR_CE" else 15
-    return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_episode=rollouts, max_episodes=cap,
+    return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_path=rollouts, max_paths=cap,
                                  max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
-            for split, rollouts, cap in (("train", size["rollouts_per_episode"], size["max_episodes"]),
-                                         ("val_seen", 1, size["val_episodes"]))}
+            for split, rollouts, cap in (("train", size["rollouts_per_path"], size["max_paths"]),
+                                         ("val_seen", 1, size["val_paths"]))}
 
 
 def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0) -> dict:
-    """split -> sha256 of what its collection depends on (config, checkpoints, controller), so a
-    planner trained on other data is never taken for a finished run."""
+    """split -> sha256 of what its collection depends on (config, episodes, checkpoints,
+    controller), so a planner trained on other data is never taken for a finished run."""
     import hashlib
 
     from dgnav.io import dumps_json
     from dgnav.train.offline import collection_meta
 
-    return {split: hashlib.sha256(dumps_json(collection_meta(cfg, paths.predictor, paths.view_encoder))
+    return {split: hashlib.sha256(dumps_json(collection_meta(cfg, paths.benchmark, paths.predictor,
+                                                             paths.view_encoder))
                                   .encode()).hexdigest()
             for split, cfg in stage_a_configs(paths.profile, dataset, seed).items()}
 
@@ -136,9 +138,10 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
                     text_layer: int = 0, paraphrases: int = 0):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
-    with word features from MiniLM's hidden state ``text_layer`` and, for train, ``paraphrases``
-    generated instructions per episode (:mod:`dgnav.data.augment`) to draw from."""
-    from dgnav.train.offline import collect_rollouts, load_rollouts
+    with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
+    path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
+    a val_seen rollout is paired with each of its path's instructions."""
+    from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.planner import StepSamples
 
     out = {}
@@ -146,6 +149,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
+    out["val_seen"] = one_per_instruction(out["val_seen"])
     alternatives = {}
     if paraphrases:
         from dgnav.data.augment import paraphrases as generate
@@ -155,7 +159,8 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         wanted = {r["episode_id"] for r in out["train"]}
         alternatives = generate(bench, dataset, [e for e in bench.episodes(dataset, "train")
                                                  if str(e.episode_id) in wanted], paraphrases, seed)
-    texts = {r["instruction"] for rs in out.values() for r in rs} | {t for v in alternatives.values() for t in v}
+    texts = {t for rs in out.values() for r in rs for t in r["instructions"]}
+    texts |= {t for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
     return StepSamples(out["train"], words, alternatives), StepSamples(out["val_seen"], words)

@@ -60,16 +60,18 @@ class PlannerTrainConfig:
 class StepSamples:
     """Flattened (rollout, step) samples with their rollouts' views and words.
 
-    ``alternatives`` (episode id -> more instructions for its path, :mod:`dgnav.data.augment`)
-    lets :meth:`draw_instructions` give each rollout one of its path's instructions per epoch."""
+    A rollout holds its path's ``instructions`` (:mod:`dgnav.train.offline`); ``alternatives``
+    (a rollout's episode id -> more instructions for its path, :mod:`dgnav.data.augment`) add to
+    them. A rollout reads its first instruction until :meth:`draw_instructions` gives each
+    rollout one of its options per epoch."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
                  alternatives: dict[str, list[str]] | None = None):
         self.rollouts = rollouts
-        self.own_words = [words_of[r["instruction"]] for r in rollouts]
-        self.words = list(self.own_words)
         alternatives = alternatives or {}
-        self.alternatives = [[words_of[t] for t in alternatives.get(r["episode_id"], ())] for r in rollouts]
+        self.options = [[words_of[t] for t in (*r["instructions"], *alternatives.get(r["episode_id"], ()))]
+                        for r in rollouts]
+        self.words = [o[0] for o in self.options]
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
                       if r["records"][j].label >= 0]
         if not self.index:
@@ -79,11 +81,11 @@ class StepSamples:
             self.steps_of[i].append(k)
 
     def draw_instructions(self, seed: int, epoch: int) -> None:
-        """Each rollout takes its own instruction or one of its alternatives, drawn uniformly from
-        (seed, epoch, rollout) alone, so a resumed run draws what an uninterrupted one did."""
-        for i, alts in enumerate(self.alternatives):
-            k = int(np.random.default_rng([seed, epoch, i]).integers(1 + len(alts))) if alts else 0
-            self.words[i] = self.own_words[i] if k == 0 else alts[k - 1]
+        """Each rollout takes one of its options, drawn uniformly from (seed, epoch, rollout) alone,
+        so a resumed run draws what an uninterrupted one did."""
+        for i, options in enumerate(self.options):
+            k = int(np.random.default_rng([seed, epoch, i]).integers(len(options))) if len(options) > 1 else 0
+            self.words[i] = options[k]
 
     def __len__(self) -> int:
         return len(self.index)

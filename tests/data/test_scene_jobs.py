@@ -1,0 +1,33 @@
+import json
+from dataclasses import dataclass
+
+import pytest
+
+from dgnav.data.scene_jobs import scene_meta
+from dgnav.errors import DatasetError
+
+
+@dataclass(frozen=True)
+class Gen:
+    poses_per_scene: int = 4
+
+
+def write_manifest(root, r2r_train_paths=20, house_a="aaa"):
+    root.mkdir(exist_ok=True)
+    (root / "manifest.json").write_text(json.dumps({
+        "config": {"r2r_train_paths": r2r_train_paths},
+        "scenes": {"train": ["house_a"], "val_unseen": ["house_b"]},
+        "files": {"scenes/house_a.json.gz": house_a, "scenes/house_b.json.gz": "bbb",
+                  "R2R_CE/train/train.json.gz": f"episodes{r2r_train_paths}"}}))
+    return root
+
+
+def test_per_scene_data_depends_on_the_houses_not_on_the_episode_counts(tmp_path):
+    before = scene_meta(write_manifest(tmp_path / "a"), "train", Gen())
+    assert scene_meta(write_manifest(tmp_path / "b", r2r_train_paths=60), "train", Gen()) == before
+    assert scene_meta(write_manifest(tmp_path / "c", house_a="changed"), "train", Gen()) != before
+    assert scene_meta(tmp_path / "a", "val_seen", Gen()) != before  # the same houses, another split
+    assert scene_meta(tmp_path / "a", "train", Gen(poses_per_scene=8)) != before
+    assert json.loads(scene_meta(tmp_path / "a", "val_unseen", Gen()))["scenes"] == {"house_b": "bbb"}
+    with pytest.raises(DatasetError, match="no manifest.json"):
+        scene_meta(tmp_path / "missing", "train", Gen())
