@@ -53,10 +53,10 @@ class BenchmarkConfig:
 
     profile: str = "quick"
     seed: int = 0
-    train_scenes: int = 12
+    train_scenes: int = 36
     val_unseen_scenes: int = 4
     test_scenes: int = 4
-    r2r_train_paths: int = 60  # 720 paths in 12 houses; with 20 (240 paths) the planner barely read the instruction
+    r2r_train_paths: int = 20  # quick: 720 paths in 36 houses (12 x 60 read the instruction far less)
     r2r_val_seen_paths: int = 2
     r2r_unseen_paths: int = 20
     r2r_instructions_per_path: int = 3

@@ -43,7 +43,7 @@ class PlannerTrainConfig:
     grad_clip: float = 1.0
     geo_anneal: bool = False
     select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
-    paraphrases: int = 20  # generated instructions per train episode to draw from (dgnav.data.augment); 0 = none
+    paraphrases: int = 20  # generated instructions per train path to draw from (dgnav.data.augment); 0 = none
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
