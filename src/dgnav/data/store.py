@@ -79,9 +79,12 @@ class Benchmark:
         episodes, _ = load_dataset(self.split_path(dataset, split))
         return episodes
 
+    def gt_path(self, dataset: str, split: str) -> Path:
+        return self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
+
     def gt_locations(self, dataset: str, split: str) -> dict[str, np.ndarray]:
         """str(episode_id) -> the ground-truth follower's positions (K, 2), floor frame."""
-        path = self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
+        path = self.gt_path(dataset, split)
         return {eid: coords.from_habitat_path(v["locations"]) for eid, v in load_gt(path).items()}
 
     def vocab(self, dataset: str) -> dict | None:

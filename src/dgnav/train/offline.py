@@ -116,8 +116,8 @@ def collection_meta(config: CollectConfig, bench_root, waypoints_path, view_enco
     """What a collection depends on: its config, the split's episode files and the checkpoints
     (sha256 of their contents, not paths) and the controller's settings. Kept as
     ``collection.json`` beside the shards."""
-    split = Benchmark(bench_root).split_path(config.dataset, config.split)
-    files = [split, split.with_name(split.name.replace(".json.gz", "_gt.json.gz"))]
+    bench = Benchmark(bench_root)
+    files = [bench.split_path(config.dataset, config.split), bench.gt_path(config.dataset, config.split)]
     return {"config": asdict(config), "episodes": {f.name: sha256_file(f) for f in files if f.exists()},
             "waypoints": sha256_file(waypoints_path), "view_encoder": sha256_file(view_encoder_path),
             "controller": asdict(ControllerConfig())}

@@ -23,7 +23,7 @@ from dgnav.errors import DgnavError
 SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train, val_seen); episodes per
     # ablation evaluation (None = the whole split); the training seeds of every trained model in
     # notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
-    "smoke": {"rollouts_per_path": 1, "max_paths": 12, "epochs": 1, "val_paths": 2, "ablation_episodes": 4,
+    "smoke": {"rollouts_per_path": 1, "max_paths": None, "epochs": 1, "val_paths": 2, "ablation_episodes": 4,
               "training_seeds": (0,)},
     "quick": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": 120,
               "training_seeds": (0,)},
