@@ -22,6 +22,7 @@ from tqdm.auto import tqdm
 
 from dgnav.agent.map_agent import EpisodeRecord, MapAgentConfig, run_episode, summarise
 from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.data.episode import episodes_by_path
 from dgnav.data.store import Benchmark
 from dgnav.mapping.adaptive import SigmaStats, calibrate, table_iv_configs
 from dgnav.mapping.heatmap import OracleWaypoints
@@ -30,12 +31,7 @@ from dgnav.sim.env import EnvConfig, NavEnv
 
 def unique_paths(episodes) -> list:
     """One episode per trajectory_id (R2R paths carry several instructions; the teacher ignores them)."""
-    seen, out = set(), []
-    for e in episodes:
-        if e.trajectory_id not in seen:
-            seen.add(e.trajectory_id)
-            out.append(e)
-    return out
+    return [group[0] for group in episodes_by_path(episodes).values()]
 
 
 def oracle_factory(bench: Benchmark) -> Callable[[str], OracleWaypoints]:

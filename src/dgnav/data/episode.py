@@ -290,3 +290,12 @@ def save_episodes(path: str | Path, episodes, vocab: dict | None = None) -> None
 
 def save_gt(path: str | Path, gt: Mapping[str, dict]) -> None:
     write_json(path, {str(k): v for k, v in gt.items()})
+
+
+def episodes_by_path(episodes) -> dict[str, list[Episode]]:
+    """str(trajectory_id) -> its episodes, in the given order (paths in order of first appearance).
+    R2R paths carry several instructions; a teacher, which ignores them, needs one per path."""
+    out: dict[str, list[Episode]] = {}
+    for e in episodes:
+        out.setdefault(str(e.trajectory_id), []).append(e)
+    return out

@@ -31,6 +31,7 @@ from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import RecordingTeacher
 from dgnav.agent.teacher import make_teacher
+from dgnav.data.episode import episodes_by_path
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.io import atomic_write_bytes, sha256_file, write_json
@@ -95,14 +96,6 @@ def _collect_shard(args) -> bytes:
     buf = io.BytesIO()
     torch.save({"config": asdict(cfg), "rollouts": rollouts}, buf)
     return buf.getvalue()
-
-
-def episodes_by_path(episodes) -> dict[str, list]:
-    """trajectory id -> its episodes, in the split's order (paths in order of first appearance)."""
-    out: dict[str, list] = {}
-    for e in episodes:
-        out.setdefault(str(e.trajectory_id), []).append(e)
-    return out
 
 
 def one_per_instruction(rollouts: list[dict]) -> list[dict]:
