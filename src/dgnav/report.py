@@ -58,7 +58,7 @@ def language_check(profile: str) -> str:
                "no evidence that the planner uses the instruction (the interval includes 0)")
     return (f"DGNav with its true instructions minus the same checkpoint with instructions shuffled across "
             f"paths, on the same {c['episodes']} val_unseen episodes: SR {sr['diff']:+.2f} points "
-            f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 %), sign-flip p = {sr['p_value']:.3f}; "
+            f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 %), sign-flip p = {sr['p_value']:.4f}; "
             f"SPL {c['SPL']['diff']:+.2f} [{c['SPL']['low']:+.2f}, {c['SPL']['high']:+.2f}]. So: {verdict}.")
 
 

@@ -14,6 +14,7 @@ def test_markdown_and_latex_have_one_row_per_entry_with_cis(tmp_path):
                                                      ColumnGroup("RxR", ("SR",))))
     t.add(("DGNav", "0.25"), summary(40.0), None).add(("paper", "0.25"), {"SR": 56.39}, {"SR": 53.07})
     md = t.markdown()
+    assert "(mean [bootstrap 95 % CI])" in md  # no row says how many episodes it holds
     assert "| DGNav | 0.25 | 23.50 [22.00, 25.00] | 40.00 [35.00, 45.00] | 20.00 [0.00, 40.00] | - |" in md
     assert "| paper | 0.25 | - | 56.39 | - | 53.07 |" in md
     tex = t.latex()
@@ -21,6 +22,15 @@ def test_markdown_and_latex_have_one_row_per_entry_with_cis(tmp_path):
     assert tex.count("\\\\") == 4  # two header lines, two rows
     md_path, tex_path = t.save(tmp_path / "t4")
     assert md_path.read_text() == md and tex_path.read_text() == tex
+
+
+def test_the_subtitle_names_each_column_groups_episode_count():
+    t = ResultTable("Table IV", ("Model",), (ColumnGroup("R2R", ("SR",)), ColumnGroup("RxR", ("SR",))))
+    t.add(("DGNav",), {**summary(40.0), "episodes": 120}, {**summary(3.0), "episodes": 32})
+    t.add(("paper",), {"SR": 56.39}, {"SR": 53.07})
+    assert "(R2R: 120 episodes; RxR: 32 episodes; mean [bootstrap 95 % CI])" in t.markdown()
+    one = ResultTable("Table V", ("Model",), (ColumnGroup("val_unseen", ("SR",)),)).add(("a",), {**summary(1.0), "episodes": 7})
+    assert "(val_unseen, 7 episodes; mean [bootstrap 95 % CI])" in one.markdown()
 
 
 def test_rows_and_columns_are_checked():

@@ -99,11 +99,20 @@ class ResultTable:
             lines.append("| " + " | ".join(cells) + " |")
         spread = "mean [bootstrap 95 % CI]" + ("; mean ± std across training seeds where a row has several"
                                                 if self._has_seeds() else "")
+        counts = [self._episodes(i) for i in range(len(self.groups))]
         if len(self.groups) == 1:
-            lines.insert(1, f"({self.groups[0].title}; {spread})")
+            lines.insert(1, f"({self.groups[0].title}{', ' + counts[0] if counts[0] else ''}; {spread})")
         else:
-            lines.insert(1, f"({spread})")
+            sets = "; ".join(f"{g.title}: {n}" for g, n in zip(self.groups, counts) if n)
+            lines.insert(1, f"({sets + '; ' if sets else ''}{spread})")
         return "\n".join(lines) + "\n"
+
+    def _episodes(self, group: int) -> str:
+        """How many episodes our rows of one column group were measured on ("120 episodes"); the
+        paper's rows carry no count."""
+        counts = sorted({s["episodes"] for _, summaries in self.rows
+                         if isinstance(s := summaries[group], dict) and "episodes" in s})
+        return " / ".join(map(str, counts)) + " episodes" if counts else ""
 
     def _has_seeds(self) -> bool:
         return any(isinstance(s, dict) and "seeds" in s for _, summaries in self.rows for s in summaries)

@@ -9,7 +9,7 @@ from matplotlib.figure import Figure
 def draw_omegas(histories: dict[str, dict]) -> Figure:
     """The learned fusion weights omega_1 (E_sem, solid) and omega_2 (E_inst, dashed) of every
     layer over the epochs, one panel per run; epoch 0 is the initial value."""
-    fig = Figure(figsize=(4.2 * len(histories), 3.4))
+    fig = Figure(figsize=(4.2 * len(histories), 4.3))
     axes = np.atleast_1d(fig.subplots(1, len(histories), squeeze=False)[0])
     for ax, (name, history) in zip(axes, histories.items()):
         rows = history["epochs"]
@@ -31,6 +31,7 @@ def draw_omegas(histories: dict[str, dict]) -> Figure:
         ax.set_xlabel("epoch")
         ax.set_ylabel("omega")
         ax.set_title(f"{name}: learned fusion weights", fontsize=9)
-        ax.legend(fontsize=6, ncol=2)
+        ax.set_xticks(epochs)
+        ax.legend(fontsize=6, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.2))  # below: never over a curve
     fig.tight_layout()
     return fig
