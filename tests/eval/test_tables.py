@@ -29,7 +29,8 @@ def test_the_subtitle_names_each_column_groups_episode_count():
     t.add(("DGNav",), {**summary(40.0), "episodes": 120}, {**summary(3.0), "episodes": 32})
     t.add(("paper",), {"SR": 56.39}, {"SR": 53.07})
     assert "(R2R: 120 episodes; RxR: 32 episodes; mean [bootstrap 95 % CI])" in t.markdown()
-    one = ResultTable("Table V", ("Model",), (ColumnGroup("val_unseen", ("SR",)),)).add(("a",), {**summary(1.0), "episodes": 7})
+    one = ResultTable("Table V", ("Model",), (ColumnGroup("val_unseen", ("SR",)),))
+    one.add(("a",), {**summary(1.0), "episodes": 7})
     assert "(val_unseen, 7 episodes; mean [bootstrap 95 % CI])" in one.markdown()
 
 
