@@ -30,8 +30,9 @@ def draw_heatmaps(true_heat: np.ndarray, pred_heat: np.ndarray, config: HeatmapC
             ax.legend(fontsize=6, loc="lower left", bbox_to_anchor=(-0.1, -0.15))
         ax.set_title(name, fontsize=9)
         ax.set_yticks([1, 2, 3])
-        ax.set_yticklabels(["1 m", "2 m", "3 m"], fontsize=6)
+        ax.set_yticklabels(["1 m", "2 m", "3 m"], fontsize=6, color="white")
+        ax.set_rlabel_position(157.5)  # distance labels in the back-left sector, clear of the angle labels
         ax.tick_params(labelsize=6)
-        fig.colorbar(mesh, ax=ax, shrink=0.6, pad=0.1)
+        fig.colorbar(mesh, ax=ax, shrink=0.6, pad=0.1).set_label("heat", fontsize=7)
     fig.tight_layout()
     return fig
