@@ -7,7 +7,7 @@ import torch
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import PlannerPolicy, RandomGhostPolicy, RecordingTeacher
 from dgnav.agent.teacher import GeodesicTeacher
-from dgnav.errors import DgnavError
+from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.policy import PlannerConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
@@ -91,6 +91,29 @@ def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
         samples.draw_instructions(seed=0, epoch=epoch)  # a resumed epoch draws the same
         assert samples.words[0] is first
     assert drawn == {"right", 100.0, 101.0, 102.0}
+
+
+def test_a_mirrored_draw_reflects_the_rollouts_words_panoramas_and_bearings(rollouts):
+    data, _ = rollouts
+    samples = StepSamples(data, words(), mirror=True)  # words() holds "left" and "right": each other's mirror
+    plain, _ = samples.rollout_batch([0])
+    samples.draw_instructions(seed=0, epoch=0, mirror_p=1.0)
+    assert all(samples.mirrored) and samples.words[0] is samples.mirror_options[0][0]
+    assert data[0]["instructions"] == ["right"] and np.array_equal(samples.words[0], words()["left"])
+    mirrored, _ = samples.rollout_batch([0])
+    assert torch.equal(mirrored.pos_features[..., 0], -plain.pos_features[..., 0])
+    assert torch.equal(mirrored.views[:, 1], plain.views[:, 11]) and torch.equal(mirrored.dist_m, plain.dist_m)
+    drawn = []
+    for epoch in range(40):
+        samples.draw_instructions(seed=0, epoch=epoch, mirror_p=0.5)
+        drawn.append(samples.mirrored[0])
+    assert 10 < sum(drawn) < 30  # about half the epochs
+    samples.draw_instructions(seed=0, epoch=3, mirror_p=0.0)
+    assert not any(samples.mirrored) and samples.words[0] is samples.options[0][0]
+    with pytest.raises(ConfigError, match="mirror=True"):
+        StepSamples(data, words()).draw_instructions(seed=0, epoch=0, mirror_p=0.5)
+    with pytest.raises(ConfigError, match="mirror_p"):
+        PlannerTrainConfig(mirror_p=1.5)
 
 
 def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_path):

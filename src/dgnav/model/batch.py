@@ -5,7 +5,8 @@ whole episode: the view features (``views`` (V, 12, Dv), one panorama per visite
 visiting order) and the instruction words. Token order: [STOP, visited 0 .. P-1, ghosts by
 id]; ``ghost_sources`` lists, per ghost, the flattened indices node * 12 + view of the
 candidate views that produced it.
-The agent side builds records (:mod:`dgnav.agent.graph_inputs`); this module only pads.
+The agent side builds records (:mod:`dgnav.agent.graph_inputs`); this module only pads, and
+reflects records for mirror augmentation (:func:`mirror_record`, :func:`mirror_views`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import torch
 from dgnav.model.policy import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, POS_FEATURES, PlannerInputs
 
 NUM_VIEWS = 12
+MIRROR_VIEW = (-np.arange(NUM_VIEWS)) % NUM_VIEWS  # view k (heading + 30k deg) <-> view -k
 
 
 @dataclass
@@ -38,6 +40,22 @@ class StepRecord:
                 "ghost_sources": [list(s) for s in self.ghost_sources],
                 "pos_features": self.pos_features.astype(np.float32), "dist_m": self.dist_m.astype(np.float32),
                 "label": int(self.label)}
+
+
+def mirror_views(views: np.ndarray) -> np.ndarray:
+    """Panoramas (V, 12, Dv) of the house reflected about each pose's heading: view k looks at
+    heading + 30k deg, so the reflected view k is the original view -k (mod 12)."""
+    return np.asarray(views)[:, MIRROR_VIEW]
+
+
+def mirror_record(record: StepRecord) -> StepRecord:
+    """The step in the reflected house: every bearing is negated (sin of the relative heading,
+    position feature 0) and ghost sources point at the reflected views; distances, the step id
+    and the teacher's label are unchanged."""
+    pos = record.pos_features.copy()
+    pos[:, 0] = -pos[:, 0]
+    sources = [[s - s % NUM_VIEWS + int(MIRROR_VIEW[s % NUM_VIEWS]) for s in src] for src in record.ghost_sources]
+    return StepRecord(record.num_visited, list(record.ghost_ids), sources, pos, record.dist_m, record.label)
 
 
 def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,

@@ -136,11 +136,13 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
-                    text_layer: int = 0, paraphrases: int = 0):
+                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
-    a val_seen rollout is paired with each of its path's instructions."""
+    a val_seen rollout is paired with each of its path's instructions. ``mirror`` also encodes the
+    train instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for
+    mirror augmentation."""
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.planner import StepSamples
 
@@ -161,9 +163,14 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
                                                  if str(e.episode_id) in wanted], paraphrases, seed)
     texts = {t for rs in out.values() for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
+    if mirror:
+        from dgnav.data.augment import mirror_instruction
+
+        texts |= {mirror_instruction(t) for r in out["train"] for t in r["instructions"]}
+        texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
-    return StepSamples(out["train"], words, alternatives), StepSamples(out["val_seen"], words)
+    return StepSamples(out["train"], words, alternatives, mirror), StepSamples(out["val_seen"], words)
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from dgnav.data.augment import mirror_instruction
 from dgnav.errors import ConfigError, DgnavError
-from dgnav.model.batch import collate
+from dgnav.model.batch import collate, mirror_record, mirror_views
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.train.loop import FitSpec, fit
@@ -44,6 +45,7 @@ class PlannerTrainConfig:
     geo_anneal: bool = False
     select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
     paraphrases: int = 20  # generated instructions per train path to draw from (dgnav.data.augment); 0 = none
+    mirror_p: float = 0.0  # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment)
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -52,9 +54,14 @@ class PlannerTrainConfig:
             raise ConfigError("PlannerTrainConfig needs epochs, rollouts_per_batch >= 1 and positive learning rates")
         if self.paraphrases < 0:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
+        if not 0 <= self.mirror_p <= 1:
+            raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        if not d["mirror_p"]:  # off: left out, so runs trained before the option existed still match
+            del d["mirror_p"]
+        return d
 
 
 class StepSamples:
@@ -63,15 +70,19 @@ class StepSamples:
     A rollout holds its path's ``instructions`` (:mod:`dgnav.train.offline`); ``alternatives``
     (a rollout's episode id -> more instructions for its path, :mod:`dgnav.data.augment`) add to
     them. A rollout reads its first instruction until :meth:`draw_instructions` gives each
-    rollout one of its options per epoch."""
+    rollout one of its options per epoch. With ``mirror`` (``words_of`` then also holds each
+    option's :func:`~dgnav.data.augment.mirror_instruction`), a draw can also reflect the rollout:
+    its words, panoramas and bearings (:func:`~dgnav.model.batch.mirror_record`)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
-                 alternatives: dict[str, list[str]] | None = None):
+                 alternatives: dict[str, list[str]] | None = None, mirror: bool = False):
         self.rollouts = rollouts
         alternatives = alternatives or {}
-        self.options = [[words_of[t] for t in (*r["instructions"], *alternatives.get(r["episode_id"], ()))]
-                        for r in rollouts]
+        texts = [(*r["instructions"], *alternatives.get(r["episode_id"], ())) for r in rollouts]
+        self.options = [[words_of[t] for t in ts] for ts in texts]
+        self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in texts] if mirror else None
         self.words = [o[0] for o in self.options]
+        self.mirrored = [False] * len(rollouts)
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
                       if r["records"][j].label >= 0]
         if not self.index:
@@ -80,12 +91,16 @@ class StepSamples:
         for k, (i, _) in enumerate(self.index):
             self.steps_of[i].append(k)
 
-    def draw_instructions(self, seed: int, epoch: int) -> None:
-        """Each rollout takes one of its options, drawn uniformly from (seed, epoch, rollout) alone,
-        so a resumed run draws what an uninterrupted one did."""
+    def draw_instructions(self, seed: int, epoch: int, mirror_p: float = 0.0) -> None:
+        """Each rollout takes one of its options, and is reflected with probability ``mirror_p``,
+        drawn from (seed, epoch, rollout) alone, so a resumed run draws what an uninterrupted one did."""
+        if mirror_p > 0 and self.mirror_options is None:
+            raise ConfigError("mirror_p > 0 needs StepSamples built with mirror=True")
         for i, options in enumerate(self.options):
-            k = int(np.random.default_rng([seed, epoch, i]).integers(len(options))) if len(options) > 1 else 0
-            self.words[i] = options[k]
+            rng = np.random.default_rng([seed, epoch, i])
+            k = int(rng.integers(len(options))) if len(options) > 1 else 0
+            self.mirrored[i] = bool(mirror_p > 0 and rng.random() < mirror_p)
+            self.words[i] = (self.mirror_options if self.mirrored[i] else self.options)[i][k]
 
     def __len__(self) -> int:
         return len(self.index)
@@ -93,8 +108,10 @@ class StepSamples:
     def batch(self, idx):
         """Steps ``idx`` as one padded batch; each rollout's panoramas and words go in once."""
         pairs = [self.index[int(k)] for k in idx]
-        records = [self.rollouts[i]["records"][j] for i, j in pairs]
-        views = {i: self.rollouts[i]["views"] for i, _ in pairs}
+        records = [mirror_record(r) if self.mirrored[i] else r
+                   for i, r in ((i, self.rollouts[i]["records"][j]) for i, j in pairs)]
+        views = {i: mirror_views(self.rollouts[i]["views"]) if self.mirrored[i] else self.rollouts[i]["views"]
+                 for i, _ in pairs}
         words = {i: self.words[i] for i, _ in pairs}
         return collate(records, views, words, groups=[i for i, _ in pairs])
 
@@ -138,7 +155,7 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     model = DGNavPlanner(cfg.planner)
 
     def start_epoch(epoch: int) -> None:
-        train.draw_instructions(cfg.seed, epoch)
+        train.draw_instructions(cfg.seed, epoch, cfg.mirror_p)
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
