@@ -45,7 +45,9 @@ class PlannerTrainConfig:
     geo_anneal: bool = False
     select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
     paraphrases: int = 20  # generated instructions per train path to draw from (dgnav.data.augment); 0 = none
-    mirror_p: float = 0.0  # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment)
+    # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment); off:
+    # 0.5 gave quick val_unseen SR 11.7 vs 16.3 (paired -4.6, p 0.08; one seed, within the seed spread)
+    mirror_p: float = 0.0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
