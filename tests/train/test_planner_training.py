@@ -161,11 +161,3 @@ def test_select_best_keeps_the_lowest_validation_loss(rollouts, tmp_path):
     from dgnav.train.checkpoint import load_checkpoint
 
     assert load_checkpoint(tmp_path / "planner.pt")["step"] == history["best"]["epoch"]
-
-
-def test_options_added_later_are_left_out_of_the_saved_config_while_off():
-    assert not {"mirror_p", "warmup_updates"} & set(PlannerTrainConfig().to_dict())
-    on = PlannerTrainConfig(mirror_p=0.5, warmup_updates=100).to_dict()
-    assert on["mirror_p"] == 0.5 and on["warmup_updates"] == 100
-    with pytest.raises(ConfigError, match="warmup_updates"):
-        PlannerTrainConfig(warmup_updates=-1)

@@ -1,8 +1,7 @@
 """A resumable epoch loop that knows nothing of the model (after minGPT's trainer).
 
 ``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
-steps Adam or AdamW (optional gradient clipping) with cosine decay per epoch (after an optional linear
-warm-up over the first ``warmup_updates`` updates), then calls ``evaluate()``
+steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls ``evaluate()``
 for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
 ``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
 :mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
@@ -46,7 +45,6 @@ class FitSpec:
     max_bad_batches: int = 5  # consecutive non-finite losses before the run stops
     optimizer: str = "adam"  # or "adamw" (decoupled weight decay)
     select_min: str | None = None  # keep the epoch with the lowest value of this report key (e.g. "val_loss")
-    warmup_updates: int = 0  # update u (from 0) of the run uses lr * min(1, (u + 1) / warmup_updates)
 
 
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
@@ -62,8 +60,6 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     torch.manual_seed(spec.seed + distributed.rank())  # dropout differs across ranks; rank 0 = one process
     rng = np.random.default_rng(spec.seed)  # the sample order: the same on every rank
     groups = param_groups or [{"params": [p for p in model.parameters() if p.requires_grad]}]
-    if spec.warmup_updates < 0:
-        raise ConfigError(f"FitSpec.warmup_updates must be >= 0, got {spec.warmup_updates}")
     if spec.optimizer not in ("adam", "adamw"):
         raise ConfigError(f"FitSpec.optimizer must be 'adam' or 'adamw', got {spec.optimizer!r}")
     opt_class = torch.optim.AdamW if spec.optimizer == "adamw" else torch.optim.Adam
@@ -89,7 +85,6 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     per_rank, world = spec.batch_size, distributed.world_size()
     params = [p for p in model.parameters() if p.requires_grad]
     bad_in_row = 0  # consecutive non-finite batches, across epochs
-    updates_per_epoch = len(range(0, n_samples, per_rank * world))
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:
             on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
@@ -98,12 +93,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         losses, bad = [], 0
         bar = tqdm(range(0, n_samples, per_rank * world), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
                    disable=not progress or not distributed.is_main(), leave=False)
-        epoch_lrs = [g["lr"] for g in opt.param_groups]  # the cosine schedule's rates for this epoch
-        for j, i in enumerate(bar):
-            if spec.warmup_updates:  # a function of (epoch, batch) alone, so a resumed run warms up identically
-                scale = min(1.0, (epoch * updates_per_epoch + j + 1) / spec.warmup_updates)
-                for g, lr in zip(opt.param_groups, epoch_lrs):
-                    g["lr"] = lr * scale
+        for i in bar:
             idx = torch.from_numpy(distributed.rank_slice(order[i:i + per_rank * world], per_rank))
             loss = batch_loss(idx) if len(idx) else None
             opt.zero_grad()
@@ -122,8 +112,6 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}" if losses else "-")
-        for g, lr in zip(opt.param_groups, epoch_lrs):
-            g["lr"] = lr  # the scheduler's recursive form continues from the unscaled rate
         sched.step()
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}

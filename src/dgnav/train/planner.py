@@ -32,7 +32,6 @@ from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "planner"
-ADDED_LATER = ("mirror_p", "warmup_updates")  # options left out of to_dict() while off
 
 
 @dataclass(frozen=True)
@@ -49,8 +48,6 @@ class PlannerTrainConfig:
     # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment); off:
     # 0.5 gave quick val_unseen SR 11.7 vs 16.3 (paired -4.6, p 0.08; one seed, within the seed spread)
     mirror_p: float = 0.0
-    # linear learning-rate warm-up over the first updates (dgnav.train.loop); 0 = none
-    warmup_updates: int = 0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -61,16 +58,11 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
         if not 0 <= self.mirror_p <= 1:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
-        if self.warmup_updates < 0:
-            raise ConfigError(f"PlannerTrainConfig.warmup_updates must be >= 0, got {self.warmup_updates}")
 
     def to_dict(self) -> dict:
-        """The config as saved with a run; options added later are left out while off, so runs
-        trained before they existed still match."""
         d = asdict(self)
-        for key in ADDED_LATER:
-            if not d[key]:
-                del d[key]
+        if not d["mirror_p"]:  # off: left out, so runs trained before the option existed still match
+            del d["mirror_p"]
         return d
 
 
@@ -176,7 +168,7 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     train_config = cfg.to_dict() | ({"data": data} if data else {})
     spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",
-                   select_min="val_loss" if cfg.select_best else None, warmup_updates=cfg.warmup_updates)
+                   select_min="val_loss" if cfg.select_best else None)
 
     def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas
         row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}
