@@ -52,7 +52,7 @@ class RunConfig:
                                    train=dataclasses.replace(self.train, seed=seed), dagger=dagger)
 
     def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = dataclasses.asdict(self) | {"planner": self.planner.to_dict()}
         d["train"].pop("planner")
         return d
 

@@ -141,3 +141,24 @@ def test_episode_cache_gives_the_uncached_scores():
             fresh = model(x)["logits"]
         assert torch.allclose(cached, fresh, atol=1e-5)
         assert cache["pano"].shape[0] == p
+
+
+def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
+    from dataclasses import replace
+
+    cfg = replace(SMALL, geo_text_attention=True)
+    assert "geo_text_attention" not in SMALL.to_dict()  # planners saved before it existed still match
+    assert cfg.to_dict()["geo_text_attention"] is True
+    torch.manual_seed(4)
+    model = DGNavPlanner(cfg)
+    x = make_inputs()
+    torch.log_softmax(model(x)["logits"], -1)[:, 4].sum().neg().backward()
+    for name in ("geo_query.0.weight", "geo_text.in_proj_weight"):
+        assert model.get_parameter(name).grad is not None, name
+    model.eval()
+    perm = torch.tensor([2, 0, 3, 1])
+    a, b = model(x)["logits"], model(permute(x, perm))["logits"]
+    assert torch.allclose(b[:, 4:], a[:, 4:][:, perm], atol=1e-5)
+    y = make_inputs()
+    y.words = torch.randn_like(y.words)  # other words: other scores, through both text pathways
+    assert not torch.allclose(model(y)["logits"][:, 4:], a[:, 4:])

@@ -9,8 +9,11 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
 2. Panoramas: :class:`~dgnav.model.panorama.PanoramaEncoder` over cached view features;
    visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
 3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
-   features (DESIGN.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
-   path distance / 30, step id / 10 -- computed on the agent side.
+   features p (DESIGN.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
+   path distance / 30, step id / 10 -- computed on the agent side. With ``geo_text_attention``
+   (ours, off by default) each token also reads the words with a query made from p alone:
+   g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's bearing can pick out the
+   turn words without going through its panorama features.
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -50,6 +53,7 @@ class PlannerConfig:
     node_gating: bool = False
     geo_dropout_p: float = 0.0
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
+    geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -71,7 +75,12 @@ class PlannerConfig:
         return replace(cls(), **{**presets[name], **overrides})
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The config as saved; ``geo_text_attention`` is left out while off, so planners saved
+        before it existed still match."""
+        d = asdict(self)
+        if not d["geo_text_attention"]:
+            del d["geo_text_attention"]
+        return d
 
 
 @dataclass
@@ -108,6 +117,9 @@ class DGNavPlanner(nn.Module):
         self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
         self.type_emb = nn.Embedding(4, c.hidden)
         self.token_norm = nn.LayerNorm(c.hidden)
+        if c.geo_text_attention:
+            self.geo_query = nn.Sequential(nn.Linear(POS_FEATURES, c.hidden), nn.ReLU(), nn.Linear(c.hidden, c.hidden))
+            self.geo_text = nn.MultiheadAttention(c.hidden, c.heads, dropout=c.dropout, batch_first=True)
         self.drop = nn.Dropout(c.dropout)
         self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
                                              c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
@@ -148,7 +160,11 @@ class DGNavPlanner(nn.Module):
                             ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
         if tokens.shape[1] != x.node_type.shape[1]:
             raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
-        v = self.drop(self.token_norm(tokens + self.pos_proj(x.pos_features) + self.type_emb(x.node_type)))
+        tokens = tokens + self.pos_proj(x.pos_features) + self.type_emb(x.node_type)
+        if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
+            tokens = tokens + self.geo_text(self.geo_query(x.pos_features), words, words,
+                                            key_padding_mask=~word_valid, need_weights=False)[0]
+        v = self.drop(self.token_norm(tokens))
         valid = x.node_type != NODE_PAD
         v, maps = self.graph(v, valid, x.dist_m, words, word_valid, pooled, return_maps)
         logits = self.head(v).squeeze(-1)  # (B, N)

@@ -60,7 +60,7 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
 
     def to_dict(self) -> dict:
-        d = asdict(self)
+        d = asdict(self) | {"planner": self.planner.to_dict()}
         if not d["mirror_p"]:  # off: left out, so runs trained before the option existed still match
             del d["mirror_p"]
         return d
