@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -144,8 +146,6 @@ def test_episode_cache_gives_the_uncached_scores():
 
 
 def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
-    from dataclasses import replace
-
     cfg = replace(SMALL, geo_text_attention=True)
     assert "geo_text_attention" not in SMALL.to_dict()  # planners saved before it existed still match
     assert cfg.to_dict()["geo_text_attention"] is True
@@ -159,6 +159,7 @@ def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
     perm = torch.tensor([2, 0, 3, 1])
     a, b = model(x)["logits"], model(permute(x, perm))["logits"]
     assert torch.allclose(b[:, 4:], a[:, 4:][:, perm], atol=1e-5)
-    y = make_inputs()
-    y.words = torch.randn_like(y.words)  # other words: other scores, through both text pathways
-    assert not torch.allclose(model(y)["logits"][:, 4:], a[:, 4:])
+    with torch.no_grad():  # silence the position-queried words: the ghosts' scores change
+        model.geo_text.out_proj.weight.zero_()
+        model.geo_text.out_proj.bias.zero_()
+    assert not torch.allclose(model(x)["logits"][:, 4:], a[:, 4:], atol=1e-3)
