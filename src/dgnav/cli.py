@@ -138,8 +138,15 @@ def _cmd_eval(args) -> None:
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
                                 args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
-                                lockstep=args.lockstep)
+                                lockstep=args.lockstep, teacher_shadow=args.teacher_shadow)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
+    if args.teacher_shadow:
+        from dgnav.eval.evaluate import read_records
+        from dgnav.eval.regret import regret_by_step
+
+        for row in regret_by_step(read_records(out / "records.jsonl")):
+            print(f"step {row['step']}: " + ", ".join(f"{k} {v:.2f}" for k, v in row.items()
+                                                      if isinstance(v, float)))
 
 
 def _cmd_compare(args) -> None:
@@ -257,6 +264,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--lockstep", type=int, default=1,
                     help="episodes run at once per process, the planner batched over them (worth it on a GPU)")
+    ev.add_argument("--teacher-shadow", action="store_true",
+                    help="note the teacher's choice at every step and print the on-policy regret (eval.regret)")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")

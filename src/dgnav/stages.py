@@ -9,6 +9,7 @@ reuses what is already there when its config matches, and returns a small dict o
 * :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
 * :func:`evaluate_many`          -> the same for each gamma config of an ablation table
 * :func:`calibrate_sigma`        -> sigma_stats.json from a run's val_seen sigma_t
+* :func:`agreement_run`          -> a planner's teacher agreement on val_seen rollouts, true and shuffled words
 """
 
 from __future__ import annotations
@@ -155,7 +156,7 @@ def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict,
 
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
-             max_episodes: int | None = None, seed: int = 0) -> str:
+             max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False) -> str:
     """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned;
     a calibrated rule carries a short hash of its config, so a recalibration gets new folders."""
     import hashlib
@@ -166,7 +167,8 @@ def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffl
     calibrated = "" if gamma.strategy in ("fixed", "random") else \
         "_" + hashlib.sha256(json.dumps(dataclasses.asdict(gamma), sort_keys=True).encode()).hexdigest()[:6]
     return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}{calibrated}_{waypoints}{'_shuffled' if shuffle else ''}"
-            f"{f'_n{max_episodes}' if max_episodes else ''}{f'_seed{seed}' if seed else ''}")
+            f"{f'_n{max_episodes}' if max_episodes else ''}{f'_seed{seed}' if seed else ''}"
+            f"{'_shadow' if teacher_shadow else ''}")
 
 
 def sigma_stats_path(profile: str, dispersion_mode: str = "linear") -> Path:
@@ -198,17 +200,18 @@ def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:
 def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gamma=None, dataset: str = "R2R_CE",
                  split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
-                 progress: bool = True, lockstep: int = 1) -> tuple[dict, Path]:
+                 progress: bool = True, lockstep: int = 1, teacher_shadow: bool = False) -> tuple[dict, Path]:
     """Evaluate (or finish evaluating) one policy; returns (summary, its folder). ``lockstep``:
-    episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`)."""
+    episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`);
+    ``teacher_shadow``: the records also hold the teacher's view of every step (:mod:`dgnav.eval.regret`)."""
     from dgnav.eval.evaluate import EvalConfig, evaluate_parallel
     from dgnav.mapping.adaptive import GammaConfig
 
     gamma = gamma or GammaConfig()
     paths = RunPaths(profile)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
-                        max_episodes=max_episodes, seed=seed)
-    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed)
+                        max_episodes=max_episodes, seed=seed, teacher_shadow=teacher_shadow)
+    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed, teacher_shadow)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
@@ -249,6 +252,21 @@ def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = No
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma or GammaConfig(), seed=seed,
                         max_episodes=max_episodes)
     return trace(paths.benchmark, config, ModelSpec(profile, policy, name)(), episode_id, snapshot_steps)
+
+
+def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", shuffle_seed: int = 0,
+                  progress: bool = True) -> dict[str, dict]:
+    """Teacher agreement of planner ``name`` on the Stage A val_seen rollouts
+    (:func:`~dgnav.eval.agreement.teacher_agreement`), with the true words and with the words
+    shuffled across rollouts; returns {"true": ..., "shuffled": ...}."""
+    from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
+    from dgnav.train.planner import load_planner
+
+    paths = RunPaths(profile)
+    planner = load_planner(paths.planner(name))
+    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer)
+    return {"true": teacher_agreement(planner, val),
+            "shuffled": teacher_agreement(planner, with_shuffled_words(val, shuffle_seed))}
 
 
 def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE", dispersion_mode: str = "linear",

@@ -71,3 +71,40 @@ def test_lockstep_batched_planner_matches_one_episode_at_a_time():
     for a, b in zip(one_by_one, batched):
         assert a.actions == b.actions and a.trajectory == b.trajectory and a.metrics == b.metrics
         assert np.allclose(a.stop_probs, b.stop_probs, atol=1e-5)
+
+
+@pytest.mark.slow
+def test_teacher_shadow_notes_the_same_steps_in_lockstep():
+    from dgnav.agent.teacher import GeodesicTeacher
+    from dgnav.eval.regret import TeacherShadow
+    from dgnav.sim.navmesh import NavMesh
+
+    torch.manual_seed(1)
+    planner = DGNavPlanner(PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=0, pano_layers=0,
+                                         view_dim=8, dropout=0.0)).eval()
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    scene = make_scene()
+    nav = NavMesh.from_scene(scene)
+    config = MapAgentConfig(max_planning_steps=4)
+    env_config = EnvConfig(world=WorldConfig(resolution_px=8))
+
+    def jobs():
+        return [{"episode": e, "waypoints": VaryingWaypoints(), "rng": np.random.default_rng(i),
+                 "policy": TeacherShadow(PlannerPolicy(planner, encoder, np.ones((5, 384), np.float32), sample=True,
+                                                       rng=np.random.default_rng(7 + i)),
+                                         GeodesicTeacher(nav, e.goal_xy))}
+                for i, e in enumerate(episodes()[:3])]
+
+    one, many = jobs(), jobs()
+    env = NavEnv(scene, env_config)
+    records = [run_episode(env, j["episode"], j["waypoints"], j["policy"], config, j["rng"]) for j in one]
+    env.close()
+    envs = [NavEnv(scene, env_config) for _ in range(2)]
+    run_episodes(envs, many, TeacherShadow.shadowed(PlannerPolicy.decide_batch), config)
+    for e in envs:
+        e.close()
+    assert max(r.planning_steps for r in records) >= 2
+    for r, a, b in zip(records, one, many):
+        assert len(a["policy"].steps) == r.planning_steps
+        assert [s["choice"] for s in a["policy"].steps] == r.actions
+        assert a["policy"].steps == b["policy"].steps

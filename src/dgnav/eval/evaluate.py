@@ -9,7 +9,8 @@ cut off), so no episode is lost or repeated. Aggregates are computed from those 
 Policies: ``planner`` (a trained checkpoint), ``random`` (a random ghost each step) and
 ``teacher`` ("spl" for R2R, "ndtw" for RxR: an upper bound). ``shuffle_instructions`` gives
 each episode the instruction of an episode on another path (a fixed permutation), the check
-that the planner uses language at all.
+that the planner uses language at all. ``teacher_shadow`` adds the teacher's view of every
+decision to each record (``"shadow"``: :mod:`dgnav.eval.regret`), for on-policy regret.
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ from tqdm.auto import tqdm
 
 from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
-from dgnav.agent.teacher import make_teacher
+from dgnav.agent.teacher import GeodesicTeacher, make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
+from dgnav.eval.regret import TeacherShadow
 from dgnav.eval.summary import summarise_records
 from dgnav.io import dumps_json, json_safe, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
@@ -45,6 +47,7 @@ class EvalConfig:
     shuffle_instructions: bool = False
     max_episodes: int | None = None  # an evenly spread subset (episode_subset)
     seed: int = 0
+    teacher_shadow: bool = False  # note the teacher's choice and ghost distances at every step (eval.regret)
 
     def __post_init__(self):
         if self.policy not in POLICIES:
@@ -53,6 +56,14 @@ class EvalConfig:
     @property
     def planning_steps(self) -> int:
         return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
+
+    def to_dict(self) -> dict:
+        """The config as claimed in eval_config.json; ``teacher_shadow`` is left out while off, so
+        evaluations claimed before it existed still match."""
+        d = asdict(self)
+        if not d["teacher_shadow"]:
+            del d["teacher_shadow"]
+        return d
 
 
 @dataclass
@@ -126,7 +137,7 @@ def _claim(bench_root, out_dir: Path, config: EvalConfig, fingerprint: dict | No
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
     episodes = sha256_file(Benchmark(bench_root).split_path(config.dataset, config.split))
-    meta = json.loads(dumps_json({"config": asdict(config), "episodes": episodes, "models": fingerprint or {},
+    meta = json.loads(dumps_json({"config": config.to_dict(), "episodes": episodes, "models": fingerprint or {},
                                   "controller": asdict(ControllerConfig()), "shard": list(shard) if shard else None}))
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other episodes, "
@@ -181,16 +192,21 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     envs = [NavEnv(scenes) for _ in range(min(lockstep, len(todo)))]
     bar = tqdm(total=len(todo), desc=f"eval {config.policy} {config.split}", disable=not progress)
 
+    shadows: dict[int, TeacherShadow] = {}  # job index -> its shadow, whose notes go into the record
+
     def jobs():
-        for k, e in todo:
+        for i, (k, e) in enumerate(todo):
             rng = np.random.default_rng([config.seed, k])
             words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
-            yield {"episode": e, "waypoints": models.waypoints_for(e.scene_id), "rng": rng,
-                   "policy": episode_policy(config, models, bench, e, words, rng),
+            policy = episode_policy(config, models, bench, e, words, rng)
+            if config.teacher_shadow:
+                policy = shadows[i] = TeacherShadow(policy, GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy))
+            yield {"episode": e, "waypoints": models.waypoints_for(e.scene_id), "rng": rng, "policy": policy,
                    "reference_xy": gt.get(str(e.episode_id))}
 
     def on_record(i: int, rec) -> None:
-        _append(records_path, {**rec.to_dict(), "instruction": texts[todo[i][0]]})
+        shadow = {"shadow": shadows.pop(i).steps} if i in shadows else {}
+        _append(records_path, {**rec.to_dict(), "instruction": texts[todo[i][0]], **shadow})
         bar.update()
 
     batched = None
@@ -198,6 +214,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
         from dgnav.agent.policies import PlannerPolicy
 
         batched = PlannerPolicy.decide_batch  # lockstep 1 keeps decide() and its per-episode cache
+        if config.teacher_shadow:
+            batched = TeacherShadow.shadowed(batched)
     try:
         run_episodes(envs, jobs(), batched, agent, on_record)
     finally:

@@ -1,0 +1,69 @@
+"""Teacher agreement of a planner on recorded teacher rollouts (Stage A), off-policy.
+
+For every labelled step of some rollouts, the planner's argmax token is compared with the
+teacher's label, broken down by step index and, at the first step, by the turn the
+instruction's first clause asks for (:func:`first_turn`). Run once with the true words and
+once with the words shuffled across rollouts (:func:`with_shuffled_words`): where the two
+agree equally, the planner decides without reading the instruction.
+
+The first-step figures are the sharpest language check: at step 0 the map holds only the
+start node and its ghosts, so the teacher's ghost is picked out by the first turn alone.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import numpy as np
+import torch
+
+from dgnav.model.policy import DGNavPlanner
+from dgnav.train.planner import StepSamples
+
+TURNS = ("left", "right", "around", "none")
+
+
+def first_turn(text: str) -> str:
+    """The turn of an instruction's first clause (up to the first comma, full stop, "and" or
+    "then"): "left", "right", "around" ("around" / "back") or "none". A reading of our
+    generator's English (:mod:`dgnav.data.instructions`), not a parser."""
+    first = re.split(r"[,.;]| and | then ", text.lower(), maxsplit=1)[0]
+    for word in ("left", "right", "around", "back"):
+        if re.search(rf"\b{word}\b", first):
+            return "around" if word == "back" else word
+    return "none"
+
+
+def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
+    """A shallow copy of ``samples`` whose rollouts read each other's words (a fixed permutation)."""
+    out = copy.copy(samples)
+    perm = np.random.default_rng(seed).permutation(len(samples.words))
+    out.words = [samples.words[p] for p in perm]
+    return out
+
+
+@torch.no_grad()
+def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: int = 5,
+                      rollouts_per_batch: int = 16) -> dict[str, dict]:
+    """Agreement (%) and step counts: "all", "move" / "stop" (by the label), "step0" ..
+    "step{last_bucket}" (the last pools the later steps) and "step0_<turn>" for each
+    :data:`TURNS` (the turn of the rollout's own instruction, also when its words are shuffled)."""
+    was = planner.training
+    planner.eval()
+    hits: dict[str, list[int]] = {}
+    ids = range(len(samples.rollouts))
+    for i in range(0, len(ids), rollouts_per_batch):
+        chunk = list(ids[i:i + rollouts_per_batch])
+        x, y = samples.rollout_batch(chunk)
+        ok = (planner(x)["logits"].argmax(-1) == y).tolist()
+        steps = [samples.index[k] for r in chunk for k in samples.steps_of[r]]
+        for (r, j), good, label in zip(steps, ok, y.tolist()):
+            keys = ["all", "stop" if label == 0 else "move", f"step{min(j, last_bucket)}"]
+            if j == 0:
+                keys.append(f"step0_{first_turn(samples.rollouts[r]['instructions'][0])}")
+            for key in keys:
+                h = hits.setdefault(key, [0, 0])
+                h[0], h[1] = h[0] + int(good), h[1] + 1
+    planner.train(was)
+    return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}

@@ -1,0 +1,126 @@
+"""On-policy regret: where a policy's route departs from the geodesic teacher's.
+
+:class:`TeacherShadow` wraps any policy of the map agent. At every planning step it asks the
+:class:`~dgnav.agent.teacher.GeodesicTeacher` (true geodesics, never shown to the policy) what
+it would do on the policy's own map, and notes each ghost's geodesic distance to the goal
+d(g), the distance from here d(here), the policy's choice and the teacher's. The evaluation
+runner stores these notes in each episode's record (``EvalConfig.teacher_shadow``), and
+:func:`regret_by_step` summarises them per planning step:
+
+    agreement  = [choice == teacher's choice]                  (STOP == STOP counts)
+    regret_m   = d(choice) - min_g d(g)                        (steps where both move)
+    closer     = [d(choice) < d(here)]                         (steps where the policy moves)
+
+A regret of 0 is the teacher's move; the teacher's own ``regret_m`` is 0 at every step. This
+module is environment side: no torch.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import DatasetError
+
+BIG_REGRET_M = 2.0  # a move this much longer (geodesically) than the best ghost's loses the route
+
+
+class TeacherShadow:
+    """``policy``, with the teacher's view of each of its decisions kept in ``steps``."""
+
+    def __init__(self, policy, teacher: GeodesicTeacher):
+        self.policy, self.teacher = policy, teacher
+        self.needs_observation = bool(getattr(policy, "needs_observation", False))
+        self.steps: list[dict] = []
+
+    def on_visit(self, graph, node, observation) -> None:
+        if hasattr(self.policy, "on_visit"):
+            self.policy.on_visit(graph, node, observation)
+
+    def step_info(self) -> dict:
+        return self.policy.step_info() if hasattr(self.policy, "step_info") else {}
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        answer = self.policy.decide(graph, current, position, heading_rad, observation)
+        self.note(graph, position, answer[0])
+        return answer
+
+    def note(self, graph, position, choice) -> None:
+        """Record one decision (``choice``: a ghost id or None for STOP)."""
+        ghosts = self.teacher.ghost_distances(graph)
+        teacher = self.teacher.choose(graph, position)
+        self.steps.append({"here_m": _finite(self.teacher.distance_m(position)),
+                           "ghost_m": {str(g): _finite(d) for g, d in ghosts.items()},
+                           "choice": -1 if choice is None else int(choice),
+                           "teacher": -1 if teacher is None else int(teacher)})
+
+    @staticmethod
+    def shadowed(decide_batch):
+        """A lock-step ``decide_batch`` over shadows, from one over the wrapped policies."""
+
+        def decide(shadows, requests):
+            answers = decide_batch([s.policy for s in shadows], requests)
+            for s, r, a in zip(shadows, requests, answers):
+                s.note(r.graph, r.position, a[0])
+            return answers
+
+        return decide
+
+
+def _finite(d: float) -> float | None:
+    return float(d) if math.isfinite(d) else None
+
+
+def step_regret(step: dict) -> dict:
+    """One shadow note -> agreement, regret_m (None unless both move to reachable ghosts) and
+    closer (None when the policy stops)."""
+    ghosts = {int(g): d for g, d in step["ghost_m"].items() if d is not None}
+    choice, teacher = step["choice"], step["teacher"]
+    regret = closer = None
+    if choice >= 0 and choice in ghosts:
+        if step["here_m"] is not None:
+            closer = ghosts[choice] < step["here_m"]
+        if teacher >= 0:
+            regret = ghosts[choice] - min(ghosts.values())
+    return {"agreement": choice == teacher, "regret_m": regret, "closer": closer}
+
+
+def regret_by_step(records: list[dict], last_bucket: int = 9) -> list[dict]:
+    """Per planning step t = 1 .. ``last_bucket`` (the last bucket pools t >= last_bucket): the
+    number of steps, agreement (%), median and mean regret_m of the moves, the share of moves
+    that end closer to the goal than here (%), and the share of moves with regret >= 2 m (%)."""
+    buckets: dict[int, list[dict]] = {}
+    for rec in records:
+        for t, step in enumerate(_shadow(rec), start=1):
+            buckets.setdefault(min(t, last_bucket), []).append(step_regret(step))
+    rows = []
+    for t in sorted(buckets):
+        s = buckets[t]
+        regrets = np.array([x["regret_m"] for x in s if x["regret_m"] is not None], float)
+        closer = [x["closer"] for x in s if x["closer"] is not None]
+        rows.append({"step": f"{t}+" if t == last_bucket else str(t), "steps": len(s),
+                     "agreement": 100.0 * np.mean([x["agreement"] for x in s]),
+                     "median_regret_m": float(np.median(regrets)) if regrets.size else None,
+                     "mean_regret_m": float(regrets.mean()) if regrets.size else None,
+                     "closer": 100.0 * float(np.mean(closer)) if closer else None,
+                     "big_regret": 100.0 * float(np.mean(regrets >= BIG_REGRET_M)) if regrets.size else None})
+    return rows
+
+
+def first_big_regret(record: dict) -> int | None:
+    """The first planning step (1-based) whose move has regret >= 2 m, or that stops where the
+    teacher moves on; None if the route is never lost that way."""
+    for t, step in enumerate(_shadow(record), start=1):
+        r = step_regret(step)
+        if (r["regret_m"] is not None and r["regret_m"] >= BIG_REGRET_M) or (step["choice"] < 0 <= step["teacher"]):
+            return t
+    return None
+
+
+def _shadow(record: dict) -> list[dict]:
+    if "shadow" not in record:
+        raise DatasetError(f"episode {record.get('episode_id')}: no teacher shadow in its record "
+                       f"(evaluate with EvalConfig.teacher_shadow=True)")
+    return record["shadow"]

@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+import torch
+
+from dgnav.eval.agreement import first_turn, teacher_agreement, with_shuffled_words
+from dgnav.model.policy import DGNavPlanner
+from dgnav.train.planner import StepSamples, evaluate_steps
+from tests.train.test_planner_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
+
+
+def test_first_turn_reads_the_first_clause_only():
+    assert first_turn("Turn left and walk to the kitchen, then turn right.") == "left"
+    assert first_turn("Walk ahead, turn right at the sofa.") == "none"
+    assert first_turn("turn around. go right") == "around"
+    assert first_turn("Go back through the door and stop") == "around"
+    assert first_turn("Exit the bedroom on your right") == "right"
+    assert first_turn("Brightly lit room ahead; stop.") == "none"  # whole words only
+
+
+class AlwaysStop(torch.nn.Module):
+    def forward(self, x):
+        logits = torch.full(x.node_type.shape, -1.0)
+        logits[:, 0] = 1.0
+        return {"logits": logits}
+
+
+def test_teacher_agreement_counts_steps_by_kind(rollouts):  # noqa: F811
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    res = teacher_agreement(AlwaysStop(), samples, last_bucket=2)
+    labels = [data[i]["records"][j].label for i, j in samples.index]
+    assert res["all"]["steps"] == len(labels)
+    assert res["stop"] == {"agreement": 100.0, "steps": labels.count(0)}
+    assert res["move"]["agreement"] == 0.0
+    assert res["step0_right"]["steps"] == res["step0_left"]["steps"] == 2  # two goals on each side
+    assert sum(res[f"step{k}"]["steps"] for k in range(3)) == len(labels)
+
+    torch.manual_seed(0)
+    model = DGNavPlanner(PLANNER)
+    plain = teacher_agreement(model, samples)
+    assert plain["all"]["agreement"] == pytest.approx(100 * evaluate_steps(model, samples)["accuracy"])
+    shuffled = with_shuffled_words(samples, seed=1)
+    perm = np.random.default_rng(1).permutation(len(samples.words))
+    assert all(a is samples.words[p] for a, p in zip(shuffled.words, perm))
+    assert samples.words == [o[0] for o in samples.options]  # the original is left as it was
+    assert shuffled.rollouts is samples.rollouts and teacher_agreement(model, shuffled)["all"]["steps"] == len(labels)

@@ -1,0 +1,52 @@
+import pytest
+
+from dgnav.agent.teacher_eval import oracle_factory
+from dgnav.data.store import Benchmark
+from dgnav.errors import DatasetError
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate, read_records
+from dgnav.eval.regret import first_big_regret, regret_by_step, step_regret
+
+
+def note(here, ghosts, choice, teacher):
+    return {"here_m": here, "ghost_m": {str(g): d for g, d in ghosts.items()}, "choice": choice, "teacher": teacher}
+
+
+def test_step_regret_measures_the_move_against_the_best_ghost():
+    assert step_regret(note(5.0, {1: 4.0, 2: 7.5}, 2, 1)) == {"agreement": False, "regret_m": 3.5, "closer": False}
+    assert step_regret(note(5.0, {1: 4.0, 2: 7.5}, 1, 1)) == {"agreement": True, "regret_m": 0.0, "closer": True}
+    # the policy stops where the teacher moves on: no move to measure
+    assert step_regret(note(5.0, {1: 4.0}, -1, 1)) == {"agreement": False, "regret_m": None, "closer": None}
+    # the teacher stops, the policy moves: it is measured as getting closer or not, not as regret
+    assert step_regret(note(1.0, {1: 0.5}, 1, -1)) == {"agreement": False, "regret_m": None, "closer": True}
+    assert step_regret(note(1.0, {1: None}, 1, -1))["closer"] is None  # an unreachable ghost
+
+
+def test_regret_by_step_pools_the_late_steps_and_finds_the_first_lost_move():
+    a = {"episode_id": "a", "shadow": [note(9.0, {1: 8.0, 2: 9.5}, 1, 1), note(8.0, {3: 6.0, 4: 9.0}, 4, 3),
+                                       note(9.0, {5: 8.5}, 5, 5)]}
+    b = {"episode_id": "b", "shadow": [note(6.0, {1: 5.0, 2: 7.0}, 2, 1), note(7.0, {3: 4.0}, -1, 3)]}
+    rows = regret_by_step([a, b], last_bucket=2)
+    assert [r["step"] for r in rows] == ["1", "2+"]
+    assert rows[0]["steps"] == 2 and rows[0]["agreement"] == 50.0
+    assert rows[0]["median_regret_m"] == pytest.approx(1.0)  # regrets 0 and 2
+    assert rows[0]["closer"] == 50.0 and rows[0]["big_regret"] == 50.0
+    assert rows[1]["steps"] == 3 and rows[1]["agreement"] == pytest.approx(100 / 3)
+    assert rows[1]["mean_regret_m"] == pytest.approx(1.5)  # 3.0 and 0.0 (b's STOP has none)
+    assert first_big_regret(a) == 2 and first_big_regret(b) == 1
+    assert first_big_regret({"shadow": [note(3.0, {1: 2.0}, 1, 1)]}) is None
+    with pytest.raises(DatasetError, match="episode x: no teacher shadow"):
+        regret_by_step([{"episode_id": "x"}])
+
+
+def test_the_teacher_shadowing_itself_has_no_regret(smoke_benchmark, tmp_path):
+    root = smoke_benchmark[0]
+    models = Models(oracle_factory(Benchmark(root)))
+    assert "teacher_shadow" not in EvalConfig().to_dict()  # evaluations claimed before the option still match
+    evaluate(root, tmp_path, EvalConfig(policy="teacher", max_episodes=3, teacher_shadow=True), models,
+             progress=False)
+    records = read_records(tmp_path / "records.jsonl")
+    assert all(len(r["shadow"]) == r["planning_steps"] for r in records)
+    rows = regret_by_step(records)
+    assert all(r["agreement"] == 100.0 for r in rows)
+    assert all(r["mean_regret_m"] in (None, 0.0) for r in rows)
+    assert [first_big_regret(r) for r in records] == [None] * 3
