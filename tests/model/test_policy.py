@@ -164,14 +164,3 @@ def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
         model.geo_text.out_proj.bias.zero_()
     assert not torch.allclose(model(x)["logits"][:, 4:], a[:, 4:], atol=1e-3)
 
-
-def test_text_norm_first_gives_pre_ln_text_layers_and_is_saved_only_when_on():
-    cfg = replace(SMALL, text_norm_first=True)
-    assert "text_norm_first" not in SMALL.to_dict() and cfg.to_dict()["text_norm_first"] is True
-    torch.manual_seed(6)
-    model = DGNavPlanner(cfg)
-    assert model.text.layers[0].norm_first and model.text.norm is not None
-    assert not DGNavPlanner(SMALL).text.layers[0].norm_first and DGNavPlanner(SMALL).text.norm is None
-    words, _ = model.encode_text(torch.randn(2, 6, 12), torch.ones(2, 6, dtype=torch.bool))
-    assert torch.allclose(words.mean(-1), torch.zeros(2, 6), atol=1e-5)  # the final LN
-    assert torch.isfinite(model(make_inputs())["logits"][:, 4:]).all()

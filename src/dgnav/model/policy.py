@@ -5,7 +5,7 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
 
 1. Text: frozen MiniLM word features (B, L, 384), taken from MiniLM's hidden state
    ``text_layer`` (0 = its embedding layer; see :mod:`dgnav.model.encoders`) -> Linear + LN -> ``text_layers``
-   transformer layers (post-LN; pre-LN with ``text_norm_first``, ours) -> W (B, L, D); W_L = masked mean of W.
+   transformer layers -> W (B, L, D); W_L = masked mean of W.
 2. Panoramas: :class:`~dgnav.model.panorama.PanoramaEncoder` over cached view features;
    visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
 3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
@@ -54,7 +54,6 @@ class PlannerConfig:
     geo_dropout_p: float = 0.0
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
     geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
-    text_norm_first: bool = False  # pre-LN text layers (LN before attention / FFN) instead of post-LN
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -76,12 +75,11 @@ class PlannerConfig:
         return replace(cls(), **{**presets[name], **overrides})
 
     def to_dict(self) -> dict:
-        """The config as saved; the options added later are left out while off, so planners saved
-        before they existed still match."""
+        """The config as saved; ``geo_text_attention`` is left out while off, so planners saved
+        before it existed still match."""
         d = asdict(self)
-        for key in ("geo_text_attention", "text_norm_first"):
-            if not d[key]:
-                del d[key]
+        if not d["geo_text_attention"]:
+            del d["geo_text_attention"]
         return d
 
 
@@ -112,11 +110,8 @@ class DGNavPlanner(nn.Module):
         super().__init__()
         self.config = c = config or PlannerConfig()
         self.text_proj = nn.Sequential(nn.Linear(c.text_dim, c.hidden), nn.LayerNorm(c.hidden))
-        block = nn.TransformerEncoderLayer(c.hidden, c.heads, 4 * c.hidden, c.dropout, batch_first=True,
-                                           norm_first=c.text_norm_first)
-        final_norm = nn.LayerNorm(c.hidden) if c.text_norm_first else None  # pre-LN ends with an LN
-        self.text = nn.TransformerEncoder(block, c.text_layers, norm=final_norm, enable_nested_tensor=False) \
-            if c.text_layers else None
+        block = nn.TransformerEncoderLayer(c.hidden, c.heads, 4 * c.hidden, c.dropout, batch_first=True)
+        self.text = nn.TransformerEncoder(block, c.text_layers, enable_nested_tensor=False) if c.text_layers else None
         self.panorama = PanoramaEncoder(c.view_dim, c.hidden, c.heads, c.pano_layers, c.dropout)
         self.stop_token = nn.Parameter(torch.zeros(c.hidden))
         self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
