@@ -163,4 +163,3 @@ def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
         model.geo_text.out_proj.weight.zero_()
         model.geo_text.out_proj.bias.zero_()
     assert not torch.allclose(model(x)["logits"][:, 4:], a[:, 4:], atol=1e-3)
-
