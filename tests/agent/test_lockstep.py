@@ -40,16 +40,32 @@ def episodes():
     return out
 
 
+ENV_CONFIG = EnvConfig(world=WorldConfig(resolution_px=8))
+
+
+def tiny_planner_and_encoder(seed: int, **planner):
+    torch.manual_seed(seed)
+    cfg = PlannerConfig(hidden=32, heads=4, view_dim=8, dropout=0.0, **planner)
+    return DGNavPlanner(cfg).eval(), ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+
+
+def one_at_a_time_and_in_lockstep(scene, one, many, decide_batch, config):
+    """Records of job list ``one`` run one episode at a time, and of ``many`` in lock-step on 2 envs."""
+    env = NavEnv(scene, ENV_CONFIG)
+    records = [run_episode(env, j["episode"], j["waypoints"], j["policy"], config, j["rng"]) for j in one]
+    env.close()
+    envs = [NavEnv(scene, ENV_CONFIG) for _ in range(2)]
+    batched = run_episodes(envs, many, decide_batch, config)
+    for e in envs:
+        e.close()
+    return records, batched
+
+
 @pytest.mark.slow
 def test_lockstep_batched_planner_matches_one_episode_at_a_time():
-    torch.manual_seed(0)
-    planner = DGNavPlanner(PlannerConfig(hidden=32, heads=4, graph_layers=2, text_layers=1, pano_layers=1,
-                                         view_dim=8, dropout=0.0)).eval()
-    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    planner, encoder = tiny_planner_and_encoder(0, graph_layers=2, text_layers=1, pano_layers=1)
     words = [np.random.default_rng(i).normal(size=(6 + i, 384)).astype(np.float32) for i in range(5)]
-    scene = make_scene()
     config = MapAgentConfig(max_planning_steps=6)
-    env_config = EnvConfig(world=WorldConfig(resolution_px=8))
 
     def jobs():
         # sampled decisions (an untrained planner would STOP at once), each policy with its own seeded RNG
@@ -57,13 +73,8 @@ def test_lockstep_batched_planner_matches_one_episode_at_a_time():
                  "policy": PlannerPolicy(planner, encoder, w, sample=True, rng=np.random.default_rng(100 + i))}
                 for i, (e, w) in enumerate(zip(episodes(), words))]
 
-    env = NavEnv(scene, env_config)
-    one_by_one = [run_episode(env, j["episode"], j["waypoints"], j["policy"], config, j["rng"]) for j in jobs()]
-    env.close()
-    envs = [NavEnv(scene, env_config) for _ in range(2)]
-    batched = run_episodes(envs, jobs(), PlannerPolicy.decide_batch, config)
-    for e in envs:
-        e.close()
+    one_by_one, batched = one_at_a_time_and_in_lockstep(make_scene(), jobs(), jobs(), PlannerPolicy.decide_batch,
+                                                        config)
 
     assert [r.episode_id for r in batched] == [f"e{i}" for i in range(5)]
     assert max(r.planning_steps for r in one_by_one) >= 3  # the episodes really take several decisions
@@ -79,14 +90,10 @@ def test_teacher_shadow_notes_the_same_steps_in_lockstep():
     from dgnav.eval.regret import TeacherShadow
     from dgnav.sim.navmesh import NavMesh
 
-    torch.manual_seed(1)
-    planner = DGNavPlanner(PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=0, pano_layers=0,
-                                         view_dim=8, dropout=0.0)).eval()
-    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+    planner, encoder = tiny_planner_and_encoder(1, graph_layers=1, text_layers=0, pano_layers=0)
     scene = make_scene()
     nav = NavMesh.from_scene(scene)
     config = MapAgentConfig(max_planning_steps=4)
-    env_config = EnvConfig(world=WorldConfig(resolution_px=8))
 
     def jobs():
         return [{"episode": e, "waypoints": VaryingWaypoints(), "rng": np.random.default_rng(i),
@@ -96,13 +103,8 @@ def test_teacher_shadow_notes_the_same_steps_in_lockstep():
                 for i, e in enumerate(episodes()[:3])]
 
     one, many = jobs(), jobs()
-    env = NavEnv(scene, env_config)
-    records = [run_episode(env, j["episode"], j["waypoints"], j["policy"], config, j["rng"]) for j in one]
-    env.close()
-    envs = [NavEnv(scene, env_config) for _ in range(2)]
-    run_episodes(envs, many, TeacherShadow.shadowed(PlannerPolicy.decide_batch), config)
-    for e in envs:
-        e.close()
+    records, _ = one_at_a_time_and_in_lockstep(scene, one, many, TeacherShadow.shadowed(PlannerPolicy.decide_batch),
+                                               config)
     assert max(r.planning_steps for r in records) >= 2
     for r, a, b in zip(records, one, many):
         assert len(a["policy"].steps) == r.planning_steps
