@@ -32,6 +32,11 @@ def test_regret_by_step_pools_the_late_steps_and_finds_the_first_lost_move():
     assert rows[0]["closer"] == 50.0 and rows[0]["big_regret"] == 50.0
     assert rows[1]["steps"] == 3 and rows[1]["agreement"] == pytest.approx(100 / 3)
     assert rows[1]["mean_regret_m"] == pytest.approx(1.5)  # 3.0 and 0.0 (b's STOP has none)
+    # on route: every earlier step agreed; off route: after a disagreement
+    assert (rows[0]["on_route_agreement"], rows[0]["on_route_steps"]) == (50.0, 2)
+    assert (rows[0]["off_route_agreement"], rows[0]["off_route_steps"]) == (None, 0)
+    assert (rows[1]["on_route_agreement"], rows[1]["on_route_steps"]) == (0.0, 1)  # a's step 2
+    assert (rows[1]["off_route_agreement"], rows[1]["off_route_steps"]) == (50.0, 2)  # a's step 3, b's step 2
     assert first_big_regret(a) == 2 and first_big_regret(b) == 1
     assert first_big_regret({"shadow": [note(3.0, {1: 2.0}, 1, 1)]}) is None
     with pytest.raises(DatasetError, match="episode x: no teacher shadow"):

@@ -11,6 +11,10 @@ runner stores these notes in each episode's record (``EvalConfig.teacher_shadow`
     regret_m   = d(choice) - min_g d(g)                        (steps where both move)
     closer     = [d(choice) < d(here)]                         (steps where the policy moves)
 
+Agreement is also split by the route so far: "on route" steps are those whose every earlier
+decision agreed with the teacher (the state an off-policy check on teacher rollouts sees),
+"off route" steps come after a disagreement (states the policy led itself into: recovery).
+
 A regret of 0 is the teacher's move; the teacher's own ``regret_m`` is 0 at every step. This
 module is environment side: no torch.
 """
@@ -90,18 +94,25 @@ def step_regret(step: dict) -> dict:
 def regret_by_step(records: list[dict], last_bucket: int = 9) -> list[dict]:
     """Per planning step t = 1 .. ``last_bucket`` (the last bucket pools t >= last_bucket): the
     number of steps, agreement (%), median and mean regret_m of the moves, the share of moves
-    that end closer to the goal than here (%), and the share of moves with regret >= 2 m (%)."""
+    that end closer to the goal than here (%), the share of moves with regret >= 2 m (%), and
+    agreement on route and off route (%, None where no step is; with their step counts)."""
     buckets: dict[int, list[dict]] = {}
     for rec in records:
+        on_route = True
         for t, step in enumerate(_shadow(rec), start=1):
-            buckets.setdefault(min(t, last_bucket), []).append(step_regret(step))
+            r = step_regret(step)
+            buckets.setdefault(min(t, last_bucket), []).append({**r, "on_route": on_route})
+            on_route &= r["agreement"]
     rows = []
     for t in sorted(buckets):
         s = buckets[t]
         regrets = np.array([x["regret_m"] for x in s if x["regret_m"] is not None], float)
         closer = [x["closer"] for x in s if x["closer"] is not None]
+        route = {k: [x["agreement"] for x in s if x["on_route"] == (k == "on")] for k in ("on", "off")}
         rows.append({"step": f"{t}+" if t == last_bucket else str(t), "steps": len(s),
                      "agreement": 100.0 * np.mean([x["agreement"] for x in s]),
+                     **{f"{k}_route_agreement": 100.0 * float(np.mean(v)) if v else None for k, v in route.items()},
+                     **{f"{k}_route_steps": len(v) for k, v in route.items()},
                      "median_regret_m": float(np.median(regrets)) if regrets.size else None,
                      "mean_regret_m": float(regrets.mean()) if regrets.size else None,
                      "closer": 100.0 * float(np.mean(closer)) if closer else None,
