@@ -138,9 +138,10 @@ def _cmd_eval(args) -> None:
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
                                 args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
-                                lockstep=args.lockstep, teacher_shadow=args.teacher_shadow)
+                                lockstep=args.lockstep, teacher_shadow=args.teacher_shadow or bool(args.teacher_first),
+                                teacher_first=args.teacher_first)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
-    if args.teacher_shadow:
+    if args.teacher_shadow or args.teacher_first:
         from dgnav.eval.evaluate import read_records
         from dgnav.eval.regret import regret_by_step
 
@@ -266,6 +267,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="episodes run at once per process, the planner batched over them (worth it on a GPU)")
     ev.add_argument("--teacher-shadow", action="store_true",
                     help="note the teacher's choice at every step and print the on-policy regret (eval.regret)")
+    ev.add_argument("--teacher-first", type=int, default=0, metavar="K",
+                    help="what-if: execute the teacher's choice at the first K decisions (implies --teacher-shadow)")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")

@@ -156,7 +156,8 @@ def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict,
 
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
-             max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False) -> str:
+             max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False,
+             teacher_first: int = 0) -> str:
     """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned;
     a calibrated rule carries a short hash of its config, so a recalibration gets new folders."""
     import hashlib
@@ -168,7 +169,7 @@ def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffl
         "_" + hashlib.sha256(json.dumps(dataclasses.asdict(gamma), sort_keys=True).encode()).hexdigest()[:6]
     return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}{calibrated}_{waypoints}{'_shuffled' if shuffle else ''}"
             f"{f'_n{max_episodes}' if max_episodes else ''}{f'_seed{seed}' if seed else ''}"
-            f"{'_shadow' if teacher_shadow else ''}")
+            f"{'_shadow' if teacher_shadow else ''}{f'_teacher_first{teacher_first}' if teacher_first else ''}")
 
 
 def sigma_stats_path(profile: str, dispersion_mode: str = "linear") -> Path:
@@ -200,18 +201,21 @@ def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:
 def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gamma=None, dataset: str = "R2R_CE",
                  split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
-                 progress: bool = True, lockstep: int = 1, teacher_shadow: bool = False) -> tuple[dict, Path]:
+                 progress: bool = True, lockstep: int = 1, teacher_shadow: bool = False,
+                 teacher_first: int = 0) -> tuple[dict, Path]:
     """Evaluate (or finish evaluating) one policy; returns (summary, its folder). ``lockstep``:
     episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`);
-    ``teacher_shadow``: the records also hold the teacher's view of every step (:mod:`dgnav.eval.regret`)."""
+    ``teacher_shadow``: the records also hold the teacher's view of every step (:mod:`dgnav.eval.regret`);
+    ``teacher_first``: with it, the teacher's choice is executed at the first K decisions (a what-if)."""
     from dgnav.eval.evaluate import EvalConfig, evaluate_parallel
     from dgnav.mapping.adaptive import GammaConfig
 
     gamma = gamma or GammaConfig()
     paths = RunPaths(profile)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
-                        max_episodes=max_episodes, seed=seed, teacher_shadow=teacher_shadow)
-    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed, teacher_shadow)
+                        max_episodes=max_episodes, seed=seed, teacher_shadow=teacher_shadow,
+                        teacher_first=teacher_first)
+    tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed, teacher_shadow, teacher_first)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,

@@ -2,9 +2,9 @@ import pytest
 
 from dgnav.agent.teacher_eval import oracle_factory
 from dgnav.data.store import Benchmark
-from dgnav.errors import DatasetError
+from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate, read_records
-from dgnav.eval.regret import first_big_regret, regret_by_step, step_regret
+from dgnav.eval.regret import TeacherShadow, first_big_regret, regret_by_step, step_regret
 
 
 def note(here, ghosts, choice, teacher):
@@ -55,3 +55,52 @@ def test_the_teacher_shadowing_itself_has_no_regret(smoke_benchmark, tmp_path):
     assert all(r["agreement"] == 100.0 for r in rows)
     assert all(r["mean_regret_m"] in (None, 0.0) for r in rows)
     assert [first_big_regret(r) for r in records] == [None] * 3
+
+
+class _Always:
+    """A policy that always picks ghost 7 (stop score 0.5)."""
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        return 7, 0.5
+
+
+class _Teacher:
+    """A teacher that picks ghost 3, or stops once ``stop`` is set."""
+
+    stop = False
+
+    def ghost_distances(self, graph):
+        return {3: 1.0, 7: 2.0}
+
+    def choose(self, graph, position):
+        return None if self.stop else 3
+
+    def distance_m(self, position):
+        return 4.0
+
+
+def test_take_over_executes_the_teachers_first_choices_and_notes_the_policys():
+    teacher = _Teacher()
+    shadow = TeacherShadow(_Always(), teacher, take_over=2)
+    assert [shadow.decide(None, 0, (0, 0), 0.0) for _ in range(3)] == [(3, 0.5), (3, 0.5), (7, 0.5)]
+    assert [(s["choice"], s["teacher"]) for s in shadow.steps] == [(7, 3)] * 3
+    teacher.stop = True
+    assert TeacherShadow(_Always(), teacher, take_over=1).decide(None, 0, (0, 0), 0.0) == (None, 0.5)
+
+    class Request:
+        graph, position = None, (0, 0)
+
+    teacher.stop = False
+    shadows = [TeacherShadow(_Always(), teacher, take_over=k) for k in (0, 1)]
+    decide = TeacherShadow.shadowed(lambda policies, requests: [p.decide(None, 0, (0, 0), 0.0) for p in policies])
+    assert decide(shadows, [Request(), Request()]) == [(7, 0.5), (3, 0.5)]  # lock-step: the same rule
+    assert decide(shadows, [Request(), Request()]) == [(7, 0.5), (7, 0.5)]
+
+
+def test_teacher_first_needs_the_shadow_and_is_claimed_only_when_on():
+    assert "teacher_first" not in EvalConfig(teacher_shadow=True).to_dict()
+    assert EvalConfig(teacher_shadow=True, teacher_first=2).to_dict()["teacher_first"] == 2
+    with pytest.raises(ConfigError, match="teacher_first"):
+        EvalConfig(teacher_first=1)
+    with pytest.raises(ConfigError, match="teacher_first"):
+        EvalConfig(teacher_shadow=True, teacher_first=-1)

@@ -48,21 +48,26 @@ class EvalConfig:
     max_episodes: int | None = None  # an evenly spread subset (episode_subset)
     seed: int = 0
     teacher_shadow: bool = False  # note the teacher's choice and ghost distances at every step (eval.regret)
+    teacher_first: int = 0  # with teacher_shadow: the teacher's choice is executed at the first K decisions
 
     def __post_init__(self):
         if self.policy not in POLICIES:
             raise ConfigError(f"EvalConfig.policy must be one of {POLICIES}, got {self.policy!r}")
+        if self.teacher_first < 0 or (self.teacher_first and not self.teacher_shadow):
+            raise ConfigError(f"EvalConfig.teacher_first must be >= 0 and needs teacher_shadow=True, "
+                              f"got {self.teacher_first}")
 
     @property
     def planning_steps(self) -> int:
         return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
 
     def to_dict(self) -> dict:
-        """The config as claimed in eval_config.json; ``teacher_shadow`` is left out while off, so
-        evaluations claimed before it existed still match."""
+        """The config as claimed in eval_config.json; ``teacher_shadow`` and ``teacher_first`` are
+        left out while off, so evaluations claimed before they existed still match."""
         d = asdict(self)
-        if not d["teacher_shadow"]:
-            del d["teacher_shadow"]
+        for key in ("teacher_shadow", "teacher_first"):
+            if not d[key]:
+                del d[key]
         return d
 
 
@@ -200,7 +205,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
             words = models.words_of([texts[k]])[0] if config.policy == "planner" else None
             policy = episode_policy(config, models, bench, e, words, rng)
             if config.teacher_shadow:
-                policy = shadows[i] = TeacherShadow(policy, GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy))
+                policy = shadows[i] = TeacherShadow(policy, GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy),
+                                                    config.teacher_first)
             yield {"episode": e, "waypoints": models.waypoints_for(e.scene_id), "rng": rng, "policy": policy,
                    "reference_xy": gt.get(str(e.episode_id))}
 

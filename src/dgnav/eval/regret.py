@@ -15,6 +15,10 @@ Agreement is also split by the route so far: "on route" steps are those whose ev
 decision agreed with the teacher (the state an off-policy check on teacher rollouts sees),
 "off route" steps come after a disagreement (states the policy led itself into: recovery).
 
+With ``take_over=K`` the shadow also *executes* the teacher's choice at the first K decisions
+(the notes keep the policy's own): a what-if that prices the first moves (how much SR a policy
+would gain if its first K decisions were right).
+
 A regret of 0 is the teacher's move; the teacher's own ``regret_m`` is 0 at every step. This
 module is environment side: no torch.
 """
@@ -32,10 +36,11 @@ BIG_REGRET_M = 2.0  # a move this much longer (geodesically) than the best ghost
 
 
 class TeacherShadow:
-    """``policy``, with the teacher's view of each of its decisions kept in ``steps``."""
+    """``policy``, with the teacher's view of each of its decisions kept in ``steps``; the teacher's
+    choice is executed instead of the policy's at the first ``take_over`` decisions."""
 
-    def __init__(self, policy, teacher: GeodesicTeacher):
-        self.policy, self.teacher = policy, teacher
+    def __init__(self, policy, teacher: GeodesicTeacher, take_over: int = 0):
+        self.policy, self.teacher, self.take_over = policy, teacher, take_over
         self.needs_observation = bool(getattr(policy, "needs_observation", False))
         self.steps: list[dict] = []
 
@@ -49,7 +54,15 @@ class TeacherShadow:
     def decide(self, graph, current, position, heading_rad, observation=None):
         answer = self.policy.decide(graph, current, position, heading_rad, observation)
         self.note(graph, position, answer[0])
-        return answer
+        return self.executed(answer)
+
+    def executed(self, answer: tuple) -> tuple:
+        """The policy's answer to the decision just noted, or the teacher's choice in its place
+        while the teacher takes over."""
+        if len(self.steps) > self.take_over:
+            return answer
+        teacher = self.steps[-1]["teacher"]
+        return (None if teacher < 0 else teacher, *answer[1:])
 
     def note(self, graph, position, choice) -> None:
         """Record one decision (``choice``: a ghost id or None for STOP)."""
@@ -68,7 +81,7 @@ class TeacherShadow:
             answers = decide_batch([s.policy for s in shadows], requests)
             for s, r, a in zip(shadows, requests, answers):
                 s.note(r.graph, r.position, a[0])
-            return answers
+            return [s.executed(a) for s, a in zip(shadows, answers)]
 
         return decide
 
