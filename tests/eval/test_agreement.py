@@ -1,8 +1,11 @@
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 import torch
 
-from dgnav.eval.agreement import first_turn, teacher_agreement, with_shuffled_words
+from dgnav.eval.agreement import first_turn, teacher_agreement, turn_rule_agreement, with_shuffled_words
+from dgnav.model.batch import StepRecord
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.planner import StepSamples, evaluate_steps
 from tests.train.test_planner_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
@@ -44,3 +47,31 @@ def test_teacher_agreement_counts_steps_by_kind(rollouts):  # noqa: F811
     assert all(a is samples.words[p] for a, p in zip(shuffled.words, perm))
     assert samples.words == [o[0] for o in samples.options]  # the original is left as it was
     assert shuffled.rollouts is samples.rollouts and teacher_agreement(model, shuffled)["all"]["steps"] == len(labels)
+
+
+def _first_step(bearings_deg, dist_m, label_ghost, text):
+    """A rollout whose only record is a first step: the start node and ghosts at these bearings
+    (deg, + = left) and distances, the teacher's label on ghost ``label_ghost``."""
+    g = len(bearings_deg)
+    pos = np.zeros((2 + g, 7), np.float32)
+    b = np.radians(bearings_deg)
+    pos[2:, 0], pos[2:, 1], pos[2:, 4] = np.sin(b), np.cos(b), np.asarray(dist_m) / 30
+    record = StepRecord(1, list(range(g)), [[0]] * g, pos, np.zeros((2 + g, 2 + g), np.float32), 2 + label_ghost)
+    return {"records": [record], "instructions": [text]}
+
+
+def test_turn_rule_picks_the_farthest_ghost_in_the_turns_sector():
+    cases = [
+        _first_step([80, 100, -90, 0], [1.0, 2.5, 3.0, 3.0], 1, "Turn left and go."),  # farthest on the left: hit
+        _first_step([80, 100, -90, 0], [1.0, 2.5, 3.0, 3.0], 0, "Turn left and go."),  # the nearer one: miss
+        _first_step([10, 170], [1.0, 1.0], 1, "Turn around, then stop."),  # within 60 deg of 180: hit
+        _first_step([100, -110], [1.0, 2.0], 0, "Walk ahead."),  # none within 60 deg: the nearest bearing
+        _first_step([20, -40], [2.0, 1.0], 1, "Turn right. Walk on."),  # -40 is in the right sector
+    ]
+    stop = _first_step([0], [1.0], 0, "Stop here.")
+    stop["records"][0].label = 0  # a first step labelled STOP is not counted
+    res = turn_rule_agreement(SimpleNamespace(rollouts=[*cases, stop]))
+    assert res["step0"] == {"agreement": 80.0, "steps": 5}
+    assert res["step0_left"] == {"agreement": 50.0, "steps": 2}
+    assert res["step0_around"]["agreement"] == 100.0 and res["step0_right"]["agreement"] == 100.0
+    assert res["step0_none"]["agreement"] == 100.0

@@ -8,6 +8,8 @@ agree equally, the planner decides without reading the instruction.
 
 The first-step figures are the sharpest language check: at step 0 the map holds only the
 start node and its ghosts, so the teacher's ghost is picked out by the first turn alone.
+:func:`turn_rule_agreement` is their yardstick: a two-feature rule (the first turn's sector,
+then the farthest ghost in it) with no learning at all.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from dgnav.model.policy import DGNavPlanner
 from dgnav.train.planner import StepSamples
 
 TURNS = ("left", "right", "around", "none")
+TURN_BEARING_RAD = {"left": np.pi / 2, "right": -np.pi / 2, "around": np.pi, "none": 0.0}  # + = to the left
 
 
 def first_turn(text: str) -> str:
@@ -66,4 +69,25 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
                 h = hits.setdefault(key, [0, 0])
                 h[0], h[1] = h[0] + int(good), h[1] + 1
     planner.train(was)
+    return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}
+
+
+def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[str, dict]:
+    """Teacher agreement at the first step of a rule that reads only the first turn: among the
+    ghosts whose bearing lies within ``sector_deg`` of the turn's (:data:`TURN_BEARING_RAD`),
+    the farthest; with none there, the ghost whose bearing is nearest the turn's. Keys as
+    :func:`teacher_agreement`'s "step0" and "step0_<turn>" (first steps labelled STOP are skipped)."""
+    hits: dict[str, list[int]] = {}
+    for rollout in samples.rollouts:
+        record = rollout["records"][0]
+        if record.label < 1:
+            continue
+        turn = first_turn(rollout["instructions"][0])
+        ghosts = record.pos_features[1 + record.num_visited:]  # (G, 7): sin, cos of the bearing, ..., distance
+        off = np.abs(np.angle(np.exp(1j * (np.arctan2(ghosts[:, 0], ghosts[:, 1]) - TURN_BEARING_RAD[turn]))))
+        inside = off <= np.radians(sector_deg)
+        pick = int(np.where(inside, ghosts[:, 4], -1.0).argmax()) if inside.any() else int(off.argmin())
+        for key in ("step0", f"step0_{turn}"):
+            h = hits.setdefault(key, [0, 0])
+            h[0], h[1] = h[0] + int(1 + record.num_visited + pick == record.label), h[1] + 1
     return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}
