@@ -69,9 +69,9 @@ def test_turn_rule_picks_the_farthest_ghost_in_the_turns_sector():
         _first_step([20, -40], [2.0, 1.0], 1, "Turn right. Walk on."),  # -40 is in the right sector
     ]
     stop = _first_step([0], [1.0], 0, "Stop here.")
-    stop["records"][0].label = 0  # a first step labelled STOP is not counted
+    stop["records"][0].label = 0  # the rule never stops: a first step labelled STOP is a miss
     res = turn_rule_agreement(SimpleNamespace(rollouts=[*cases, stop]))
-    assert res["step0"] == {"agreement": 80.0, "steps": 5}
+    assert res["step0"] == {"agreement": pytest.approx(400 / 6), "steps": 6}
     assert res["step0_left"] == {"agreement": 50.0, "steps": 2}
     assert res["step0_around"]["agreement"] == 100.0 and res["step0_right"]["agreement"] == 100.0
-    assert res["step0_none"]["agreement"] == 100.0
+    assert res["step0_none"] == {"agreement": 50.0, "steps": 2}

@@ -75,12 +75,13 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
 def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[str, dict]:
     """Teacher agreement at the first step of a rule that reads only the first turn: among the
     ghosts whose bearing lies within ``sector_deg`` of the turn's (:data:`TURN_BEARING_RAD`),
-    the farthest; with none there, the ghost whose bearing is nearest the turn's. Keys as
-    :func:`teacher_agreement`'s "step0" and "step0_<turn>" (first steps labelled STOP are skipped)."""
+    the farthest; with none there, the ghost whose bearing is nearest the turn's. Keys and step
+    counts as :func:`teacher_agreement`'s "step0" and "step0_<turn>" (the rule never stops, so a
+    first step labelled STOP counts against it)."""
     hits: dict[str, list[int]] = {}
     for rollout in samples.rollouts:
         record = rollout["records"][0]
-        if record.label < 1:
+        if record.label < 0:
             continue
         turn = first_turn(rollout["instructions"][0])
         ghosts = record.pos_features[1 + record.num_visited:]  # (G, 7): sin, cos of the bearing, ..., distance
