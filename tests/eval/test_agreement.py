@@ -69,9 +69,11 @@ def test_turn_rule_picks_the_farthest_ghost_in_the_turns_sector():
         _first_step([20, -40], [2.0, 1.0], 1, "Turn right. Walk on."),  # -40 is in the right sector
     ]
     stop = _first_step([0], [1.0], 0, "Stop here.")
-    stop["records"][0].label = 0  # the rule never stops: a first step labelled STOP is a miss
-    res = turn_rule_agreement(SimpleNamespace(rollouts=[*cases, stop]))
-    assert res["step0"] == {"agreement": pytest.approx(400 / 6), "steps": 6}
-    assert res["step0_left"] == {"agreement": 50.0, "steps": 2}
+    stop["records"][0].label = 0  # the rule moves while it can: a first step labelled STOP is a miss
+    stuck = _first_step([], [], 0, "Turn left.")
+    stuck["records"][0].label = 0  # no ghost at all: the rule stops, as the teacher does
+    res = turn_rule_agreement(SimpleNamespace(rollouts=[*cases, stop, stuck]))
+    assert res["step0"] == {"agreement": pytest.approx(500 / 7), "steps": 7}
+    assert res["step0_left"] == {"agreement": pytest.approx(200 / 3), "steps": 3}
     assert res["step0_around"]["agreement"] == 100.0 and res["step0_right"]["agreement"] == 100.0
     assert res["step0_none"] == {"agreement": 50.0, "steps": 2}

@@ -76,8 +76,8 @@ def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[
     """Teacher agreement at the first step of a rule that reads only the first turn: among the
     ghosts whose bearing lies within ``sector_deg`` of the turn's (:data:`TURN_BEARING_RAD`),
     the farthest; with none there, the ghost whose bearing is nearest the turn's. Keys and step
-    counts as :func:`teacher_agreement`'s "step0" and "step0_<turn>" (the rule never stops, so a
-    first step labelled STOP counts against it)."""
+    counts as :func:`teacher_agreement`'s "step0" and "step0_<turn>". The rule stops only where the
+    map has no ghost, so elsewhere a first step labelled STOP counts against it."""
     hits: dict[str, list[int]] = {}
     for rollout in samples.rollouts:
         record = rollout["records"][0]
@@ -87,8 +87,12 @@ def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[
         ghosts = record.pos_features[1 + record.num_visited:]  # (G, 7): sin, cos of the bearing, ..., distance
         off = np.abs(np.angle(np.exp(1j * (np.arctan2(ghosts[:, 0], ghosts[:, 1]) - TURN_BEARING_RAD[turn]))))
         inside = off <= np.radians(sector_deg)
-        pick = int(np.where(inside, ghosts[:, 4], -1.0).argmax()) if inside.any() else int(off.argmin())
+        if not len(ghosts):
+            token = 0  # STOP, the only choice
+        else:
+            pick = int(np.where(inside, ghosts[:, 4], -1.0).argmax()) if inside.any() else int(off.argmin())
+            token = 1 + record.num_visited + pick
         for key in ("step0", f"step0_{turn}"):
             h = hits.setdefault(key, [0, 0])
-            h[0], h[1] = h[0] + int(1 + record.num_visited + pick == record.label), h[1] + 1
+            h[0], h[1] = h[0] + int(token == record.label), h[1] + 1
     return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}
