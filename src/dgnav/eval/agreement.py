@@ -65,11 +65,9 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
             keys = ["all", "stop" if label == 0 else "move", f"step{min(j, last_bucket)}"]
             if j == 0:
                 keys.append(f"step0_{first_turn(samples.rollouts[r]['instructions'][0])}")
-            for key in keys:
-                h = hits.setdefault(key, [0, 0])
-                h[0], h[1] = h[0] + int(good), h[1] + 1
+            _tally(hits, keys, good)
     planner.train(was)
-    return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}
+    return _rates(hits)
 
 
 def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[str, dict]:
@@ -92,7 +90,15 @@ def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[
         else:
             pick = int(np.where(inside, ghosts[:, 4], -1.0).argmax()) if inside.any() else int(off.argmin())
             token = 1 + record.num_visited + pick
-        for key in ("step0", f"step0_{turn}"):
-            h = hits.setdefault(key, [0, 0])
-            h[0], h[1] = h[0] + int(token == record.label), h[1] + 1
+        _tally(hits, ("step0", f"step0_{turn}"), token == record.label)
+    return _rates(hits)
+
+
+def _tally(hits: dict[str, list[int]], keys, good: bool) -> None:
+    for key in keys:
+        h = hits.setdefault(key, [0, 0])
+        h[0], h[1] = h[0] + int(good), h[1] + 1
+
+
+def _rates(hits: dict[str, list[int]]) -> dict[str, dict]:
     return {k: {"agreement": 100.0 * a / n, "steps": n} for k, (a, n) in sorted(hits.items())}
