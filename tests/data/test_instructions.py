@@ -121,3 +121,24 @@ def test_deterministic_given_the_rng():
     b = generate_instruction(facts, np.random.default_rng(5), "r2r").text
     c = generate_instruction(facts, np.random.default_rng(6), "r2r").text
     assert a == b and a != c
+
+
+@pytest.mark.parametrize("style", ["r2r", "rxr"])
+def test_sub_instructions_cover_the_text_in_path_order(style):
+    spec, _, graph = built_house(12)
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        a, b = rng.choice(graph.num_nodes, 2, replace=False)
+        facts = analyse_path(spec, graph.nodes[graph.shortest_node_path(a, b)], 0.3)
+        g = generate_instruction(facts, rng, style)
+        subs = g.sub_instructions
+        assert len(subs) == len(g.facts) > 0
+        assert [s.at_m for s in subs] == sorted(s.at_m for s in subs)  # text order is path order
+        assert subs[-1 if style == "r2r" else -2].at_m == pytest.approx(facts.length_m)  # the stop
+        # between and around the spans only the sentence glue is left
+        glue, end = [], 0
+        for s in subs:
+            assert s.start >= end and s.end > s.start and g.text[s.start].isalpha()
+            glue.append(g.text[end:s.start])
+            end = s.end
+        assert set(glue[1:]) <= {". ", ", then ", " and "} and glue[0] == "" and g.text[end:] == "."

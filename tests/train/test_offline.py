@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 import torch
 
@@ -72,3 +73,28 @@ def test_a_collection_depends_on_its_splits_episodes(smoke_benchmark, models, tm
     split = Benchmark(root).split_path("R2R_CE", "train")
     save_episodes(split, load_dataset(split)[0][::-1])
     assert collection_meta(cfg, root, *models) != before
+
+
+def test_rollouts_keep_positions_for_thesub_instruction_targets(smoke_benchmark, models, tmp_path):
+    from dgnav.data.augment import generated_paraphrases
+    from dgnav.train.pipeline import sub_instruction_targets
+
+    root = smoke_benchmark[0]
+    bench = Benchmark(root)
+    cfg = CollectConfig(split="train", max_paths=2, max_planning_steps=4)
+    rollouts = load_rollouts(collect_rollouts(root, tmp_path, *models, cfg, progress=False))
+    episodes = {str(e.episode_id): e for e in bench.episodes("R2R_CE", "train")}
+    generated = generated_paraphrases(bench, "R2R_CE", [episodes[r["episode_id"]] for r in rollouts], 2)
+    subs = sub_instruction_targets(tmp_path, bench, "R2R_CE", rollouts, generated, 0)
+    assert len(subs) == 4 and all(a.shape == (len(g.sub_instructions), 3) for gs in generated.values()
+                                  for g in gs for a in [subs[g.text]])
+    for r in rollouts:
+        path = episodes[r["episode_id"]].reference_path_xy
+        length = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+        assert r["progress_m"][0] == pytest.approx(0.0, abs=0.3)  # the start
+        assert all(0.0 <= p <= length + 1e-6 for p in r["progress_m"])
+        assert len(r["progress_m"]) == len(r["records"])
+    for rec in rollouts[0]["records"]:
+        rec.position_xy = None  # as in shards recorded before positions were kept
+    with pytest.raises(DatasetError, match="without the agent's positions"):
+        sub_instruction_targets(tmp_path, bench, "R2R_CE", rollouts, generated, 0)

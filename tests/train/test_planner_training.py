@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -114,6 +115,35 @@ def test_a_mirrored_draw_reflects_the_rollouts_words_panoramas_and_bearings(roll
         StepSamples(data, words()).draw_instructions(seed=0, epoch=0, mirror_p=0.5)
     with pytest.raises(ConfigError, match="mirror_p"):
         PlannerTrainConfig(mirror_p=1.5)
+
+
+def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(rollouts, tmp_path):
+    data, _ = rollouts
+    assert all(r.position_xy is not None for r in data[0]["records"])  # the recording teacher keeps them
+    n = len(data[0]["records"])
+    progress = [0.0] + [3.0] * (n - 1)  # the start, then past the first event
+    first = {**data[0], "progress_m": progress}
+    alt = {"alt": np.full((5, 384), 1.0, np.float32)}
+    subs = {"alt": np.array([[1, 3, 0.0], [3, 5, 9.0]])}  # word pieces [1, 3) happen at 0 m, [3, 5) at 9 m
+    samples = StepSamples([first] + data[1:], words() | alt, {first["episode_id"]: ["alt"]}, mirror=True,
+                          sub_instructions=subs)
+    steps = samples.rollout_steps([0])
+    assert samples.pointer_targets(steps).tolist() == [[-1, -1]] * n  # its own instruction: none known
+    for epoch in range(20):  # until the path draws its paraphrase
+        samples.draw_instructions(0, epoch)
+        if samples.drawn[0] == 1:
+            break
+    assert samples.texts[0][samples.drawn[0]] == "alt"
+    assert samples.pointer_targets(steps).tolist() == [[1, 3]] + [[3, 5]] * (n - 1)
+    assert samples.pointer_targets(samples.rollout_steps([1])).tolist()[0] == [-1, -1]  # no progress recorded
+    samples.draw_instructions(0, epoch, mirror_p=1.0)  # mirrored words shift: no target
+    assert samples.drawn[0] == 1 and samples.pointer_targets(steps).tolist() == [[-1, -1]] * n
+    cfg = PlannerTrainConfig(epochs=1, planner=replace(PLANNER, sub_instruction_pointer=True), pointer_weight=0.5)
+    assert cfg.to_dict()["pointer_weight"] == 0.5 and "pointer_weight" not in PlannerTrainConfig().to_dict()
+    history = train_planner(samples, samples, tmp_path / "ptr", cfg, progress=False)
+    assert math.isfinite(history["epochs"][-1]["val_loss"])
+    with pytest.raises(ConfigError, match="pointer_weight"):
+        PlannerTrainConfig(pointer_weight=-1.0)
 
 
 def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_path):

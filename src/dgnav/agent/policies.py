@@ -110,6 +110,7 @@ def labelled_record(teacher: GeodesicTeacher, graph: TopoGraph, current: int, po
     choice = teacher.choose(graph, position)
     record = step_record(graph, current, position, heading_rad)
     record.label = label_of(record, choice)
+    record.position_xy = (float(position[0]), float(position[1]))
     return choice, record
 
 

@@ -25,7 +25,7 @@ import zlib
 import numpy as np
 
 from dgnav.data.episode import Episode
-from dgnav.data.instructions import generate_instruction
+from dgnav.data.instructions import GeneratedInstruction, generate_instruction
 from dgnav.data.path_facts import analyse_path
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError
@@ -36,6 +36,12 @@ _SIDES = re.compile(r"\b(left|right)\b", re.IGNORECASE)
 
 def paraphrases(bench: Benchmark, dataset: str, episodes: list[Episode], k: int, seed: int = 0) -> dict[str, list[str]]:
     """episode id -> ``k`` generated instructions for its reference path (the episode's own not included)."""
+    return {eid: [g.text for g in gs] for eid, gs in generated_paraphrases(bench, dataset, episodes, k, seed).items()}
+
+
+def generated_paraphrases(bench: Benchmark, dataset: str, episodes: list[Episode], k: int,
+                          seed: int = 0) -> dict[str, list[GeneratedInstruction]]:
+    """As :func:`paraphrases`, with each instruction's facts and sub-instructions."""
     if dataset not in STYLE:
         raise ConfigError(f"paraphrases: unknown dataset {dataset!r}; choose from {sorted(STYLE)}")
     if k < 0:
@@ -44,7 +50,7 @@ def paraphrases(bench: Benchmark, dataset: str, episodes: list[Episode], k: int,
     for e in episodes:
         facts = analyse_path(bench.scene(e.scene_id), e.reference_path_xy, e.start_heading_rad)
         rng = np.random.default_rng([seed, zlib.crc32(str(e.episode_id).encode())])
-        out[str(e.episode_id)] = [generate_instruction(facts, rng, STYLE[dataset]).text for _ in range(k)]
+        out[str(e.episode_id)] = [generate_instruction(facts, rng, STYLE[dataset]) for _ in range(k)]
     return out
 
 

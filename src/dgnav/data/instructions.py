@@ -47,10 +47,21 @@ PHRASES = {
 
 
 @dataclass(frozen=True)
+class SubInstruction:
+    """One clause of an instruction: its characters ``text[start:end]`` and where along the
+    reference path (metres from the start) the event it describes happens."""
+
+    start: int
+    end: int
+    at_m: float
+
+
+@dataclass(frozen=True)
 class GeneratedInstruction:
     text: str
     style: str
     facts: tuple[tuple, ...]  # ("door", door_id, ordinal, side), ("turn", vertex, direction), ...
+    sub_instructions: tuple[SubInstruction, ...] = ()  # one per fact, in text order
 
     @property
     def num_words(self) -> int:
@@ -138,18 +149,22 @@ def _stop_clause(w: _Writer, facts: PathFacts) -> _Clause:
                    ("stop_room", facts.goal_room_type))
 
 
-def _join(w: _Writer, clauses: list[_Clause]) -> str:
-    """Clauses into sentences of one or two clauses ("x, then y." / "x and y.")."""
-    sentences, k = [], 0
+def _join(w: _Writer, clauses: list[_Clause]) -> tuple[str, tuple[SubInstruction, ...]]:
+    """Clauses into sentences of one or two clauses ("x, then y." / "x and y."), with each
+    clause's character span in the text."""
+    text, subs, k = "", [], 0
     while k < len(clauses):
-        if k + 1 < len(clauses) and w.rng.random() < 0.6:
-            glue = ", then " if w.rng.random() < 0.6 or " and " in clauses[k].text else " and "
-            sentences.append(clauses[k].text + glue + clauses[k + 1].text)
-            k += 2
-        else:
-            sentences.append(clauses[k].text)
-            k += 1
-    return " ".join(s[0].upper() + s[1:] + "." for s in sentences)
+        pair = k + 1 < len(clauses) and w.rng.random() < 0.6
+        glue = (", then " if w.rng.random() < 0.6 or " and " in clauses[k].text else " and ") if pair else ""
+        start = len(text) + (1 if text else 0)  # sentences are joined by one space
+        sentence = clauses[k].text + glue + (clauses[k + 1].text if pair else "")
+        text += (" " if text else "") + sentence[0].upper() + sentence[1:] + "."
+        subs.append(SubInstruction(start, start + len(clauses[k].text), clauses[k].at_m))
+        if pair:
+            second = start + len(clauses[k].text) + len(glue)
+            subs.append(SubInstruction(second, second + len(clauses[k + 1].text), clauses[k + 1].at_m))
+        k += 2 if pair else 1
+    return text, tuple(subs)
 
 
 def generate_instruction(facts: PathFacts, rng, style: str = "r2r") -> GeneratedInstruction:
@@ -202,7 +217,8 @@ def generate_instruction(facts: PathFacts, rng, style: str = "r2r") -> Generated
     while _count(clauses) < lo and fillers:
         clauses.append(fillers.pop(0))
         clauses.sort(key=lambda c: c.at_m)
-    return GeneratedInstruction(_join(w, clauses), style, tuple(c.fact for c in clauses))
+    text, subs = _join(w, clauses)
+    return GeneratedInstruction(text, style, tuple(c.fact for c in clauses), subs)
 
 
 def _count(clauses) -> int:

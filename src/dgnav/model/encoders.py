@@ -100,6 +100,19 @@ class InstructionEncoder:
                 out.append(EncodedInstruction(h[:n].numpy().astype(np.float32), np.ones(n, bool)))
         return out
 
+    def token_spans(self, text: str, char_spans) -> np.ndarray:
+        """(K, 2) int: the word pieces [start, end) of each character span [a, b) of ``text``, in
+        the indexing of :meth:`encode`'s features ([CLS] is 0); (-1, -1) where truncation cut it off."""
+        enc = self.tokenizer(text, truncation=True, max_length=self.config.max_tokens, return_offsets_mapping=True)
+        offsets = np.asarray(enc["offset_mapping"], int).reshape(-1, 2)  # (L, 2); special tokens (0, 0)
+        real = offsets[:, 1] > offsets[:, 0]
+        out = np.full((len(char_spans), 2), -1, int)
+        for k, (a, b) in enumerate(char_spans):
+            inside = np.flatnonzero(real & (offsets[:, 0] >= a) & (offsets[:, 1] <= b))
+            if inside.size:
+                out[k] = inside[0], inside[-1] + 1
+        return out
+
     def cache_key(self, text: str) -> str:
         return hashlib.sha256(f"{self.model_id}|{self.config.max_tokens}{self._key_layer}|{text}".encode()).hexdigest()
 

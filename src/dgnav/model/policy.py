@@ -14,6 +14,9 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    (ours, off by default) each token also reads the words with a query made from p alone:
    g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's bearing can pick out the
    turn words without going through its panorama features.
+   With ``sub_instruction_pointer`` (ours, off by default) the STOP token also points at the
+   sub-instruction to follow now and each token is matched against it
+   (:mod:`dgnav.model.sub_instruction`).
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -31,6 +34,7 @@ from torch import nn
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
+from dgnav.model.sub_instruction import SubInstructionPointer
 
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
@@ -54,6 +58,7 @@ class PlannerConfig:
     geo_dropout_p: float = 0.0
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
     geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
+    sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -75,12 +80,10 @@ class PlannerConfig:
         return replace(cls(), **{**presets[name], **overrides})
 
     def to_dict(self) -> dict:
-        """The config as saved; ``geo_text_attention`` is left out while off, so planners saved
-        before it existed still match."""
-        d = asdict(self)
-        if not d["geo_text_attention"]:
-            del d["geo_text_attention"]
-        return d
+        """The config as saved; ``geo_text_attention`` and ``sub_instruction_pointer`` are left out
+        while off, so planners saved before they existed still match."""
+        return {k: v for k, v in asdict(self).items()
+                if v or k not in ("geo_text_attention", "sub_instruction_pointer")}
 
 
 @dataclass
@@ -120,6 +123,7 @@ class DGNavPlanner(nn.Module):
         if c.geo_text_attention:
             self.geo_query = nn.Sequential(nn.Linear(POS_FEATURES, c.hidden), nn.ReLU(), nn.Linear(c.hidden, c.hidden))
             self.geo_text = nn.MultiheadAttention(c.hidden, c.heads, dropout=c.dropout, batch_first=True)
+        self.pointer = SubInstructionPointer(c.hidden) if c.sub_instruction_pointer else None
         self.drop = nn.Dropout(c.dropout)
         self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
                                              c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
@@ -164,12 +168,16 @@ class DGNavPlanner(nn.Module):
         if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
             tokens = tokens + self.geo_text(self.geo_query(x.pos_features), words, words,
                                             key_padding_mask=~word_valid, need_weights=False)[0]
-        v = self.drop(self.token_norm(tokens))
+        v0 = self.drop(self.token_norm(tokens))
         valid = x.node_type != NODE_PAD
-        v, maps = self.graph(v, valid, x.dist_m, words, word_valid, pooled, return_maps)
+        v, maps = self.graph(v0, valid, x.dist_m, words, word_valid, pooled, return_maps)
         logits = self.head(v).squeeze(-1)  # (B, N)
+        out = {}
+        if self.pointer is not None:
+            out["pointer_logits"], match = self.pointer(v[:, 0], words, word_valid, v0)
+            logits = logits + match
         choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
-        out = {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
+        out |= {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
         if return_maps:
             out["maps"] = maps
         return out

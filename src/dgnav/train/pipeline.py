@@ -18,7 +18,9 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from dgnav.errors import DgnavError
+import numpy as np
+
+from dgnav.errors import ConfigError, DatasetError, DgnavError
 
 SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train, val_seen); episodes per
     # ablation evaluation (None = the whole split); the training seeds of every trained model in
@@ -136,31 +138,37 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
-                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False):
+                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
     a val_seen rollout is paired with each of its path's instructions. ``mirror`` also encodes the
     train instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for
-    mirror augmentation."""
+    mirror augmentation. ``sub_instructions`` gives the train samples the targets of the
+    sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
+    its reference path."""
+    from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.planner import StepSamples
 
+    if sub_instructions and not paraphrases:
+        raise ConfigError("the sub-instruction pointer needs paraphrases > 0 (only generated instructions "
+                          "come with their sub-instructions)")
     out = {}
     for split, cfg in stage_a_configs(paths.profile, dataset, seed).items():
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
     out["val_seen"] = one_per_instruction(out["val_seen"])
-    alternatives = {}
+    bench = Benchmark(paths.benchmark)
+    generated = {}
     if paraphrases:
-        from dgnav.data.augment import paraphrases as generate
-        from dgnav.data.store import Benchmark
+        from dgnav.data.augment import generated_paraphrases
 
-        bench = Benchmark(paths.benchmark)
         wanted = {r["episode_id"] for r in out["train"]}
-        alternatives = generate(bench, dataset, [e for e in bench.episodes(dataset, "train")
-                                                 if str(e.episode_id) in wanted], paraphrases, seed)
+        generated = generated_paraphrases(bench, dataset, [e for e in bench.episodes(dataset, "train")
+                                                           if str(e.episode_id) in wanted], paraphrases, seed)
+    alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
     texts = {t for rs in out.values() for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     if mirror:
@@ -170,7 +178,30 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
-    return StepSamples(out["train"], words, alternatives, mirror), StepSamples(out["val_seen"], words)
+    subs = sub_instruction_targets(paths.rollouts(dataset, "train", seed), bench, dataset, out["train"], generated,
+                                    text_layer) if sub_instructions else None
+    return StepSamples(out["train"], words, alternatives, mirror, subs), StepSamples(out["val_seen"], words)
+
+
+def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,
+                             text_layer: int) -> dict[str, np.ndarray]:
+    """text -> (K, 3) [word-piece start, end, at_m] of each generated instruction's sub-instructions;
+    sets each train rollout's ``progress_m`` (per record, along its reference path)."""
+    from dgnav.data.sub_instructions import along_path_m
+
+    reference = {str(e.episode_id): e.reference_path_xy for e in bench.episodes(dataset, "train")}
+    for r in train:
+        if any(rec.position_xy is None for rec in r["records"]):
+            raise DatasetError(f"{folder}: rollouts recorded without the agent's "
+                               f"positions (episode {r['episode_id']}); delete the folder to collect them again")
+        r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
+    encoder = _instruction_encoder(text_layer)
+    out = {}
+    for gs in generated.values():
+        for g in gs:
+            spans = encoder.token_spans(g.text, [(s.start, s.end) for s in g.sub_instructions])
+            out[g.text] = np.concatenate([spans, [[s.at_m] for s in g.sub_instructions]], axis=1)
+    return out
 
 
 @dataclass(frozen=True)

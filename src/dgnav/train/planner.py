@@ -13,6 +13,10 @@ recorded rollouts, as the paper trains.
 Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement accuracy. With
 ``select_best`` the planner kept is the epoch with the lowest val_seen loss (it overfits the
 quick profile's 12k steps within a few epochs); val_unseen is never used for selection.
+
+With ``PlannerConfig.sub_instruction_pointer`` the loss adds ``pointer_weight`` x
+:func:`~dgnav.model.sub_instruction.pointer_loss` at the steps whose instruction has known
+sub-instructions (the generated paraphrases) and whose agent position was recorded.
 """
 
 from __future__ import annotations
@@ -25,10 +29,12 @@ import torch
 import torch.nn.functional as F
 
 from dgnav.data.augment import mirror_instruction
+from dgnav.data.sub_instructions import current_sub_instruction
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.batch import collate, mirror_record, mirror_views
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "planner"
@@ -48,6 +54,9 @@ class PlannerTrainConfig:
     # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment); off:
     # 0.5 gave quick val_unseen SR 11.7 vs 16.3 (paired -4.6, p 0.08; one seed, within the seed spread)
     mirror_p: float = 0.0
+    # the sub-instruction pointer's loss (with planner.sub_instruction_pointer); quick, seed 0: 0.25 gave
+    # val_seen agreement 49.5 %, 1.0 gave 43.5 % (README, "Reading the current sub-instruction")
+    pointer_weight: float = 0.25
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -58,11 +67,15 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
         if not 0 <= self.mirror_p <= 1:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
+        if self.pointer_weight < 0:
+            raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
 
     def to_dict(self) -> dict:
         d = asdict(self) | {"planner": self.planner.to_dict()}
         if not d["mirror_p"]:  # off: left out, so runs trained before the option existed still match
             del d["mirror_p"]
+        if not self.planner.sub_instruction_pointer:
+            del d["pointer_weight"]
         return d
 
 
@@ -74,15 +87,22 @@ class StepSamples:
     them. A rollout reads its first instruction until :meth:`draw_instructions` gives each
     rollout one of its options per epoch. With ``mirror`` (``words_of`` then also holds each
     option's :func:`~dgnav.data.augment.mirror_instruction`), a draw can also reflect the rollout:
-    its words, panoramas and bearings (:func:`~dgnav.model.batch.mirror_record`)."""
+    its words, panoramas and bearings (:func:`~dgnav.model.batch.mirror_record`).
+
+    ``sub_instructions`` (text -> (K, 3): each sub-instruction's word pieces [start, end) and
+    ``at_m``) and a rollout's ``progress_m`` (per record, metres along the reference path, or None)
+    give the sub-instruction pointer its targets (:meth:`pointer_targets`)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
-                 alternatives: dict[str, list[str]] | None = None, mirror: bool = False):
+                 alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
+                 sub_instructions: dict[str, np.ndarray] | None = None):
         self.rollouts = rollouts
         alternatives = alternatives or {}
-        texts = [(*r["instructions"], *alternatives.get(r["episode_id"], ())) for r in rollouts]
-        self.options = [[words_of[t] for t in ts] for ts in texts]
-        self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in texts] if mirror else None
+        self.texts = [(*r["instructions"], *alternatives.get(r["episode_id"], ())) for r in rollouts]
+        self.sub_instructions = sub_instructions or {}
+        self.drawn = [0] * len(rollouts)  # each rollout's option this epoch
+        self.options = [[words_of[t] for t in ts] for ts in self.texts]
+        self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in self.texts] if mirror else None
         self.words = [o[0] for o in self.options]
         self.mirrored = [False] * len(rollouts)
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
@@ -103,6 +123,7 @@ class StepSamples:
             k = int(rng.integers(len(options))) if len(options) > 1 else 0
             self.mirrored[i] = bool(mirror_p > 0 and rng.random() < mirror_p)
             self.words[i] = (self.mirror_options if self.mirrored[i] else self.options)[i][k]
+            self.drawn[i] = k
 
     def __len__(self) -> int:
         return len(self.index)
@@ -117,12 +138,32 @@ class StepSamples:
         words = {i: self.words[i] for i, _ in pairs}
         return collate(records, views, words, groups=[i for i, _ in pairs])
 
+    def pointer_targets(self, idx) -> torch.Tensor:
+        """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
+        (:func:`~dgnav.data.sub_instructions.current_sub_instruction`); (-1, -1) where the drawn
+        instruction's sub-instructions are unknown (the benchmark's own), the rollout is mirrored
+        (its words shift) or the agent's position was not recorded."""
+        out = torch.full((len(idx), 2), -1, dtype=torch.long)
+        for row, k in enumerate(idx):
+            i, j = self.index[int(k)]
+            subs = self.sub_instructions.get(self.texts[i][self.drawn[i]])
+            progress = self.rollouts[i].get("progress_m")
+            if subs is None or self.mirrored[i] or progress is None or progress[j] is None:
+                continue
+            span = subs[current_sub_instruction(subs[:, 2], progress[j]), :2]
+            if span[0] >= 0:
+                out[row] = torch.as_tensor(span.astype(np.int64))
+        return out
+
+    def rollout_steps(self, rollout_ids) -> list[int]:
+        return [k for i in rollout_ids for k in self.steps_of[int(i)]]
+
     def rollout_batch(self, rollout_ids):
         """All steps of some rollouts, as :meth:`batch` (their panoramas are encoded once)."""
-        return self.batch([k for i in rollout_ids for k in self.steps_of[int(i)]])
+        return self.batch(self.rollout_steps(rollout_ids))
 
     def describe_rollouts(self, rollout_ids) -> str:
-        return self.describe([k for i in rollout_ids for k in self.steps_of[int(i)]])
+        return self.describe(self.rollout_steps(rollout_ids))
 
     def describe(self, idx) -> str:
         ids = sorted({self.rollouts[self.index[int(k)][0]]["episode_id"] for k in idx})
@@ -162,8 +203,13 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
     def batch_loss(rollout_ids):
-        inputs, labels = train.rollout_batch(rollout_ids)
-        return F.cross_entropy(model(inputs)["logits"], labels)
+        idx = train.rollout_steps(rollout_ids)
+        inputs, labels = train.batch(idx)
+        out = model(inputs)
+        loss = F.cross_entropy(out["logits"], labels)
+        if "pointer_logits" in out:
+            loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
+        return loss
 
     train_config = cfg.to_dict() | ({"data": data} if data else {})
     spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
