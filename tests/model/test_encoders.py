@@ -72,3 +72,14 @@ def test_config_validation(tmp_path):
         InstructionEncoderConfig(max_tokens=2)
     with pytest.raises(ConfigError, match="layer"):
         InstructionEncoderConfig(layer=-2)
+
+
+def test_token_spans_index_the_word_pieces_of_each_clause(encoder):
+    text = "Face right, then go left. Exit the kitchen and go into the bedroom."
+    spans = encoder.token_spans(text, [(0, 10), (17, 24), (26, 66)])
+    pieces = encoder.tokenizer.convert_ids_to_tokens(encoder.tokenizer(text)["input_ids"])  # [CLS] ... [SEP]
+    assert len(pieces) == len(encoder.encode([text])[0].words)  # the features' indexing
+    assert [pieces[a:b] for a, b in spans] == [["face", "right"], ["go", "left"],
+                                               ["exit", "the", "kitchen", "and", "go", "into", "the", "bedroom"]]
+    short = InstructionEncoder(InstructionEncoderConfig(max_tokens=6))
+    assert short.token_spans(text, [(0, 10), (26, 66)]).tolist() == [[1, 3], [-1, -1]]  # cut off by truncation
