@@ -2,7 +2,10 @@
 
 ``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
 steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls ``evaluate()``
-for the epoch's report. After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
+for the epoch's report. The decay is stepped once an epoch (``FitSpec.schedule`` "epoch": epoch e
+trains at lr (1 + cos(pi e / E)) / 2) or once an update ("update": a linear warm-up over
+``warmup_updates``, then a cosine from lr to 0 over the remaining updates, the usual recipe for
+transformers). After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
 ``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
 :mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
 the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``:
@@ -45,6 +48,27 @@ class FitSpec:
     max_bad_batches: int = 5  # consecutive non-finite losses before the run stops
     optimizer: str = "adam"  # or "adamw" (decoupled weight decay)
     select_min: str | None = None  # keep the epoch with the lowest value of this report key (e.g. "val_loss")
+    schedule: str = "epoch"  # cosine stepped per "epoch", or per "update" after a linear warm-up (module doc)
+    warmup_updates: int = 0  # with schedule "update"
+
+    def __post_init__(self):
+        check_schedule(self.schedule, self.warmup_updates, "FitSpec")
+
+
+def check_schedule(schedule: str, warmup_updates: int, owner: str) -> None:
+    if schedule not in ("epoch", "update"):
+        raise ConfigError(f"{owner}: the learning-rate schedule must be 'epoch' or 'update', got {schedule!r}")
+    if warmup_updates < 0 or (warmup_updates and schedule != "update"):
+        raise ConfigError(f"{owner}: warmup_updates ({warmup_updates}) must be >= 0 and needs the 'update' schedule")
+
+
+def update_lr_factor(update: int, total: int, warmup: int) -> float:
+    """The learning-rate factor of update ``update`` (0-based) of ``total`` with schedule "update":
+    (update + 1) / warmup during the warm-up, then (1 + cos(pi u / (total - warmup))) / 2 with u the
+    updates since the warm-up ended."""
+    if update < warmup:
+        return (update + 1) / warmup
+    return 0.5 * (1.0 + float(np.cos(np.pi * (update - warmup) / max(total - warmup, 1))))
 
 
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
@@ -64,7 +88,13 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         raise ConfigError(f"FitSpec.optimizer must be 'adam' or 'adamw', got {spec.optimizer!r}")
     opt_class = torch.optim.AdamW if spec.optimizer == "adamw" else torch.optim.Adam
     opt = opt_class(groups, lr=spec.lr, weight_decay=spec.weight_decay)
-    sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=spec.epochs)
+    per_rank, world = spec.batch_size, distributed.world_size()
+    updates = -(-n_samples // (per_rank * world)) * spec.epochs  # batches in the whole run
+    if spec.schedule == "update":
+        sched = torch.optim.lr_scheduler.LambdaLR(
+            opt, lambda u: update_lr_factor(u, updates, spec.warmup_updates))
+    else:
+        sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=spec.epochs)
     history, start = {"config": spec.train_config, "epochs": []}, 0
     last = out_dir / "last.pt"
     if last.exists():
@@ -82,7 +112,6 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         ckpt_io.restore_rng(ranks[distributed.rank()], rng)  # each rank its own torch / python state
         history, start = state["history"], state["step"]
     log = RunLog(out_dir) if distributed.is_main() else None
-    per_rank, world = spec.batch_size, distributed.world_size()
     params = [p for p in model.parameters() if p.requires_grad]
     bad_in_row = 0  # consecutive non-finite batches, across epochs
     for epoch in range(start, spec.epochs):
@@ -102,6 +131,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 if bad_in_row >= spec.max_bad_batches:
                     what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
                     raise DgnavError(f"{spec.kind}: {bad_in_row} non-finite losses in a row (last batch: {what})")
+                if spec.schedule == "update":
+                    sched.step()  # a skipped batch still uses up its update's place in the schedule
                 continue
             bad_in_row = 0
             if loss is not None:
@@ -111,8 +142,11 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             if spec.grad_clip:
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
+            if spec.schedule == "update":
+                sched.step()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}" if losses else "-")
-        sched.step()
+        if spec.schedule == "epoch":
+            sched.step()
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)

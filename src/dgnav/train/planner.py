@@ -35,7 +35,7 @@ from dgnav.model.batch import collate, mirror_record, mirror_views
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
-from dgnav.train.loop import FitSpec, fit
+from dgnav.train.loop import FitSpec, check_schedule, fit
 
 KIND = "planner"
 
@@ -57,6 +57,10 @@ class PlannerTrainConfig:
     # the sub-instruction pointer's loss (with planner.sub_instruction_pointer); quick, seed 0: 0.25 gave
     # val_seen agreement 49.5 %, 1.0 gave 43.5 % (README, "Reading the current sub-instruction")
     pointer_weight: float = 0.25
+    # the cosine decay stepped per "epoch" or per "update" after warmup_updates of linear warm-up
+    # (dgnav.train.loop); both left out of saved configs at their defaults
+    lr_schedule: str = "epoch"
+    warmup_updates: int = 0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -69,6 +73,7 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
+        check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
 
     def to_dict(self) -> dict:
         d = asdict(self) | {"planner": self.planner.to_dict()}
@@ -76,6 +81,9 @@ class PlannerTrainConfig:
             del d["mirror_p"]
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
+        for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0)):
+            if d[key] == default:
+                del d[key]
         return d
 
 
@@ -214,7 +222,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     train_config = cfg.to_dict() | ({"data": data} if data else {})
     spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",
-                   select_min="val_loss" if cfg.select_best else None)
+                   select_min="val_loss" if cfg.select_best else None, schedule=cfg.lr_schedule,
+                   warmup_updates=cfg.warmup_updates)
 
     def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas
         row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}

@@ -1,0 +1,72 @@
+"""The epoch loop's learning-rate schedules: per-epoch cosine, and per-update warm-up + cosine."""
+
+import math
+
+import pytest
+import torch
+
+from dgnav.errors import ConfigError
+from dgnav.train.loop import FitSpec, fit, update_lr_factor
+from dgnav.train.planner import PlannerTrainConfig
+
+
+def test_update_factor_warms_up_linearly_then_decays_to_zero():
+    # 10 updates, 4 of warm-up: 1/4 .. 4/4, then a cosine over the 6 that remain
+    assert [update_lr_factor(u, 10, 4) for u in range(4)] == [0.25, 0.5, 0.75, 1.0]
+    assert update_lr_factor(4, 10, 4) == 1.0
+    assert update_lr_factor(7, 10, 4) == pytest.approx(0.5)
+    assert update_lr_factor(10, 10, 4) == pytest.approx(0.0)
+    assert update_lr_factor(0, 10, 0) == 1.0  # no warm-up: the cosine from the first update
+
+
+def _toy_fit(out, schedule, warmup=0, stop_at_epoch=None):
+    """A linear model on 12 samples, 3 a batch (4 updates an epoch), 3 epochs; returns the
+    learning rate each batch saw, the history and the weights."""
+    torch.manual_seed(0)
+    x, y = torch.randn(12, 3), torch.randn(12, 1)
+    model = torch.nn.Linear(3, 1)
+    groups = [{"params": list(model.parameters())}]  # the optimizer keeps this dict (until a resume)
+    lrs = []
+
+    def batch_loss(idx):
+        lrs.append(groups[0]["lr"])
+        return torch.nn.functional.mse_loss(model(x[idx]), y[idx])
+
+    def on_epoch_start(epoch):
+        if epoch == stop_at_epoch:
+            raise KeyboardInterrupt  # the run dies here; last.pt of the epoch before is left
+
+    spec = FitSpec("toy", {}, {"n": 12}, epochs=3, batch_size=3, lr=0.1, weight_decay=0.0, seed=0,
+                   final_name="toy.pt", schedule=schedule, warmup_updates=warmup)
+    history = fit(model, 12, batch_loss, lambda: {}, out, spec, progress=False, param_groups=groups,
+                  on_epoch_start=on_epoch_start)
+    return lrs, history, model.state_dict()
+
+
+def test_epoch_schedule_keeps_one_rate_per_epoch(tmp_path):
+    lrs, _, _ = _toy_fit(tmp_path, "epoch")
+    expected = [0.1 * (1 + math.cos(math.pi * e / 3)) / 2 for e in range(3)]
+    assert lrs == pytest.approx([r for r in expected for _ in range(4)])
+
+
+def test_update_schedule_steps_every_batch_and_resumes_where_it_stopped(tmp_path):
+    lrs, whole, weights = _toy_fit(tmp_path / "whole", "update", warmup=2)
+    assert lrs == pytest.approx([0.1 * update_lr_factor(u, 12, 2) for u in range(12)])
+    with pytest.raises(KeyboardInterrupt):
+        _toy_fit(tmp_path / "killed", "update", warmup=2, stop_at_epoch=2)
+    _, resumed, resumed_weights = _toy_fit(tmp_path / "killed", "update", warmup=2)
+    # (the resumed optimizer holds new group dicts, so the rates are checked through the weights)
+    assert [e["train_loss"] for e in resumed["epochs"]] == [e["train_loss"] for e in whole["epochs"]]
+    assert all(torch.equal(weights[k], resumed_weights[k]) for k in weights)
+
+
+def test_schedule_options_are_checked_and_left_out_of_saved_configs_at_their_defaults():
+    with pytest.raises(ConfigError, match="schedule"):
+        PlannerTrainConfig(lr_schedule="linear")
+    with pytest.raises(ConfigError, match="warmup_updates"):
+        PlannerTrainConfig(warmup_updates=10)  # a warm-up needs the per-update schedule
+    with pytest.raises(ConfigError, match="warmup_updates"):
+        FitSpec("toy", {}, {}, 1, 1, 0.1, 0.0, 0, "toy.pt", schedule="update", warmup_updates=-1)
+    assert "lr_schedule" not in PlannerTrainConfig().to_dict()
+    saved = PlannerTrainConfig(lr_schedule="update", warmup_updates=100).to_dict()
+    assert (saved["lr_schedule"], saved["warmup_updates"]) == ("update", 100)
