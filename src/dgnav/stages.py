@@ -263,17 +263,20 @@ def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", sh
                   progress: bool = True) -> dict[str, dict]:
     """Teacher agreement of planner ``name`` on the Stage A val_seen rollouts
     (:func:`~dgnav.eval.agreement.teacher_agreement`), with the true words and with the words
-    shuffled across rollouts, and the first-turn rule's first steps
-    (:func:`~dgnav.eval.agreement.turn_rule_agreement`); returns {"true", "shuffled", "rule"}."""
-    from dgnav.eval.agreement import teacher_agreement, turn_rule_agreement, with_shuffled_words
+    shuffled across rollouts, the first-turn rule's first steps
+    (:func:`~dgnav.eval.agreement.turn_rule_agreement`) and the first turn made again at the second
+    decision (:func:`~dgnav.eval.agreement.turn_repeat_rate`, true and shuffled words); returns
+    {"true", "shuffled", "rule", "repeat", "repeat_shuffled"}."""
+    from dgnav.eval.agreement import teacher_agreement, turn_repeat_rate, turn_rule_agreement, with_shuffled_words
     from dgnav.train.planner import load_planner
 
     paths = RunPaths(profile)
     planner = load_planner(paths.planner(name))
     _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer)
-    return {"true": teacher_agreement(planner, val),
-            "shuffled": teacher_agreement(planner, with_shuffled_words(val, shuffle_seed)),
-            "rule": turn_rule_agreement(val)}
+    shuffled = with_shuffled_words(val, shuffle_seed)
+    return {"true": teacher_agreement(planner, val), "shuffled": teacher_agreement(planner, shuffled),
+            "rule": turn_rule_agreement(val), "repeat": turn_repeat_rate(planner, val),
+            "repeat_shuffled": turn_repeat_rate(planner, shuffled)}
 
 
 def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE", dispersion_mode: str = "linear",

@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 import torch
 
-from dgnav.eval.agreement import first_turn, teacher_agreement, turn_rule_agreement, with_shuffled_words
+from dgnav.eval.agreement import (
+    first_turn,
+    teacher_agreement,
+    turn_repeat_rate,
+    turn_rule_agreement,
+    with_shuffled_words,
+)
 from dgnav.model.batch import StepRecord
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.planner import StepSamples, evaluate_steps
@@ -77,3 +83,44 @@ def test_turn_rule_picks_the_farthest_ghost_in_the_turns_sector():
     assert res["step0_left"] == {"agreement": pytest.approx(200 / 3), "steps": 3}
     assert res["step0_around"]["agreement"] == 100.0 and res["step0_right"]["agreement"] == 100.0
     assert res["step0_none"] == {"agreement": 50.0, "steps": 2}
+
+
+class LeftmostGhost(torch.nn.Module):
+    """Picks the ghost with the largest sin(bearing): the one furthest to the left."""
+
+    def forward(self, x):
+        logits = x.pos_features[..., 0].clone()
+        return {"logits": logits.masked_fill(x.node_type != 2, float("-inf"))}
+
+
+def _two_steps(second_bearings_deg, label_ghost, text):
+    """A rollout of two records: a first step, then a second decision (two visited nodes) with
+    ghosts at these bearings (deg, + = left of the new heading), the teacher's label on
+    ``label_ghost`` (None: STOP)."""
+    first = _first_step([0.0], [2.0], 0, text)["records"][0]
+    g = len(second_bearings_deg)
+    pos = np.zeros((3 + g, 7), np.float32)
+    b = np.radians(second_bearings_deg)
+    pos[3:, 0], pos[3:, 1] = np.sin(b), np.cos(b)
+    pos[1, 0], pos[1, 1] = 0.0, -1.0  # the start node, behind: a visited node is never a pick
+    label = 0 if label_ghost is None else 3 + label_ghost
+    second = StepRecord(2, list(range(g)), [[12]] * g, pos, np.zeros((3 + g, 3 + g), np.float32), label)
+    return {"episode_id": text, "instructions": [text], "records": [first, second],
+            "views": np.zeros((2, 12, 8), np.float32)}
+
+
+def test_turn_repeat_rate_counts_second_decisions_in_the_first_turns_sector():
+    data = [
+        _two_steps([90, 0], 1, "Turn left and go."),  # planner left again (90), teacher ahead (0)
+        _two_steps([90, 0], 0, "Turn left, then stop."),  # both left again
+        _two_steps([30, -80], 1, "Turn right."),  # planner 30 (not in the right sector), teacher -80 (right again)
+        _two_steps([-100, 20], 0, "Go right and wait."),  # planner 20; teacher -100 (right again)
+        _two_steps([30, -80], None, "Turn around."),  # 30 is not around; the teacher stops
+        _two_steps([90, 0], 1, "Walk ahead."),  # no first turn: not counted
+    ]
+    text_words = {d["instructions"][0]: np.ones((2, 384), np.float32) for d in data}
+    res = turn_repeat_rate(LeftmostGhost(), StepSamples(data, text_words))
+    assert res == {"planner": 40.0, "teacher": 60.0, "steps": 5}
+    res = teacher_agreement(LeftmostGhost(), StepSamples(data, text_words))
+    assert res["step1_left"] == {"agreement": 50.0, "steps": 2}  # the second decisions, by the first turn
+    assert res["step1_none"]["steps"] == 1

@@ -9,7 +9,9 @@ agree equally, the planner decides without reading the instruction.
 The first-step figures are the sharpest language check: at step 0 the map holds only the
 start node and its ghosts, so the teacher's ghost is picked out by the first turn alone.
 :func:`turn_rule_agreement` is their yardstick: a two-feature rule (the first turn's sector,
-then the farthest ghost in it) with no learning at all.
+then the farthest ghost in it) with no learning at all. The second decision is where a planner
+that reads the first turn can misread it: :func:`turn_repeat_rate` counts how often it turns
+that way again, against the teacher.
 """
 
 from __future__ import annotations
@@ -50,8 +52,9 @@ def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
 def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: int = 5,
                       rollouts_per_batch: int = 16) -> dict[str, dict]:
     """Agreement (%) and step counts: "all", "move" / "stop" (by the label), "step0" ..
-    "step{last_bucket}" (the last pools the later steps) and "step0_<turn>" for each
-    :data:`TURNS` (the turn of the rollout's own instruction, also when its words are shuffled)."""
+    "step{last_bucket}" (the last pools the later steps), and "step0_<turn>" / "step1_<turn>"
+    for each :data:`TURNS` (the first turn of the rollout's own instruction, also when its words
+    are shuffled) at the first two steps."""
     was = planner.training
     planner.eval()
     hits: dict[str, list[int]] = {}
@@ -63,8 +66,8 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
         steps = [samples.index[k] for r in chunk for k in samples.steps_of[r]]
         for (r, j), good, label in zip(steps, ok, y.tolist()):
             keys = ["all", "stop" if label == 0 else "move", f"step{min(j, last_bucket)}"]
-            if j == 0:
-                keys.append(f"step0_{first_turn(samples.rollouts[r]['instructions'][0])}")
+            if j < 2:
+                keys.append(f"step{j}_{first_turn(samples.rollouts[r]['instructions'][0])}")
             _tally(hits, keys, good)
     planner.train(was)
     return _rates(hits)
@@ -83,7 +86,7 @@ def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[
             continue
         turn = first_turn(rollout["instructions"][0])
         ghosts = record.pos_features[1 + record.num_visited:]  # (G, 7): sin, cos of the bearing, ..., distance
-        off = np.abs(np.angle(np.exp(1j * (np.arctan2(ghosts[:, 0], ghosts[:, 1]) - TURN_BEARING_RAD[turn]))))
+        off = _off_turn_rad(ghosts, turn)
         inside = off <= np.radians(sector_deg)
         if not len(ghosts):
             token = 0  # STOP, the only choice
@@ -92,6 +95,42 @@ def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[
             token = 1 + record.num_visited + pick
         _tally(hits, ("step0", f"step0_{turn}"), token == record.label)
     return _rates(hits)
+
+
+@torch.no_grad()
+def turn_repeat_rate(planner: DGNavPlanner, samples: StepSamples, sector_deg: float = 60.0) -> dict:
+    """At the second decision (step 1) of rollouts whose first clause names a turn: how often the
+    planner's choice, and the teacher's, is a ghost within ``sector_deg`` of that turn's bearing,
+    now taken from the agent's new heading -- the first turn made a second time. Returns
+    {"planner": %, "teacher": %, "steps": n}; a planner far above the teacher re-applies a clause
+    it has already followed."""
+    was = planner.training
+    planner.eval()
+    ks = [k for k, (r, j) in enumerate(samples.index)
+          if j == 1 and first_turn(samples.rollouts[r]["instructions"][0]) != "none"]
+    counts = {"planner": 0, "teacher": 0}
+    for i in range(0, len(ks), 128):
+        chunk = ks[i:i + 128]
+        x, y = samples.batch(chunk)
+        picks = planner(x)["logits"].argmax(-1).tolist()
+        for k, pick, label in zip(chunk, picks, y.tolist()):
+            r, j = samples.index[k]
+            record = samples.rollouts[r]["records"][j]
+            inside = _off_turn_rad(record.pos_features, first_turn(samples.rollouts[r]["instructions"][0])) \
+                <= np.radians(sector_deg)
+            ghost = record.num_visited + 1  # the first ghost token; STOP and visited nodes are no turn
+            counts["planner"] += int(pick >= ghost and inside[pick])
+            counts["teacher"] += int(label >= ghost and inside[label])
+    planner.train(was)
+    n = len(ks)
+    return {k: 100.0 * v / max(n, 1) for k, v in counts.items()} | {"steps": n}
+
+
+def _off_turn_rad(pos_features: np.ndarray, turn: str) -> np.ndarray:
+    """(T,) angle (rad, in [0, pi]) between each token's bearing (position features 0, 1: sin, cos)
+    and the bearing of ``turn``."""
+    bearing = np.arctan2(pos_features[:, 0], pos_features[:, 1])
+    return np.abs(np.angle(np.exp(1j * (bearing - TURN_BEARING_RAD[turn]))))
 
 
 def _tally(hits: dict[str, list[int]], keys, good: bool) -> None:
