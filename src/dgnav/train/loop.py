@@ -3,7 +3,7 @@
 ``fit`` shuffles sample indices each epoch, calls ``batch_loss(indices)`` per mini-batch,
 steps Adam or AdamW (optional gradient clipping) with cosine decay, then calls ``evaluate()``
 for the epoch's report. The decay is stepped once an epoch (``FitSpec.schedule`` "epoch": epoch e
-trains at lr (1 + cos(pi e / E)) / 2) or once an update ("update": a linear warm-up over
+trains at lr * (1 + cos(pi e / E)) / 2) or once an update ("update": a linear warm-up over
 ``warmup_updates``, then a cosine from lr to 0 over the remaining updates, the usual recipe for
 transformers). After every epoch ``out_dir/last.pt`` (model, optimizer, scheduler, RNG states, history) and
 ``history.json`` are written atomically (plus ``metrics.jsonl`` and TensorBoard scalars,
