@@ -58,7 +58,8 @@ class PlannerTrainConfig:
     # val_seen agreement 49.5 %, 1.0 gave 43.5 % (README, "Reading the current sub-instruction")
     pointer_weight: float = 0.25
     # the cosine decay stepped per "epoch" or per "update" after warmup_updates of linear warm-up
-    # (dgnav.train.loop); both left out of saved configs at their defaults
+    # (dgnav.train.loop); both left out of saved configs at their defaults. Quick, seeds 0 / 1: "update"
+    # with 100 warm-up updates gave val_seen loss 1.209 / 1.215 vs 1.240 / 1.258, SR 14.6 / 12.5 vs 11.7 / 20.0
     lr_schedule: str = "epoch"
     warmup_updates: int = 0
     seed: int = 0
