@@ -93,20 +93,20 @@ class LeftmostGhost(torch.nn.Module):
         return {"logits": logits.masked_fill(x.node_type != 2, float("-inf"))}
 
 
-def _two_steps(second_bearings_deg, label_ghost, text):
-    """A rollout of two records: a first step, then a second decision (two visited nodes) with
+def _two_steps(second_bearings_deg, label_ghost, text, visited=2):
+    """A rollout of two records: a first step, then a second decision (``visited`` nodes) with
     ghosts at these bearings (deg, + = left of the new heading), the teacher's label on
     ``label_ghost`` (None: STOP)."""
     first = _first_step([0.0], [2.0], 0, text)["records"][0]
-    g = len(second_bearings_deg)
-    pos = np.zeros((3 + g, 7), np.float32)
+    g, n = len(second_bearings_deg), 1 + visited + len(second_bearings_deg)
+    pos = np.zeros((n, 7), np.float32)
     b = np.radians(second_bearings_deg)
-    pos[3:, 0], pos[3:, 1] = np.sin(b), np.cos(b)
-    pos[1, 0], pos[1, 1] = 0.0, -1.0  # the start node, behind: a visited node is never a pick
-    label = 0 if label_ghost is None else 3 + label_ghost
-    second = StepRecord(2, list(range(g)), [[12]] * g, pos, np.zeros((3 + g, 3 + g), np.float32), label)
+    pos[1 + visited:, 0], pos[1 + visited:, 1] = np.sin(b), np.cos(b)
+    pos[1:1 + visited, 0], pos[1:1 + visited, 1] = 1.0, 0.0  # visited nodes to the left: never a pick
+    label = 0 if label_ghost is None else 1 + visited + label_ghost
+    second = StepRecord(visited, list(range(g)), [[12]] * g, pos, np.zeros((n, n), np.float32), label)
     return {"episode_id": text, "instructions": [text], "records": [first, second],
-            "views": np.zeros((2, 12, 8), np.float32)}
+            "views": np.zeros((visited, 12, 8), np.float32)}
 
 
 def test_turn_repeat_rate_counts_second_decisions_in_the_first_turns_sector():
@@ -117,10 +117,11 @@ def test_turn_repeat_rate_counts_second_decisions_in_the_first_turns_sector():
         _two_steps([-100, 20], 0, "Go right and wait."),  # planner 20; teacher -100 (right again)
         _two_steps([30, -80], None, "Turn around."),  # 30 is not around; the teacher stops
         _two_steps([90, 0], 1, "Walk ahead."),  # no first turn: not counted
+        _two_steps([95, -10], 0, "Turn left here.", visited=3),  # both left again; the batch pads 2 nodes to 3
     ]
     text_words = {d["instructions"][0]: np.ones((2, 384), np.float32) for d in data}
     res = turn_repeat_rate(LeftmostGhost(), StepSamples(data, text_words))
-    assert res == {"planner": 40.0, "teacher": 60.0, "steps": 5}
+    assert res == {"planner": 50.0, "teacher": pytest.approx(400 / 6), "steps": 6}
     res = teacher_agreement(LeftmostGhost(), StepSamples(data, text_words))
-    assert res["step1_left"] == {"agreement": 50.0, "steps": 2}  # the second decisions, by the first turn
+    assert res["step1_left"] == {"agreement": pytest.approx(200 / 3), "steps": 3}  # second decisions, by first turn
     assert res["step1_none"]["steps"] == 1

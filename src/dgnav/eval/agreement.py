@@ -112,15 +112,15 @@ def turn_repeat_rate(planner: DGNavPlanner, samples: StepSamples, sector_deg: fl
     for i in range(0, len(ks), 128):
         chunk = ks[i:i + 128]
         x, y = samples.batch(chunk)
+        first_ghost = 1 + x.visited_index.shape[1]  # in the batch's padded layout [STOP, visited, ghosts]
         picks = planner(x)["logits"].argmax(-1).tolist()
         for k, pick, label in zip(chunk, picks, y.tolist()):
             r, j = samples.index[k]
             record = samples.rollouts[r]["records"][j]
-            inside = _off_turn_rad(record.pos_features, first_turn(samples.rollouts[r]["instructions"][0])) \
-                <= np.radians(sector_deg)
-            ghost = record.num_visited + 1  # the first ghost token; STOP and visited nodes are no turn
-            counts["planner"] += int(pick >= ghost and inside[pick])
-            counts["teacher"] += int(label >= ghost and inside[label])
+            ghosts = record.pos_features[1 + record.num_visited:]  # (G, 7); STOP and visited nodes are no turn
+            inside = _off_turn_rad(ghosts, first_turn(samples.rollouts[r]["instructions"][0])) <= np.radians(sector_deg)
+            counts["planner"] += int(pick >= first_ghost and inside[pick - first_ghost])
+            counts["teacher"] += int(label >= first_ghost and inside[label - first_ghost])
     planner.train(was)
     n = len(ks)
     return {k: 100.0 * v / max(n, 1) for k, v in counts.items()} | {"steps": n}
