@@ -90,7 +90,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     opt = opt_class(groups, lr=spec.lr, weight_decay=spec.weight_decay)
     per_rank, world = spec.batch_size, distributed.world_size()
     updates = -(-n_samples // (per_rank * world)) * spec.epochs  # batches in the whole run
-    if spec.schedule == "update":
+    per_update = spec.schedule == "update"  # else the cosine steps once an epoch
+    if per_update:
         sched = torch.optim.lr_scheduler.LambdaLR(
             opt, lambda u: update_lr_factor(u, updates, spec.warmup_updates))
     else:
@@ -131,7 +132,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 if bad_in_row >= spec.max_bad_batches:
                     what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
                     raise DgnavError(f"{spec.kind}: {bad_in_row} non-finite losses in a row (last batch: {what})")
-                if spec.schedule == "update":
+                if per_update:
                     sched.step()  # a skipped batch still uses up its update's place in the schedule
                 continue
             bad_in_row = 0
@@ -142,10 +143,10 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             if spec.grad_clip:
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
-            if spec.schedule == "update":
+            if per_update:
                 sched.step()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}" if losses else "-")
-        if spec.schedule == "epoch":
+        if not per_update:
             sched.step()
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
