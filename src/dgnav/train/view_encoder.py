@@ -6,7 +6,9 @@ of :mod:`dgnav.train.loop` (``last.pt`` after each epoch; final ``view_encoder.p
 
 Reported on a view set (no epoch is selected on it): room-type accuracy; for categories and
 colours, per-label accuracy, F1 of the positive labels (micro-averaged) and exact-set
-accuracy, each at probability 0.5; plus the majority-class baselines of the same set.
+accuracy, each at probability 0.5, and the mean over labels of the average precision (``_map``,
+threshold-free: how well the scores rank the views that show a label; its chance level is the
+label's prevalence, ``_map_chance``); plus the majority-class baselines of the same set.
 """
 
 from __future__ import annotations
@@ -49,11 +51,26 @@ class ViewTrainConfig:
         return asdict(self)
 
 
-def _multilabel(pred: np.ndarray, true: np.ndarray, name: str) -> dict[str, float]:
+def average_precision(score: np.ndarray, true: np.ndarray) -> float:
+    """AP of one label: the mean, over the views that show it, of the precision among the views
+    scored at least as high (ties broken by order); nan if no view shows it."""
+    true = np.asarray(true, bool)[np.argsort(-np.asarray(score), kind="stable")]
+    if not true.any():
+        return float("nan")
+    hits = np.cumsum(true)
+    return float(np.mean(hits[true] / (np.flatnonzero(true) + 1)))
+
+
+def _multilabel(logits: np.ndarray, true: np.ndarray, name: str) -> dict[str, float]:
+    pred = logits > 0
     tp = float(np.sum(pred & true))
     f1 = 2 * tp / max(float(pred.sum() + true.sum()), 1.0)
+    shown = true.any(0)  # labels no view of the set shows have no AP
+    aps = [average_precision(logits[:, j], true[:, j]) for j in np.flatnonzero(shown)]
     return {f"{name}_label_acc": float(np.mean(pred == true)), f"{name}_f1": f1,
-            f"{name}_exact": float(np.mean(np.all(pred == true, axis=1)))}
+            f"{name}_exact": float(np.mean(np.all(pred == true, axis=1))),
+            f"{name}_map": float(np.mean(aps)) if aps else float("nan"),
+            f"{name}_map_chance": float(np.mean(true[:, shown].mean(0))) if aps else float("nan")}
 
 
 def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256) -> dict[str, float]:
@@ -71,7 +88,7 @@ def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256
                "room_majority": float(np.bincount(room).max() / len(room))}
     for name in ("categories", "colors"):
         true = views[name].astype(bool)
-        metrics |= _multilabel(out[name] > 0, true, name)
+        metrics |= _multilabel(out[name], true, name)
         metrics[f"{name}_label_acc_all_negative"] = float(np.mean(~true))
     return metrics
 
@@ -96,5 +113,6 @@ def train_view_encoder(train_views: str | Path, val_views: str | Path, out_dir: 
                    cfg.weight_decay, cfg.seed, "view_encoder.pt")
     return fit(model, len(room), batch_loss,
                lambda: {f"val_{k}": v for k, v in evaluate_view_encoder(model, val).items()}, out_dir, spec, progress,
-               summary=lambda r: (f"val room acc {r['val_room_acc']:.3f}, category F1 {r['val_categories_f1']:.3f}, "
-                                  f"colour F1 {r['val_colors_f1']:.3f}"))
+               summary=lambda r: (f"val room acc {r['val_room_acc']:.3f}, category F1 {r['val_categories_f1']:.3f} "
+                                  f"mAP {r['val_categories_map']:.3f}, colour F1 {r['val_colors_f1']:.3f} "
+                                  f"mAP {r['val_colors_map']:.3f}"))
