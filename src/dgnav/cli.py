@@ -136,12 +136,13 @@ def _cmd_eval(args) -> None:
         if not args.sigma_stats:
             raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
+    shadow = bool(args.teacher_shadow or args.teacher_first or args.teacher_mix)  # the what-ifs need the shadow
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
                                 args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
-                                lockstep=args.lockstep, teacher_shadow=args.teacher_shadow or bool(args.teacher_first),
-                                teacher_first=args.teacher_first)
+                                lockstep=args.lockstep, teacher_first=args.teacher_first, teacher_mix=args.teacher_mix,
+                                teacher_shadow=shadow)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
-    if args.teacher_shadow or args.teacher_first:
+    if shadow:
         from dgnav.eval.evaluate import read_records
         from dgnav.eval.regret import regret_by_step
 
@@ -269,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
                     help="note the teacher's choice at every step and print the on-policy regret (eval.regret)")
     ev.add_argument("--teacher-first", type=int, default=0, metavar="K",
                     help="what-if: execute the teacher's choice at the first K decisions (implies --teacher-shadow)")
+    ev.add_argument("--teacher-mix", type=float, default=0.0, metavar="Q",
+                    help="what-if: execute the teacher's choice at each decision with probability Q "
+                         "(implies --teacher-shadow)")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")

@@ -1,3 +1,4 @@
+import numpy as np
 import pytest
 
 from dgnav.agent.teacher_eval import oracle_factory
@@ -104,3 +105,30 @@ def test_teacher_first_needs_the_shadow_and_is_claimed_only_when_on():
         EvalConfig(teacher_first=1)
     with pytest.raises(ConfigError, match="teacher_first"):
         EvalConfig(teacher_shadow=True, teacher_first=-1)
+
+
+def test_mix_executes_the_teachers_choice_at_the_drawn_share_of_decisions():
+    teacher = _Teacher()
+    shadow = TeacherShadow(_Always(), teacher, mix_p=0.3, rng=np.random.default_rng(5))
+    executed = [shadow.decide(None, 0, (0, 0), 0.0)[0] for _ in range(2000)]
+    draws = np.random.default_rng(5).random(2000) < 0.3  # one draw per decision, in order
+    assert executed == [3 if d else 7 for d in draws]
+    assert abs(np.mean(draws) - 0.3) < 0.03
+    assert all(s["choice"] == 7 for s in shadow.steps)  # the notes keep the policy's own choice
+    always = TeacherShadow(_Always(), teacher, take_over=1, mix_p=1.0, rng=np.random.default_rng(0))
+    assert [always.decide(None, 0, (0, 0), 0.0)[0] for _ in range(3)] == [3, 3, 3]
+    with pytest.raises(ValueError, match="rng"):
+        TeacherShadow(_Always(), teacher, mix_p=0.5)
+
+
+def test_teacher_mix_needs_the_shadow_a_probability_and_is_claimed_only_when_on():
+    assert "teacher_mix" not in EvalConfig(teacher_shadow=True).to_dict()
+    assert EvalConfig(teacher_shadow=True, teacher_mix=0.5).to_dict()["teacher_mix"] == 0.5
+    for bad in ({"teacher_mix": 0.5}, {"teacher_shadow": True, "teacher_mix": 1.5}):
+        with pytest.raises(ConfigError, match="teacher_mix"):
+            EvalConfig(**bad)
+    from dgnav.mapping.adaptive import GammaConfig
+    from dgnav.stages import eval_tag
+
+    tag = eval_tag("R2R_CE", "val_unseen", GammaConfig(), teacher_shadow=True, teacher_mix=0.5)
+    assert tag == "R2R_CE_val_unseen_fixed0.5_learned_shadow_teacher_mix0.5"

@@ -49,6 +49,7 @@ class EvalConfig:
     seed: int = 0
     teacher_shadow: bool = False  # note the teacher's choice and ghost distances at every step (eval.regret)
     teacher_first: int = 0  # with teacher_shadow: the teacher's choice is executed at the first K decisions
+    teacher_mix: float = 0.0  # with teacher_shadow: ... and at each decision with this probability
 
     def __post_init__(self):
         if self.policy not in POLICIES:
@@ -56,16 +57,19 @@ class EvalConfig:
         if self.teacher_first < 0 or (self.teacher_first and not self.teacher_shadow):
             raise ConfigError(f"EvalConfig.teacher_first must be >= 0 and needs teacher_shadow=True, "
                               f"got {self.teacher_first}")
+        if not 0 <= self.teacher_mix <= 1 or (self.teacher_mix and not self.teacher_shadow):
+            raise ConfigError(f"EvalConfig.teacher_mix must be in [0, 1] and needs teacher_shadow=True, "
+                              f"got {self.teacher_mix}")
 
     @property
     def planning_steps(self) -> int:
         return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
 
     def to_dict(self) -> dict:
-        """The config as claimed in eval_config.json; ``teacher_shadow`` and ``teacher_first`` are
-        left out while off, so evaluations claimed before they existed still match."""
+        """The config as claimed in eval_config.json; ``teacher_shadow``, ``teacher_first`` and
+        ``teacher_mix`` are left out while off, so evaluations claimed before they existed still match."""
         d = asdict(self)
-        for key in ("teacher_shadow", "teacher_first"):
+        for key in ("teacher_shadow", "teacher_first", "teacher_mix"):
             if not d[key]:
                 del d[key]
         return d
@@ -206,7 +210,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
             policy = episode_policy(config, models, bench, e, words, rng)
             if config.teacher_shadow:
                 policy = shadows[i] = TeacherShadow(policy, GeodesicTeacher(bench.navmesh(e.scene_id), e.goal_xy),
-                                                    config.teacher_first)
+                                                    config.teacher_first, config.teacher_mix,
+                                                    np.random.default_rng([config.seed, k, 1]))
             yield {"episode": e, "waypoints": models.waypoints_for(e.scene_id), "rng": rng, "policy": policy,
                    "reference_xy": gt.get(str(e.episode_id))}
 
