@@ -18,8 +18,8 @@ decision agreed with the teacher (the state an off-policy check on teacher rollo
 With ``take_over=K`` the shadow also *executes* the teacher's choice at the first K decisions
 (the notes keep the policy's own): a what-if that prices the first moves (how much SR a policy
 would gain if its first K decisions were right). With ``mix_p=q`` it executes the teacher's choice
-at each decision with probability q (drawn from its own ``rng``): a policy whose every decision
-is right at least that often, which prices per-step agreement in SR.
+at each decision with probability q (drawn from its own ``rng``), so that at least a share q of
+the executed decisions are the teacher's: a what-if that prices per-step agreement in SR.
 
 A regret of 0 is the teacher's move; the teacher's own ``regret_m`` is 0 at every step. This
 module is environment side: no torch.
@@ -39,8 +39,8 @@ BIG_REGRET_M = 2.0  # a move this much longer (geodesically) than the best ghost
 
 class TeacherShadow:
     """``policy``, with the teacher's view of each of its decisions kept in ``steps``; the teacher's
-    choice is executed instead of the policy's at the first ``take_over`` decisions, and at each
-    later one with probability ``mix_p`` (``rng``: a numpy Generator, needed with it)."""
+    choice is executed instead of the policy's at the first ``take_over`` decisions, and at any
+    other one with probability ``mix_p`` (``rng``: a numpy Generator, needed with it)."""
 
     def __init__(self, policy, teacher: GeodesicTeacher, take_over: int = 0, mix_p: float = 0.0, rng=None):
         if mix_p and rng is None:
