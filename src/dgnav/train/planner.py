@@ -55,7 +55,7 @@ class PlannerTrainConfig:
     # 0.5 gave quick val_unseen SR 11.7 vs 16.3 (paired -4.6, p 0.08; one seed, within the seed spread)
     mirror_p: float = 0.0
     # the sub-instruction pointer's loss (with planner.sub_instruction_pointer); quick, seed 0: 0.25 gave
-    # val_seen agreement 49.5 %, 1.0 gave 43.5 % (README, "Reading the current sub-instruction")
+    # val_seen agreement 49.5 %, 1.0 gave 43.5 % (docs/findings.md, "Reading the current sub-instruction")
     pointer_weight: float = 0.25
     # the cosine decay stepped per "epoch" or per "update" after warmup_updates of linear warm-up
     # (dgnav.train.loop); both left out of saved configs at their defaults. Quick, seeds 0 / 1: "update"
