@@ -39,7 +39,7 @@ test: setup
 	$(PY) -m pytest -q
 
 lint: setup
-	$(VENV)/bin/ruff check src tests benchmarks data_scripts
+	$(VENV)/bin/ruff check src tests benchmarks data_scripts experiments
 
 bench: setup
 	$(PY) benchmarks/bench_sim.py

@@ -1,0 +1,34 @@
+"""A planner on the 240 quick val_unseen episodes with true and shuffled instructions.
+
+    python experiments/eval_pair.py NAME
+
+Prints both summaries, the on-policy teacher agreement (the planner's own choices against the
+teacher shadow's), the paired true - shuffled SR difference and, for NAME other than dgnav, the
+paired difference to the dgnav planner of the same run folder. Run from the folder holding runs/.
+"""
+import sys
+
+from dgnav.eval.evaluate import read_records
+from dgnav.eval.summary import compare_runs, format_summary
+from dgnav.stages import evaluate_run
+
+
+def main():
+    name = sys.argv[1]
+    true, d_true = evaluate_run("quick", name, workers=2, progress=False, teacher_shadow=True)
+    shuf, d_shuf = evaluate_run("quick", name, shuffle=True, workers=2, progress=False)
+    print(name, "true    ", format_summary(true))
+    print(name, "shuffled", format_summary(shuf))
+    own = [s["choice"] == s["teacher"] for r in read_records(d_true / "records.jsonl") for s in r["shadow"]]
+    print(f"{name} on-policy agreement {100 * sum(own) / len(own):.1f} % of {len(own)} decisions")
+    pairs = [("true - shuffled", d_shuf, d_true)]
+    if name != "dgnav":
+        _, d_ref = evaluate_run("quick", "dgnav", workers=2, progress=False, teacher_shadow=True)
+        pairs.append((f"{name} - dgnav", d_ref, d_true))
+    for label, a, b in pairs:
+        c = compare_runs(read_records(a / "records.jsonl"), read_records(b / "records.jsonl"))["SR"]
+        print(f"{label}: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
+
+
+if __name__ == "__main__":
+    main()

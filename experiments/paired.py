@@ -1,0 +1,25 @@
+"""Paired SR differences B - A on quick val_unseen (true words, teacher-shadow evaluations).
+
+    python experiments/paired.py A B [A2 B2 ...]
+
+Names are planner folders under runs/quick/eval/ (a path relative to it reaches another run
+folder, e.g. ../../../../exp_door/runs/quick/eval/dgnav).
+"""
+import sys
+
+from dgnav.eval.evaluate import read_records
+from dgnav.eval.summary import compare_runs
+
+TAG = "R2R_CE_val_unseen_fixed0.5_learned_shadow"
+
+
+def main():
+    args = sys.argv[1:]
+    for a, b in zip(args[::2], args[1::2]):
+        ra, rb = (read_records(f"runs/quick/eval/{n}/{TAG}/records.jsonl") for n in (a, b))
+        c = compare_runs(ra, rb)["SR"]
+        print(f"{b} - {a}: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
+
+
+if __name__ == "__main__":
+    main()
