@@ -2,10 +2,10 @@
 
 The planner's scores come mostly from the map and the panoramas: its words are worth a few
 points of teacher agreement, and an all-step training run erases what a first-step run
-teaches them (docs/findings.md, "What erases the first-step reading"). The pointer gives the words a job
-at every step. From the STOP token's final state s (it has attended to the words and to the whole
-graph) it points at the words of the sub-instruction to follow now, and each graph token is
-matched against what it read:
+teaches them (docs/findings.md, "What erases the first-step reading"). The pointer gives the
+words a job at every step. From the STOP token's final state s (it has attended to the words
+and to the whole graph) it points at the words of the sub-instruction to follow now, and each
+graph token is matched against what it read:
 
     a = softmax(q(s) . k(W)^T / sqrt(D))           over the L words          (pointer)
     r = a W                                         the current sub-instruction, (B, D)
