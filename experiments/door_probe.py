@@ -10,30 +10,28 @@ import sys
 
 import numpy as np
 import torch
+from door_encoder import DOOR, door_thirds  # experiments/ is on sys.path when this script runs
 
 from dgnav.data.store import Benchmark
 from dgnav.mapping.waypoint_data import sample_poses
 from dgnav.model.view_encoder import load_view_encoder
-from dgnav.sim import semantics
 from dgnav.sim.world import World, WorldConfig
 from dgnav.train.pipeline import RunPaths
 from dgnav.train.view_encoder import average_precision
 
-DOOR = semantics.CATEGORIES.index("door frame")
-
 
 def render(bench, scenes, n):
-    """rgb, depth, and per view the door frame's share of all pixels and of the centre third."""
+    """rgb, depth, and per view: the door frame's share of its pixels; whether it covers >= 1 % of the
+    centre third (:func:`door_thirds`)."""
     rgb, depth, share, centre = [], [], [], []
     for k, s in enumerate(scenes):
         with World(bench.scene(s), WorldConfig()) as world:
             for x, y, h in sample_poses(bench, s, n, 0.3, np.random.default_rng([5, k])):
                 views = world.render_panorama((x, y), h)
-                door, p = views.category == DOOR, views.category.shape[2]  # (12, P, P)
                 rgb.append(views.rgb)
                 depth.append(views.depth.astype(np.float32))
-                share.append(door.mean((1, 2)))
-                centre.append(door[:, :, p // 3:2 * p // 3].mean((1, 2)))
+                share.append((views.category == DOOR).mean((1, 2)))  # (12,)
+                centre.append(door_thirds(views.category)[:, 1])
     return tuple(np.concatenate(a) for a in (rgb, depth, share, centre))
 
 
@@ -63,8 +61,8 @@ def main():
     for path in sys.argv[1:]:
         encoder = load_view_encoder(path)
         feats = [encoder.encode(rgb, depth) for rgb, depth, *_ in (train, test)]
-        for name, j in (("door visible", 2), ("door in the centre third", 3)):
-            y_fit, y_test = train[j] >= 0.01, test[j] >= 0.01
+        for name, y_fit, y_test in (("door visible", train[2] >= 0.01, test[2] >= 0.01),
+                                    ("door in the centre third", train[3], test[3])):
             score = fit_probe(feats[0], y_fit)
             print(f"{path}: {name}: AP {average_precision(score(feats[1]), y_test):.3f} "
                   f"(on the fitted views {average_precision(score(feats[0]), y_fit):.3f}; chance {y_test.mean():.3f})",
