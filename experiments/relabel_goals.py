@@ -27,6 +27,8 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dgnav.agent.graph_inputs import DIST_SCALE_M  # pos_features[:, 4] is the Euclidean distance / 30 m
+from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.augment import STYLE
 from dgnav.data.instructions import generate_instruction
 from dgnav.data.path_facts import analyse_path
@@ -36,8 +38,6 @@ from dgnav.errors import SceneError
 from dgnav.train.offline import load_rollouts
 from dgnav.train.pipeline import RunPaths
 
-DIST_SCALE_M = 30.0  # pos_features[:, 4] is the Euclidean distance / 30 m (agent.graph_inputs)
-STOP_RADIUS_M = 1.5
 GOAL_RANGE_M = (0.5, 12.0)
 
 
@@ -64,23 +64,15 @@ def ghost_positions(record, here, heading_rad: float) -> np.ndarray:
     return np.asarray(here) + np.stack([dist * np.cos(heading_rad + bearing), dist * np.sin(heading_rad + bearing)], -1)
 
 
-def teacher_label(navmesh, record, here, ghosts_xy: np.ndarray, goal_xy) -> int:
-    """Token index of the geodesic teacher's choice (0 = STOP), as GeodesicTeacher.choose."""
-    def dist(p):
-        p = np.asarray(p, float)
-        if not navmesh.is_navigable(p):
-            p = navmesh.snap(p)
-            if p is None:
-                return math.inf
-        return navmesh.distance_to_goal(p, goal_xy)
-
-    if dist(here) < STOP_RADIUS_M or not len(ghosts_xy):
+def teacher_label(teacher: GeodesicTeacher, record, here, ghosts_xy: np.ndarray) -> int:
+    """Token index of the teacher's choice (0 = STOP) among ghosts at ``ghosts_xy``, as
+    :meth:`GeodesicTeacher.choose` makes it on a TopoGraph."""
+    if teacher.distance_m(here) < teacher.stop_radius_m or not len(ghosts_xy):
         return 0
-    d = [dist(g) for g in ghosts_xy]
+    d = [teacher.distance_m(g) for g in ghosts_xy]
     if not np.isfinite(d).any():
         return 0
-    best = min(range(len(d)), key=lambda j: (d[j], record.ghost_ids[j]))
-    return 1 + record.num_visited + best
+    return 1 + record.num_visited + min(range(len(d)), key=lambda j: (d[j], record.ghost_ids[j]))
 
 
 def walked_route(navmesh, positions: np.ndarray) -> np.ndarray:
@@ -114,7 +106,7 @@ def _relabel(args):
             here = positions[k]
             heading = recover_heading(rec, positions[:k + 1], e.start_heading_rad)
             ghosts = ghost_positions(rec, here, heading)
-            checks[0] += teacher_label(navmesh, rec, here, ghosts, e.goal_xy) == rec.label
+            checks[0] += teacher_label(GeodesicTeacher(navmesh, e.goal_xy), rec, here, ghosts) == rec.label
             checks[1] += 1
             field = navmesh.distance_field(navmesh.snap(here) if not navmesh.is_navigable(here) else here)
             cells = [navmesh.grid.cell_of(p) for p in nodes]
@@ -129,8 +121,8 @@ def _relabel(args):
                 except SceneError:
                     continue
                 gen = generate_instruction(analyse_path(spec, path, e.start_heading_rad), rng, STYLE["R2R_CE"])
-                out.append({"rollout": i, "step": k, "text": gen.text, "label": teacher_label(navmesh, rec, here,
-                                                                                               ghosts, goal),
+                label = teacher_label(GeodesicTeacher(navmesh, goal), rec, here, ghosts)
+                out.append({"rollout": i, "step": k, "text": gen.text, "label": label,
                             "subs": [(s.start, s.end, s.at_m) for s in gen.sub_instructions],
                             "progress_m": along_path_m(path, here)})
     return out, checks
