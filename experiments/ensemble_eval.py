@@ -12,9 +12,10 @@ import sys
 from dataclasses import dataclass
 
 import torch
+from eval_pair import print_onpolicy_and_gap  # experiments/ is on sys.path when run as a script
 
-from dgnav.eval.evaluate import EvalConfig, Models, evaluate_parallel, read_records
-from dgnav.eval.summary import compare_runs, format_summary
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate_parallel
+from dgnav.eval.summary import format_summary
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.stages import eval_tag
 from dgnav.train.pipeline import ModelSpec, RunPaths, _checkpoint, words_lookup
@@ -66,10 +67,7 @@ def main():
                                     fingerprint=spec.fingerprint())
         print(f"ens_{tag} {'shuffled' if shuffle else 'true    '}", format_summary(summary), flush=True)
         dirs[shuffle] = out
-    own = [s["choice"] == s["teacher"] for r in read_records(dirs[False] / "records.jsonl") for s in r["shadow"]]
-    print(f"ens_{tag} on-policy agreement {100 * sum(own) / len(own):.1f} % of {len(own)} decisions")
-    c = compare_runs(read_records(dirs[True] / "records.jsonl"), read_records(dirs[False] / "records.jsonl"))["SR"]
-    print(f"ens_{tag} true - shuffled: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
+    print_onpolicy_and_gap(f"ens_{tag}", dirs[False], dirs[True])
 
 
 if __name__ == "__main__":

@@ -13,21 +13,29 @@ from dgnav.eval.summary import compare_runs, format_summary
 from dgnav.stages import evaluate_run
 
 
+def print_paired(label, d_a, d_b):
+    """The paired SR difference b - a of two evaluation folders on the same episodes."""
+    c = compare_runs(read_records(d_a / "records.jsonl"), read_records(d_b / "records.jsonl"))["SR"]
+    print(f"{label}: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
+
+
+def print_onpolicy_and_gap(name, d_true, d_shuf):
+    """The on-policy teacher agreement of a teacher-shadow evaluation and the true - shuffled SR gap."""
+    own = [s["choice"] == s["teacher"] for r in read_records(d_true / "records.jsonl") for s in r["shadow"]]
+    print(f"{name} on-policy agreement {100 * sum(own) / len(own):.1f} % of {len(own)} decisions")
+    print_paired("true - shuffled", d_shuf, d_true)
+
+
 def main():
     name = sys.argv[1]
     true, d_true = evaluate_run("quick", name, workers=2, progress=False, teacher_shadow=True)
     shuf, d_shuf = evaluate_run("quick", name, shuffle=True, workers=2, progress=False)
     print(name, "true    ", format_summary(true))
     print(name, "shuffled", format_summary(shuf))
-    own = [s["choice"] == s["teacher"] for r in read_records(d_true / "records.jsonl") for s in r["shadow"]]
-    print(f"{name} on-policy agreement {100 * sum(own) / len(own):.1f} % of {len(own)} decisions")
-    pairs = [("true - shuffled", d_shuf, d_true)]
+    print_onpolicy_and_gap(name, d_true, d_shuf)
     if name != "dgnav":
         _, d_ref = evaluate_run("quick", "dgnav", workers=2, progress=False, teacher_shadow=True)
-        pairs.append((f"{name} - dgnav", d_ref, d_true))
-    for label, a, b in pairs:
-        c = compare_runs(read_records(a / "records.jsonl"), read_records(b / "records.jsonl"))["SR"]
-        print(f"{label}: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
+        print_paired(f"{name} - dgnav", d_ref, d_true)
 
 
 if __name__ == "__main__":
