@@ -15,9 +15,12 @@ def test_shipped_configs_load(path):
     assert run.name == path.stem and run.train.planner == run.planner
 
 
-def test_there_are_the_seven_models_of_the_ablations():
+def test_there_are_the_seven_models_of_the_ablations_and_the_relabel_recipe():
     assert {p.stem for p in CONFIGS} == {"baseline", "dgnav", "esem", "einst", "gating", "gating_dropout",
-                                         "gating_anneal"}
+                                         "gating_anneal", "dgnav_relabel"}
+    relabel = load_run_config(CONFIG_DIR / "dgnav_relabel.yaml")
+    assert relabel.train.relabel_share == 1.0 and relabel.planner.sub_instruction_pointer
+    assert relabel.train.warmup_updates == 100 and relabel.train.lr_schedule == "update"
 
 
 def test_presets_and_overrides():

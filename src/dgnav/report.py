@@ -40,8 +40,12 @@ def _need(path: Path, notebook: str, profile: str) -> Path:
     return path
 
 
-def language_check(profile: str) -> str:
-    """The paired comparison DGNav (true instructions) vs the same checkpoint with shuffled ones."""
+#: (planner, how the page names it) of the language checks notebook 05 evaluates
+LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_relabel", "DGNav + relabelled goals (configs/dgnav_relabel.yaml)"))
+
+
+def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
+    """The paired comparison of planner ``name`` (true instructions) vs the same checkpoint with shuffled ones."""
     from dgnav.eval.evaluate import read_records
     from dgnav.eval.summary import compare_runs
     from dgnav.mapping.adaptive import GammaConfig
@@ -49,14 +53,14 @@ def language_check(profile: str) -> str:
     from dgnav.train.pipeline import RunPaths
 
     paths = RunPaths(profile)  # notebook 05's two evaluations (fixed gamma 0.5, learned waypoints)
-    true, shuffled = (read_records(_need(paths.eval_dir("dgnav", eval_tag("R2R_CE", "val_unseen", GammaConfig(),
+    true, shuffled = (read_records(_need(paths.eval_dir(name, eval_tag("R2R_CE", "val_unseen", GammaConfig(),
                                                                           shuffle=s)) / "records.jsonl", "05", profile))
                       for s in (False, True))
     c = compare_runs(shuffled, true)
     sr = c["SR"]
     verdict = ("the planner uses the instruction" if sr["low"] > 0 else
                "no evidence that the planner uses the instruction (the interval includes 0)")
-    return (f"DGNav with its true instructions minus the same checkpoint with instructions shuffled across "
+    return (f"{label} with its true instructions minus the same checkpoint with instructions shuffled across "
             f"paths, on the same {c['episodes']} val_unseen episodes: SR {sr['diff']:+.2f} points "
             f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 %), sign-flip p = {sr['p_value']:.4f}; "
             f"SPL {c['SPL']['diff']:+.2f} [{c['SPL']['low']:+.2f}, {c['SPL']['high']:+.2f}]. So: {verdict}.")
@@ -111,8 +115,9 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
         f"{wp['learned']['error_m']:.3f} m.",
         "- View encoder on val_unseen views: " + ", ".join(f"{k} {v:.3f}" for k, v in ve["val_unseen"].items()
                                                             if isinstance(v, float)) + ".", "",
-        "## Does the planner use the instruction?", "", language_check(profile), "",
+        "## Does the planner use the instruction?", "",
     ]
+    lines += [f"- {language_check(profile, name, label)}" for name, label in LANGUAGE_CHECKS] + [""]
     for stem, notebook in TABLES:
         lines += [_need(run / "tables" / f"{stem}.md", notebook, profile).read_text(), ""]
     lines += ["## Figures", ""]

@@ -40,6 +40,21 @@ def step_record(graph: TopoGraph, current: int, position, heading_rad: float, la
     return StepRecord(v, ids, sources, feats, dist, label)
 
 
+def token_polar(record: StepRecord) -> tuple[np.ndarray, np.ndarray]:
+    """(bearing_rad, distance_m), each (P + G,): where the visited nodes and ghosts of ``record``
+    lie relative to the agent's pose, read back from the position features :func:`step_record` wrote."""
+    f = record.pos_features[1:]
+    return np.arctan2(f[:, 0], f[:, 1]).astype(float), f[:, 4].astype(float) * DIST_SCALE_M
+
+
+def token_positions(record: StepRecord, position, heading_rad: float) -> np.ndarray:
+    """(P + G, 2) world positions (m) of the visited nodes and ghosts of ``record``, for the agent
+    at ``position`` facing ``heading_rad`` (the inverse of :func:`step_record`'s features)."""
+    bearing, dist = token_polar(record)
+    angle = heading_rad + bearing
+    return np.asarray(position, float) + np.stack([dist * np.cos(angle), dist * np.sin(angle)], -1)
+
+
 def label_of(record: StepRecord, ghost_id: int | None) -> int:
     """Token index of an action in ``record`` (0 = STOP)."""
     if ghost_id is None:

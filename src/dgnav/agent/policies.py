@@ -111,6 +111,7 @@ def labelled_record(teacher: GeodesicTeacher, graph: TopoGraph, current: int, po
     record = step_record(graph, current, position, heading_rad)
     record.label = label_of(record, choice)
     record.position_xy = (float(position[0]), float(position[1]))
+    record.heading_rad = float(heading_rad)
     return choice, record
 
 

@@ -44,10 +44,14 @@ class GeodesicTeacher:
 
     def choose(self, graph: TopoGraph, position) -> int | None:
         """The teacher's action: a ghost id, or None for STOP."""
+        return self.choose_among(position, {g: graph.ghosts[g].position for g in graph.ghost_ids()})
+
+    def choose_among(self, position, ghosts_xy: dict[int, tuple[float, float]]) -> int | None:
+        """:meth:`choose` with the ghosts given as id -> position (world frame, m), no graph needed
+        (relabelling recorded steps for another goal, :mod:`dgnav.train.relabel`)."""
         if self.distance_m(position) < self.stop_radius_m:
             return None
-        dist = self.ghost_distances(graph)
-        reachable = {g: d for g, d in dist.items() if math.isfinite(d)}
+        reachable = {g: d for g, d in ((g, self.distance_m(xy)) for g, xy in ghosts_xy.items()) if math.isfinite(d)}
         if not reachable:
             return None
         return min(reachable, key=lambda g: (reachable[g], g))

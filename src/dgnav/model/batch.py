@@ -31,6 +31,7 @@ class StepRecord:
     dist_m: np.ndarray  # (1 + P + G, 1 + P + G) float32
     label: int = -1  # teacher's token index (0 = STOP), -1 if none
     position_xy: tuple[float, float] | None = None  # the agent's position (world frame, m), recorded in Stage A
+    heading_rad: float | None = None  # and its heading (world frame); None in collections made before it was kept
 
     @property
     def num_tokens(self) -> int:
@@ -40,7 +41,8 @@ class StepRecord:
         return {"num_visited": self.num_visited, "ghost_ids": list(self.ghost_ids),
                 "ghost_sources": [list(s) for s in self.ghost_sources],
                 "pos_features": self.pos_features.astype(np.float32), "dist_m": self.dist_m.astype(np.float32),
-                "label": int(self.label)} | ({} if self.position_xy is None else {"position_xy": self.position_xy})
+                "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy),
+                                                                ("heading_rad", self.heading_rad)) if v is not None}
 
 
 def mirror_views(views: np.ndarray) -> np.ndarray:
@@ -57,7 +59,7 @@ def mirror_record(record: StepRecord) -> StepRecord:
     pos[:, 0] = -pos[:, 0]
     sources = [[s - s % NUM_VIEWS + int(MIRROR_VIEW[s % NUM_VIEWS]) for s in src] for src in record.ghost_sources]
     return StepRecord(record.num_visited, list(record.ghost_ids), sources, pos, record.dist_m, record.label,
-                      record.position_xy)
+                      record.position_xy, record.heading_rad)
 
 
 def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,

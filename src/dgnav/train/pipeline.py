@@ -138,7 +138,8 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
-                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False):
+                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
+                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -146,7 +147,9 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     train instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for
     mirror augmentation. ``sub_instructions`` gives the train samples the targets of the
     sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
-    its reference path."""
+    its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
+    goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
+    recorded step, cached beside the rollouts) as one-step rollouts, batched in packs."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.planner import StepSamples
@@ -169,18 +172,34 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         generated = generated_paraphrases(bench, dataset, [e for e in bench.episodes(dataset, "train")
                                                            if str(e.episode_id) in wanted], paraphrases, seed)
     alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
-    texts = {t for rs in out.values() for r in rs for t in r["instructions"]}
+    folder = paths.rollouts(dataset, "train", seed)
+    subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer) \
+        if sub_instructions else None
+    train, units = out["train"], None
+    if relabel_share > 0:
+        from dgnav.train.relabel import RelabelConfig, relabel_goals, with_relabelled
+
+        steps = relabel_goals(paths.benchmark, dataset, train, folder / f"relabel_g{relabel_goals_per_step}",
+                              RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
+                              folder / "collection.json", workers, progress)
+        train, units = with_relabelled(train, steps, relabel_share, seed)
+        if sub_instructions:
+            encoder = _instruction_encoder(text_layer)
+            for s in steps:
+                if s.text not in subs:
+                    spans = encoder.token_spans(s.text, [(a, b) for a, b, _ in s.subs])
+                    subs[s.text] = np.concatenate([spans, [[at] for _, _, at in s.subs]], axis=1)
+    texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     if mirror:
         from dgnav.data.augment import mirror_instruction
 
-        texts |= {mirror_instruction(t) for r in out["train"] for t in r["instructions"]}
+        texts |= {mirror_instruction(t) for r in train for t in r["instructions"]}
         texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
-    subs = sub_instruction_targets(paths.rollouts(dataset, "train", seed), bench, dataset, out["train"], generated,
-                                    text_layer) if sub_instructions else None
-    return StepSamples(out["train"], words, alternatives, mirror, subs), StepSamples(out["val_seen"], words)
+    return (StepSamples(train, words, alternatives, mirror, subs, units=units),
+            StepSamples(out["val_seen"], words))
 
 
 def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,

@@ -3,12 +3,12 @@
 Every recorded step is one sample: the planner sees the step's graph tokens (with its
 rollout's panorama features and instruction words) and is trained with cross-entropy against
 the teacher's choice (STOP or a ghost). No simulator runs. A mini-batch holds all steps of
-``rollouts_per_batch`` shuffled rollouts, so each panorama and instruction is encoded once
-per batch rather than once per step (about 10x less work in the panorama encoder). Optimisation: AdamW, a separate
-learning rate for the omegas (``omega_lr``), gradient clipping, cosine decay, the resumable
-:func:`~dgnav.train.loop.fit` loop; geometric dropout follows ``geo_dropout_p`` or, with
-``geo_anneal``, rises linearly to it from epoch to epoch. gamma is fixed (at gamma_fix) in the
-recorded rollouts, as the paper trains.
+``rollouts_per_batch`` shuffled rollouts (or packs of relabelled steps), so each panorama and
+instruction is encoded once per batch rather than once per step (about 10x less work in the
+panorama encoder). Optimisation: AdamW, a separate learning rate for the omegas (``omega_lr``),
+gradient clipping, cosine decay, the resumable :func:`~dgnav.train.loop.fit` loop; geometric
+dropout follows ``geo_dropout_p`` or, with ``geo_anneal``, rises linearly to it from epoch to
+epoch. gamma is fixed (at gamma_fix) in the recorded rollouts, as the paper trains.
 
 Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement accuracy. With
 ``select_best`` the planner kept is the epoch with the lowest val_seen loss (it overfits the
@@ -17,6 +17,9 @@ quick profile's 12k steps within a few epochs); val_unseen is never used for sel
 With ``PlannerConfig.sub_instruction_pointer`` the loss adds ``pointer_weight`` x
 :func:`~dgnav.model.sub_instruction.pointer_loss` at the steps whose instruction has known
 sub-instructions (the generated paraphrases) and whose agent position was recorded.
+
+With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
+each with its own generated instruction (:mod:`dgnav.train.relabel`).
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ KIND = "planner"
 @dataclass(frozen=True)
 class PlannerTrainConfig:
     epochs: int = 3  # quick profile: val_seen loss is lowest at epoch 2 of 5; ~3.4 min an epoch on 2 cores
-    rollouts_per_batch: int = 4  # a batch holds all steps of this many rollouts (~35 steps)
+    rollouts_per_batch: int = 4  # a batch holds all steps of this many units (rollouts; ~35 steps)
     lr: float = 3e-4
     omega_lr: float = 3e-3  # the paper's 10x ratio (1e-4 vs 1e-5), scaled to our base rate
     weight_decay: float = 0.01
@@ -62,6 +65,10 @@ class PlannerTrainConfig:
     # with 100 warm-up updates gave val_seen loss 1.209 / 1.215 vs 1.240 / 1.258, SR 14.6 / 12.5 vs 11.7 / 20.0
     lr_schedule: str = "epoch"
     warmup_updates: int = 0
+    # the share of Stage A's relabelled-goal steps (dgnav.train.relabel) added to the train steps, with
+    # relabel_goals_per_step new goals per recorded step; 0 = none (left out of saved configs)
+    relabel_share: float = 0.0
+    relabel_goals_per_step: int = 1
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -75,6 +82,9 @@ class PlannerTrainConfig:
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
+        if not 0 <= self.relabel_share <= 1 or self.relabel_goals_per_step < 1:
+            raise ConfigError(f"PlannerTrainConfig needs relabel_share in [0, 1] and relabel_goals_per_step >= 1, "
+                              f"got {self.relabel_share}, {self.relabel_goals_per_step}")
 
     def to_dict(self) -> dict:
         d = asdict(self) | {"planner": self.planner.to_dict()}
@@ -82,7 +92,8 @@ class PlannerTrainConfig:
             del d["mirror_p"]
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
-        for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0)):
+        for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
+                             ("relabel_goals_per_step", 1)):
             if d[key] == default:
                 del d[key]
         return d
@@ -100,12 +111,16 @@ class StepSamples:
 
     ``sub_instructions`` (text -> (K, 3): each sub-instruction's word pieces [start, end) and
     ``at_m``) and a rollout's ``progress_m`` (per record, metres along the reference path, or None)
-    give the sub-instruction pointer its targets (:meth:`pointer_targets`)."""
+    give the sub-instruction pointer its targets (:meth:`pointer_targets`).
+
+    Training batches hold ``units`` (lists of rollout indices; default: each rollout alone), e.g.
+    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel.with_relabelled`)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
                  alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
-                 sub_instructions: dict[str, np.ndarray] | None = None):
+                 sub_instructions: dict[str, np.ndarray] | None = None, units: list[list[int]] | None = None):
         self.rollouts = rollouts
+        self.units = [[i] for i in range(len(rollouts))] if units is None else units
         alternatives = alternatives or {}
         self.texts = [(*r["instructions"], *alternatives.get(r["episode_id"], ())) for r in rollouts]
         self.sub_instructions = sub_instructions or {}
@@ -167,12 +182,15 @@ class StepSamples:
     def rollout_steps(self, rollout_ids) -> list[int]:
         return [k for i in rollout_ids for k in self.steps_of[int(i)]]
 
+    def unit_steps(self, unit_ids) -> list[int]:
+        return self.rollout_steps([i for u in unit_ids for i in self.units[int(u)]])
+
     def rollout_batch(self, rollout_ids):
         """All steps of some rollouts, as :meth:`batch` (their panoramas are encoded once)."""
         return self.batch(self.rollout_steps(rollout_ids))
 
-    def describe_rollouts(self, rollout_ids) -> str:
-        return self.describe(self.rollout_steps(rollout_ids))
+    def describe_units(self, unit_ids) -> str:
+        return self.describe(self.unit_steps(unit_ids))
 
     def describe(self, idx) -> str:
         ids = sorted({self.rollouts[self.index[int(k)][0]]["episode_id"] for k in idx})
@@ -211,8 +229,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
-    def batch_loss(rollout_ids):
-        idx = train.rollout_steps(rollout_ids)
+    def batch_loss(unit_ids):
+        idx = train.unit_steps(unit_ids)
         inputs, labels = train.batch(idx)
         out = model(inputs)
         loss = F.cross_entropy(out["logits"], labels)
@@ -232,9 +250,9 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             row[f"omega_sem_l{layer}"], row[f"omega_inst_l{layer}"] = (float(w) for w in omega.detach())
         return row
 
-    return fit(model, len(train.rollouts), batch_loss, report, out_dir, spec, progress,
+    return fit(model, len(train.units), batch_loss, report, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
-               param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_rollouts,
+               param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_units,
                on_epoch_start=start_epoch)
 
 

@@ -1,0 +1,230 @@
+"""Relabelled goals: more (instruction, label) pairs for Stage A's recorded states, no rendering.
+
+In Stage A (:mod:`dgnav.train.offline`) every recorded state has one label, and all the
+instructions a rollout draws describe one path, so the place alone predicts the label. A
+recorded train step k is also a map the planner could have built on the way to another goal.
+For a new goal g' (a navigation-graph node ``min_goal_m``-``max_goal_m`` of geodesic distance from
+the agent, at random) the path is the route the rollout walked so far, then the shortest path
+on to g'. The instruction generator (:mod:`dgnav.data.instructions`, with sub-instructions)
+writes an instruction for that path, and the geodesic teacher labels step k for g' (STOP
+within 1.5 m, else the ghost geodesically nearest g': :meth:`GeodesicTeacher.choose_among`).
+One state then carries instructions whose correct actions differ; the words decide the label.
+
+Quick profile, one goal per step: 13015 relabelled steps from the 1440 train rollouts, 66 % of
+them with another label than the state's own (docs/findings.md, "Relabelled goals").
+
+The ghosts' world positions come from the record's position features and the agent's heading
+(``StepRecord.heading_rad``). Collections made before the heading was recorded get it back from
+the visited nodes (:func:`recover_heading`); the teacher's label for the rollout's own goal,
+recomputed from those ghost positions, is counted against the recorded one as a check
+(quick: 13007 of 13015 agree).
+
+Steps are written in chunks of ``chunk_size`` rollouts (``chunk_00000.json.gz``, atomically), so
+a killed relabelling resumes at the first missing chunk. R2R only: the RxR teacher follows a
+reference path, which a relabelled goal does not have.
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from dgnav.agent.graph_inputs import token_polar, token_positions
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import ConfigError, SceneError
+from dgnav.io import sha256_file, write_json
+from dgnav.model.batch import StepRecord
+
+PACK = 8  # relabelled steps per training unit (a Stage A rollout holds ~9 steps)
+
+
+@dataclass(frozen=True)
+class RelabelConfig:
+    goals_per_step: int = 1
+    min_goal_m: float = 0.5  # geodesic distance from the agent to a new goal
+    max_goal_m: float = 12.0
+    seed: int = 0
+    chunk_size: int = 40  # rollouts per chunk file
+
+    def __post_init__(self):
+        if self.goals_per_step < 1 or self.chunk_size < 1:
+            raise ConfigError("RelabelConfig needs goals_per_step >= 1 and chunk_size >= 1")
+        if not 0 <= self.min_goal_m < self.max_goal_m:
+            raise ConfigError(f"RelabelConfig needs 0 <= min_goal_m < max_goal_m, got {self.min_goal_m}, "
+                              f"{self.max_goal_m}")
+
+
+@dataclass(frozen=True)
+class RelabelledStep:
+    rollout: int  # index in the train rollouts (load_rollouts order)
+    step: int  # record index in that rollout
+    goal_xy: tuple[float, float]  # the new goal (a navigation-graph node)
+    text: str
+    label: int  # the teacher's token index for the new goal (0 = STOP)
+    subs: tuple[tuple[int, int, float], ...]  # sub-instructions: char [start, end), at_m along the new path
+    progress_m: float  # the agent's position along the new path
+
+
+def recover_heading(record: StepRecord, visited_xy: np.ndarray, start_heading_rad: float) -> float:
+    """The agent's heading at ``record``: the one (on a 0.25 deg grid) that puts its visited nodes,
+    placed by their bearing and distance, nearest to positions the rollout occupied
+    (``visited_xy`` (K, 2), the rollout's positions up to and including this step)."""
+    bearing, dist = (a[:record.num_visited] for a in token_polar(record))
+    far = dist > 0.3
+    if len(visited_xy) == 1 or not far.any():
+        return start_heading_rad
+    h = np.linspace(-math.pi, math.pi, 1440, endpoint=False)[:, None]  # (H, 1)
+    angle = h + bearing[far]  # (H, V)
+    q = visited_xy[-1] + np.stack([dist[far] * np.cos(angle), dist[far] * np.sin(angle)], -1)  # (H, V, 2)
+    err = np.linalg.norm(q[:, :, None] - visited_xy[None, None], axis=-1).min(-1).sum(-1)  # (H,)
+    return float(h[int(np.argmin(err)), 0])
+
+
+def teacher_label(teacher: GeodesicTeacher, record: StepRecord, ghosts_xy: np.ndarray) -> int:
+    """Token index (0 = STOP) of the teacher's choice at ``record`` among ghosts at ``ghosts_xy`` (G, 2)."""
+    choice = teacher.choose_among(record.position_xy, dict(zip(record.ghost_ids, map(tuple, ghosts_xy))))
+    return 0 if choice is None else 1 + record.num_visited + record.ghost_ids.index(choice)
+
+
+def walked_route(navmesh, positions: np.ndarray) -> np.ndarray:
+    """The route through a rollout's positions (K, 2), each leg a shortest path (the controller walks the map)."""
+    legs = [positions[:1]]
+    for a, b in zip(positions[:-1], positions[1:]):
+        if np.linalg.norm(b - a) < 1e-6:
+            continue
+        try:
+            legs.append(navmesh.shortest_path(a, b)[1:])
+        except SceneError:
+            legs.append(b[None])
+    return np.concatenate(legs)
+
+
+def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
+    """Relabelled steps of some rollouts (records only), and (own-goal labels agreeing, checked)."""
+    from dgnav.data.augment import STYLE
+    from dgnav.data.instructions import generate_instruction
+    from dgnav.data.path_facts import analyse_path
+    from dgnav.data.store import Benchmark
+    from dgnav.data.sub_instructions import along_path_m
+
+    bench_root, dataset, rollouts, first, cfg = args
+    bench = Benchmark(bench_root)
+    episodes = {str(e.episode_id): e for e in bench.episodes(dataset, "train")}
+    out, agree, checked = [], 0, 0
+    for n, r in enumerate(rollouts):
+        i = first + n
+        e = episodes[r["episode_id"]]
+        spec, navmesh = bench.scene(e.scene_id), bench.navmesh(e.scene_id)
+        nodes = bench.navgraph(e.scene_id).nodes
+        cells = [navmesh.grid.cell_of(p) for p in nodes]
+        positions = np.array([rec.position_xy for rec in r["records"]], float)
+        rng = np.random.default_rng([cfg.seed, i])
+        for k, rec in enumerate(r["records"]):
+            if rec.label < 0:
+                continue
+            here = positions[k]
+            heading = rec.heading_rad if rec.heading_rad is not None else \
+                recover_heading(rec, positions[:k + 1], e.start_heading_rad)
+            ghosts = token_positions(rec, here, heading)[rec.num_visited:]
+            agree += teacher_label(GeodesicTeacher(navmesh, e.goal_xy), rec, ghosts) == rec.label
+            checked += 1
+            start = here if navmesh.is_navigable(here) else navmesh.snap(here)
+            if start is None:
+                continue
+            field = navmesh.distance_field(start)
+            d_nodes = np.array([field[c] for c in cells])
+            near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
+            if not len(near):
+                continue
+            prefix = walked_route(navmesh, positions[:k + 1])
+            for goal in nodes[rng.choice(near, size=min(cfg.goals_per_step, len(near)), replace=False)]:
+                try:
+                    path = np.concatenate([prefix, navmesh.shortest_path(here, goal)[1:]])
+                except SceneError:
+                    continue
+                gen = generate_instruction(analyse_path(spec, path, e.start_heading_rad), rng, STYLE[dataset])
+                label = teacher_label(GeodesicTeacher(navmesh, goal), rec, ghosts)
+                subs = tuple((int(s.start), int(s.end), float(s.at_m)) for s in gen.sub_instructions)
+                out.append(asdict(RelabelledStep(i, k, (float(goal[0]), float(goal[1])), gen.text, label, subs,
+                                                 float(along_path_m(path, here)))))
+    return out, (agree, checked)
+
+
+def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, config: RelabelConfig | None = None,
+                  collection: Path | None = None, workers: int = 1, progress: bool = True) -> list[RelabelledStep]:
+    """Relabel (or finish relabelling) the train ``rollouts`` (:func:`~dgnav.train.offline.load_rollouts`
+    order) into ``out_dir``; returns every relabelled step. ``collection`` (the rollouts'
+    ``collection.json``) is fingerprinted in ``out_dir/meta.json``, so steps relabelled from other
+    rollouts are never mixed in."""
+    cfg = config or RelabelConfig()
+    if dataset != "R2R_CE":
+        raise ConfigError(f"relabelled goals need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
+    out_dir = Path(out_dir)
+    meta = {"config": asdict(cfg), "rollouts": len(rollouts),
+            "collection": sha256_file(collection) if collection is not None else None}
+    meta_path = out_dir / "meta.json"
+    if meta_path.exists() and json.loads(meta_path.read_text())["source"] != meta:
+        raise ConfigError(f"{meta_path}: these steps were relabelled from other rollouts or with another config; "
+                          f"delete the folder to relabel again")
+    chunks = [(k, first) for k, first in enumerate(range(0, len(rollouts), cfg.chunk_size))]
+    paths = [out_dir / f"chunk_{k:05d}.json.gz" for k, _ in chunks]
+    records_only = [{"episode_id": r["episode_id"], "records": r["records"]} for r in rollouts]
+    todo = [(k, first) for (k, first), p in zip(chunks, paths) if not p.exists()]
+    jobs = [(str(bench_root), dataset, records_only[first:first + cfg.chunk_size], first, cfg) for _, first in todo]
+    counts = json.loads(meta_path.read_text())["chunks"] if meta_path.exists() else {}
+    with tqdm(total=len(chunks), initial=len(chunks) - len(todo), desc="relabelled goals",
+              disable=not progress) as bar:
+        if workers > 1 and len(jobs) > 1:
+            import multiprocessing as mp
+
+            pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
+            results = pool.map(_relabel_chunk, jobs)
+        else:
+            pool, results = None, map(_relabel_chunk, jobs)
+        try:
+            for (k, _), (steps, check) in zip(todo, results):
+                write_json(paths[k], steps)
+                counts[str(k)] = check
+                write_json(meta_path, {"source": meta, "chunks": counts})
+                bar.update()
+        finally:
+            if pool is not None:
+                pool.shutdown()
+    return [RelabelledStep(**{**s, "goal_xy": tuple(s["goal_xy"]), "subs": tuple(map(tuple, s["subs"]))})
+            for p in paths for s in json.loads(gzip.decompress(p.read_bytes()))]
+
+
+def own_goal_agreement(out_dir) -> tuple[int, int]:
+    """(agreeing, checked): the own-goal label check of a relabelling (see the module docstring)."""
+    counts = json.loads((Path(out_dir) / "meta.json").read_text())["chunks"].values()
+    return sum(a for a, _ in counts), sum(b for _, b in counts)
+
+
+def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: float,
+                    seed: int = 0) -> tuple[list[dict], list[list[int]]]:
+    """``rollouts`` followed by a share of ``steps`` as one-step rollouts (each with its own
+    instruction, its source rollout's panoramas and its new label), and the training units:
+    each rollout alone, then the relabelled steps in random packs of :data:`PACK`. Which steps
+    (each with probability ``share``) and the packs depend on ``seed`` alone."""
+    if not 0 <= share <= 1:
+        raise ConfigError(f"relabel share must be in [0, 1], got {share}")
+    keep = np.random.default_rng(seed + 1).random(len(steps)) < share
+    new = []
+    for n, s in enumerate(s for s, k in zip(steps, keep) if k):
+        src = rollouts[s.rollout]
+        rec = src["records"][s.step]
+        new.append({"episode_id": f"{src['episode_id']}#relabel{n}", "instructions": [s.text],
+                    "views": src["views"][:rec.num_visited], "progress_m": [s.progress_m],
+                    "records": [StepRecord(rec.num_visited, list(rec.ghost_ids), rec.ghost_sources, rec.pos_features,
+                                           rec.dist_m, s.label, rec.position_xy, rec.heading_rad)]})
+    first = len(rollouts)
+    order = np.random.default_rng(seed).permutation(np.arange(first, first + len(new)))
+    units = [[i] for i in range(first)] + [order[k:k + PACK].tolist() for k in range(0, len(order), PACK)]
+    return rollouts + new, units

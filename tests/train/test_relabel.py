@@ -1,0 +1,140 @@
+import math
+
+import numpy as np
+import pytest
+
+from dgnav.agent.graph_inputs import label_of, step_record, token_positions
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.data.store import Benchmark
+from dgnav.errors import ConfigError
+from dgnav.mapping.topo_graph import TopoGraph
+from dgnav.sim.navmesh import NavMesh
+from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
+from dgnav.train.planner import PlannerTrainConfig, StepSamples
+from dgnav.train.relabel import (
+    PACK,
+    RelabelConfig,
+    RelabelledStep,
+    own_goal_agreement,
+    recover_heading,
+    relabel_goals,
+    teacher_label,
+    with_relabelled,
+)
+from tests.conftest import make_scene
+
+
+def walked_map(heading_rad: float):
+    """Three visited nodes along a bent route and two ghosts around the last one."""
+    g = TopoGraph()
+    g.add_visited((1.0, 1.0))
+    g.add_visited((3.0, 1.0), link_to=0)
+    g.add_visited((3.5, 3.0), link_to=1)
+    g.update(2, [(5.0, 3.0), (3.5, 4.2)], gamma_m=0.5, sources=[(2, 0), (2, 3)])
+    position = (3.5, 3.0)
+    return g, position, step_record(g, 2, position, heading_rad)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 37.0, -120.0, 179.0])
+def test_token_positions_invert_the_position_features(heading_deg):
+    g, position, rec = walked_map(math.radians(heading_deg))
+    truth = np.concatenate([g.visited_positions(), g.ghost_positions()])
+    assert np.allclose(token_positions(rec, position, math.radians(heading_deg)), truth, atol=1e-4)
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 37.0, -120.0, 179.0])
+def test_the_heading_is_recovered_from_the_visited_nodes(heading_deg):
+    g, position, rec = walked_map(math.radians(heading_deg))
+    got = recover_heading(rec, g.visited_positions(), start_heading_rad=0.3)
+    assert abs((got - math.radians(heading_deg) + math.pi) % (2 * math.pi) - math.pi) < math.radians(0.25)
+    assert recover_heading(rec, g.visited_positions()[:1], start_heading_rad=0.3) == 0.3  # at the start
+
+
+def test_teacher_label_is_the_teachers_choice_on_the_map():
+    nav = NavMesh.from_scene(make_scene())  # 6 x 4 m, no walls
+    g, position, rec = walked_map(0.4)
+    rec.position_xy = position
+    ghosts = token_positions(rec, position, 0.4)[rec.num_visited:]
+    for goal in [(5.5, 3.0), (3.5, 3.9), (3.4, 2.6)]:
+        teacher = GeodesicTeacher(nav, goal)
+        assert teacher_label(teacher, rec, ghosts) == label_of(rec, teacher.choose(g, position))
+    assert teacher_label(GeodesicTeacher(nav, (3.4, 2.6)), rec, ghosts) == 0  # within 1.5 m: STOP
+
+
+@pytest.fixture(scope="module")
+def train_rollouts(smoke_benchmark, models, tmp_path_factory):
+    root = smoke_benchmark[0]
+    out = tmp_path_factory.mktemp("rollouts")
+    cfg = CollectConfig(split="train", max_paths=4, shard_size=2, rollouts_per_path=2, max_planning_steps=4)
+    return root, out, load_rollouts(collect_rollouts(root, out, *models, cfg, progress=False))
+
+
+def test_relabelled_goals_are_labelled_for_their_goal_and_resume(train_rollouts, tmp_path):
+    root, folder, rollouts = train_rollouts
+    bench = Benchmark(root)
+    episodes = {str(e.episode_id): e for e in bench.episodes("R2R_CE", "train")}
+    cfg = RelabelConfig(goals_per_step=2, chunk_size=3)
+    steps = relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", cfg, folder / "collection.json", progress=False)
+    labelled = sum(rec.label >= 0 for r in rollouts for rec in r["records"])
+    assert own_goal_agreement(tmp_path / "r") == (labelled, labelled)  # recorded headings: every label matches
+    assert labelled < len(steps) <= 2 * labelled and sorted({(s.rollout, s.step) for s in steps})
+    differ = 0
+    for s in steps:
+        r, rec = rollouts[s.rollout], rollouts[s.rollout]["records"][s.step]
+        nav = bench.navmesh(episodes[r["episode_id"]].scene_id)
+        d = nav.distance_to_goal(rec.position_xy, s.goal_xy)
+        assert cfg.min_goal_m - 0.3 <= d <= cfg.max_goal_m + 0.5  # geodesic range (grid field vs estimate)
+        ghosts = token_positions(rec, rec.position_xy, rec.heading_rad)[rec.num_visited:]
+        assert s.label == teacher_label(GeodesicTeacher(nav, s.goal_xy), rec, ghosts)
+        assert s.text and all(0 <= a < b <= len(s.text) for a, b, _ in s.subs) and s.progress_m >= 0
+        differ += s.label != rec.label
+    assert differ > 0  # the new goals change the teacher's answer at some recorded states
+    chunks = sorted((tmp_path / "r").glob("chunk_*.json.gz"))
+    assert len(chunks) == math.ceil(len(rollouts) / 3)
+    kept = chunks[0].stat().st_mtime_ns
+    chunks[-1].unlink()  # as if killed before the last chunk
+    assert relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", cfg, folder / "collection.json",
+                         progress=False) == steps
+    assert chunks[0].stat().st_mtime_ns == kept and own_goal_agreement(tmp_path / "r") == (labelled, labelled)
+    with pytest.raises(ConfigError, match="another config"):
+        relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", RelabelConfig(chunk_size=3),
+                      folder / "collection.json", progress=False)
+    with pytest.raises(ConfigError, match="R2R_CE"):
+        relabel_goals(root, "RxR_CE", rollouts, tmp_path / "x", cfg, progress=False)
+
+
+def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
+    _, _, rollouts = train_rollouts
+    steps = [RelabelledStep(k % len(rollouts), 0, (0.0, 0.0), f"go to place {k}", 0, (), 0.5) for k in range(19)]
+    joined, units = with_relabelled(rollouts, steps, share=1.0, seed=3)
+    assert joined[:len(rollouts)] == rollouts and len(joined) == len(rollouts) + 19
+    assert units[:len(rollouts)] == [[i] for i in range(len(rollouts))]
+    packs = units[len(rollouts):]
+    assert [len(p) for p in packs] == [PACK, PACK, 3]
+    assert sorted(i for p in packs for i in p) == list(range(len(rollouts), len(joined)))
+    new = joined[len(rollouts) + 4]
+    src = rollouts[steps[4].rollout]["records"][0]
+    assert new["instructions"] == ["go to place 4"] and new["records"][0].label == 0
+    assert len(new["views"]) == src.num_visited and np.array_equal(new["records"][0].dist_m, src.dist_m)
+    assert with_relabelled(rollouts, steps, share=1.0, seed=3)[1] == units  # the seed alone decides
+    half = with_relabelled(rollouts, steps, share=0.5, seed=3)[0]
+    assert len(rollouts) < len(half) < len(joined)
+    assert with_relabelled(rollouts, steps, share=0.0)[0] == rollouts
+    with pytest.raises(ConfigError, match="share"):
+        with_relabelled(rollouts, steps, share=1.5)
+    words = {t: np.ones((3, 384), np.float32) for r in joined for t in r["instructions"]}
+    samples = StepSamples(joined, words, units=units)
+    assert samples.unit_steps([len(rollouts)]) == [samples.steps_of[i][0] for i in packs[0]]
+    inputs, labels = samples.batch(samples.unit_steps([len(rollouts) + 2]))
+    assert inputs.words.shape[0] == 3 and labels.tolist() == [0, 0, 0]  # a pack: three steps, three instructions
+
+
+def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off():
+    assert "relabel_share" not in PlannerTrainConfig().to_dict()
+    assert PlannerTrainConfig(relabel_share=0.5).to_dict()["relabel_share"] == 0.5
+    with pytest.raises(ConfigError, match="relabel_share"):
+        PlannerTrainConfig(relabel_share=1.2)
+    with pytest.raises(ConfigError, match="relabel"):
+        PlannerTrainConfig(relabel_goals_per_step=0)
+    with pytest.raises(ConfigError, match="min_goal_m"):
+        RelabelConfig(min_goal_m=5.0, max_goal_m=2.0)
