@@ -100,17 +100,18 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     from dgnav.train import distributed
 
     distributed.setup()  # a no-op outside torchrun
-    words = (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.mirror_p > 0,
-             train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step)
+    options = (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.mirror_p > 0,
+               train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
+               train_cfg.relabel_packs)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
         out.mkdir(parents=True, exist_ok=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
         (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
                                                         sort_keys=False))
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *words)
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *options)
     distributed.barrier()
     if not distributed.is_main():
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *words)
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *options)
     history = train_planner(train, val, out, train_cfg, progress=progress, data=data)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process

@@ -34,6 +34,21 @@ def test_collate_pads_into_the_shared_layout():
         token_to_action(a, 1, 2)
 
 
+def test_groups_with_one_view_key_share_the_longest_panorama_prefix():
+    a, b, c = record(1, [5], label=2), record(2, [3, 7], label=0), record(1, [5], label=0)
+    seq = np.arange(3 * 12 * 4, dtype=np.float32).reshape(3, 12, 4)  # one rollout's panoramas
+    other = np.full((1, 12, 4), -1.0)
+    views = {0: seq[:1], 1: seq[:2], 2: other}
+    words = {k: np.ones((2 + k, 6)) for k in range(3)}
+    x, _ = collate([a, b, c], views, words, groups=[0, 1, 2], view_keys={0: "r", 1: "r", 2: "o"})
+    assert x.views.shape == (3, 12, 4) and torch.equal(x.views[:2], torch.from_numpy(seq[:2]))  # seq[:2] once
+    assert x.visited_index.tolist() == [[0, 0], [0, 1], [2, 0]] and x.step_group.tolist() == [0, 1, 2]
+    assert x.ghost_sources[1, 1].tolist() == [1, 13] and x.ghost_sources[2, 0].tolist() == [2 * 12, 0]
+    assert x.word_valid.sum(1).tolist() == [2, 3, 4]  # each group keeps its own words
+    apart, _ = collate([a, b, c], views, words, groups=[0, 1, 2])
+    assert apart.views.shape == (4, 12, 4)  # without keys: 1 + 2 + 1 panoramas
+
+
 def test_mirror_views_reflects_each_panorama_about_its_heading():
     views = np.arange(2 * 12, dtype=np.float32).reshape(2, 12, 1)  # view k holds k (+ 12 per panorama)
     out = mirror_views(views)

@@ -117,16 +117,29 @@ def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     assert new["instructions"] == ["go to place 4"] and new["records"][0].label == 0
     assert len(new["views"]) == src.num_visited and np.array_equal(new["records"][0].dist_m, src.dist_m)
     assert with_relabelled(rollouts, steps, share=1.0, seed=3)[1] == units  # the seed alone decides
+    assert all(r["views_of"] == s.rollout for r, s in zip(joined[len(rollouts):], steps))
+    by_source = with_relabelled(rollouts, steps, share=1.0, packs="rollout")[1][len(rollouts):]
+    assert sorted(i for p in by_source for i in p) == list(range(len(rollouts), len(joined)))
+    assert all(len({steps[i - len(rollouts)].rollout for i in p}) == 1 and len(p) <= PACK for p in by_source)
+    assert len(by_source) == len({s.rollout for s in steps})  # 19 steps over 8 rollouts: one pack each
     half = with_relabelled(rollouts, steps, share=0.5, seed=3)[0]
     assert len(rollouts) < len(half) < len(joined)
     assert with_relabelled(rollouts, steps, share=0.0)[0] == rollouts
     with pytest.raises(ConfigError, match="share"):
         with_relabelled(rollouts, steps, share=1.5)
+    with pytest.raises(ConfigError, match="packs"):
+        with_relabelled(rollouts, steps, share=1.0, packs="sorted")
     words = {t: np.ones((3, 384), np.float32) for r in joined for t in r["instructions"]}
     samples = StepSamples(joined, words, units=units)
     assert samples.unit_steps([len(rollouts)]) == [samples.steps_of[i][0] for i in packs[0]]
     inputs, labels = samples.batch(samples.unit_steps([len(rollouts) + 2]))
     assert inputs.words.shape[0] == 3 and labels.tolist() == [0, 0, 0]  # a pack: three steps, three instructions
+    joined, units = with_relabelled(rollouts, steps, share=1.0, packs="rollout")
+    samples = StepSamples(joined, words, units=units)
+    pack = units[len(rollouts)]  # steps 0, 8, 16: all from rollout 0, at its first record
+    inputs, _ = samples.batch(samples.unit_steps([len(rollouts)]))
+    assert len(pack) == 3 and inputs.words.shape[0] == 3 and len(inputs.views) == rollouts[0]["records"][0].num_visited
+    assert samples.describe_units([len(rollouts)]).count("#relabel") == 3
 
 
 def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off():
@@ -136,5 +149,8 @@ def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off()
         PlannerTrainConfig(relabel_share=1.2)
     with pytest.raises(ConfigError, match="relabel"):
         PlannerTrainConfig(relabel_goals_per_step=0)
+    with pytest.raises(ConfigError, match="relabel_packs"):
+        PlannerTrainConfig(relabel_packs="sorted")
+    assert "relabel_packs" not in PlannerTrainConfig(relabel_share=0.5).to_dict()
     with pytest.raises(ConfigError, match="min_goal_m"):
         RelabelConfig(min_goal_m=5.0, max_goal_m=2.0)

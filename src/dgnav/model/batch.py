@@ -63,12 +63,14 @@ def mirror_record(record: StepRecord) -> StepRecord:
 
 
 def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,
-            device: torch.device | str = "cpu") -> tuple[PlannerInputs, torch.Tensor]:
+            device: torch.device | str = "cpu", view_keys=None) -> tuple[PlannerInputs, torch.Tensor]:
     """Pad B records into :class:`PlannerInputs` and labels (B,) over the padded token layout.
 
     ``views[k]`` (V_k, 12, Dv) and ``words[k]`` (L_k, Dw) belong to group k (a rollout), and
     ``groups[i]`` names record i's group (default: record i is group i). Each group's panoramas
     and instruction are stored once, so the planner encodes them once for all its steps.
+    Groups with the same ``view_keys[k]`` (default: each its own) hold prefixes of one panorama
+    sequence (e.g. steps of one rollout with other instructions), stored once: the longest.
     """
     b = len(records)
     groups = list(range(b)) if groups is None else [int(k) for k in groups]
@@ -78,7 +80,13 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
     n = 1 + p + g
     used = sorted(set(groups))  # groups present, renumbered 0 .. R-1 in this batch
     slot = {k: j for j, k in enumerate(used)}
-    offsets = np.cumsum([0] + [len(views[k]) for k in used])  # first panorama of each group
+    key = {k: k if view_keys is None else view_keys[k] for k in used}
+    blocks = {}  # view key -> the longest panorama sequence of its groups
+    for k in used:
+        if key[k] not in blocks or len(views[k]) > len(blocks[key[k]]):
+            blocks[key[k]] = views[k]
+    starts = dict(zip(blocks, np.cumsum([0] + [len(v) for v in blocks.values()])))  # key -> first panorama
+    offsets = [starts[key[k]] for k in used]  # each group's first panorama
     length = max(len(words[k]) for k in used)
     dw = words[used[0]].shape[-1]
     out_words = np.zeros((len(used), length, dw), np.float32)
@@ -86,7 +94,7 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
     for j, k in enumerate(used):
         out_words[j, :len(words[k])] = words[k]
         word_valid[j, :len(words[k])] = True
-    out_views = np.concatenate([np.asarray(views[k], np.float32) for k in used])  # (U, 12, Dv)
+    out_views = np.concatenate([np.asarray(v, np.float32) for v in blocks.values()])  # (U, 12, Dv)
     step_group = np.array([slot[k] for k in groups], np.int64)
     visited_index = np.zeros((b, p), np.int64)
     sources = np.zeros((b, g, s), np.int64)

@@ -139,7 +139,7 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
-                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1):
+                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random"):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -149,7 +149,8 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
     its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
     goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
-    recorded step, cached beside the rollouts) as one-step rollouts, batched in packs."""
+    recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
+    (``relabel_packs``, :func:`~dgnav.train.relabel.with_relabelled`)."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.planner import StepSamples
@@ -182,7 +183,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         steps = relabel_goals(paths.benchmark, dataset, train, folder / f"relabel_g{relabel_goals_per_step}",
                               RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
                               folder / "collection.json", workers, progress)
-        train, units = with_relabelled(train, steps, relabel_share, seed)
+        train, units = with_relabelled(train, steps, relabel_share, seed, relabel_packs)
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
             for s in steps:

@@ -39,6 +39,7 @@ from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
+from dgnav.train.relabel import PACKS
 
 KIND = "planner"
 
@@ -69,6 +70,7 @@ class PlannerTrainConfig:
     # relabel_goals_per_step new goals per recorded step; 0 = none (left out of saved configs)
     relabel_share: float = 0.0
     relabel_goals_per_step: int = 1
+    relabel_packs: str = "random"  # or "rollout": a unit packs relabelled steps of one source rollout
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -85,6 +87,8 @@ class PlannerTrainConfig:
         if not 0 <= self.relabel_share <= 1 or self.relabel_goals_per_step < 1:
             raise ConfigError(f"PlannerTrainConfig needs relabel_share in [0, 1] and relabel_goals_per_step >= 1, "
                               f"got {self.relabel_share}, {self.relabel_goals_per_step}")
+        if self.relabel_packs not in PACKS:
+            raise ConfigError(f"PlannerTrainConfig.relabel_packs must be one of {PACKS}, got {self.relabel_packs!r}")
 
     def to_dict(self) -> dict:
         d = asdict(self) | {"planner": self.planner.to_dict()}
@@ -93,7 +97,7 @@ class PlannerTrainConfig:
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
-                             ("relabel_goals_per_step", 1)):
+                             ("relabel_goals_per_step", 1), ("relabel_packs", "random")):
             if d[key] == default:
                 del d[key]
         return d
@@ -160,7 +164,9 @@ class StepSamples:
         views = {i: mirror_views(self.rollouts[i]["views"]) if self.mirrored[i] else self.rollouts[i]["views"]
                  for i, _ in pairs}
         words = {i: self.words[i] for i, _ in pairs}
-        return collate(records, views, words, groups=[i for i, _ in pairs])
+        # a relabelled step's panoramas are a prefix of its source rollout's: stored once per batch
+        keys = {i: (self.rollouts[i].get("views_of", i), self.mirrored[i]) for i in views}
+        return collate(records, views, words, groups=[i for i, _ in pairs], view_keys=keys)
 
     def pointer_targets(self, idx) -> torch.Tensor:
         """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
