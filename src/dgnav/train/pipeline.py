@@ -186,10 +186,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         train, units = with_relabelled(train, steps, relabel_share, seed, relabel_packs)
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
-            for s in steps:
-                if s.text not in subs:
-                    spans = encoder.token_spans(s.text, [(a, b) for a, b, _ in s.subs])
-                    subs[s.text] = np.concatenate([spans, [[at] for _, _, at in s.subs]], axis=1)
+            subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     if mirror:
@@ -216,12 +213,14 @@ def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict]
                                f"positions (episode {r['episode_id']}); delete the folder to collect them again")
         r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
     encoder = _instruction_encoder(text_layer)
-    out = {}
-    for gs in generated.values():
-        for g in gs:
-            spans = encoder.token_spans(g.text, [(s.start, s.end) for s in g.sub_instructions])
-            out[g.text] = np.concatenate([spans, [[s.at_m] for s in g.sub_instructions]], axis=1)
-    return out
+    return {g.text: sub_instruction_spans(encoder, g.text, [(s.start, s.end, s.at_m) for s in g.sub_instructions])
+            for gs in generated.values() for g in gs}
+
+
+def sub_instruction_spans(encoder, text: str, subs) -> np.ndarray:
+    """(K, 3) [word-piece start, end, at_m] of ``text``'s sub-instructions ``subs`` (char start, end, at_m)."""
+    spans = encoder.token_spans(text, [(a, b) for a, b, _ in subs])
+    return np.concatenate([spans, [[at] for _, _, at in subs]], axis=1)
 
 
 @dataclass(frozen=True)
