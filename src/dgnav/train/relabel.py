@@ -171,15 +171,15 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
     meta = {"config": asdict(cfg), "rollouts": len(rollouts),
             "collection": sha256_file(collection) if collection is not None else None}
     meta_path = out_dir / "meta.json"
-    if meta_path.exists() and json.loads(meta_path.read_text())["source"] != meta:
+    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: these steps were relabelled from other rollouts or with another config; "
                           f"delete the folder to relabel again")
-    chunks = [(k, first) for k, first in enumerate(range(0, len(rollouts), cfg.chunk_size))]
+    write_json(meta_path, meta)
+    chunks = list(enumerate(range(0, len(rollouts), cfg.chunk_size)))
     paths = [out_dir / f"chunk_{k:05d}.json.gz" for k, _ in chunks]
     records_only = [{"episode_id": r["episode_id"], "records": r["records"]} for r in rollouts]
     todo = [(k, first) for (k, first), p in zip(chunks, paths) if not p.exists()]
     jobs = [(str(bench_root), dataset, records_only[first:first + cfg.chunk_size], first, cfg) for _, first in todo]
-    counts = json.loads(meta_path.read_text())["chunks"] if meta_path.exists() else {}
     with tqdm(total=len(chunks), initial=len(chunks) - len(todo), desc="relabelled goals",
               disable=not progress) as bar:
         if workers > 1 and len(jobs) > 1:
@@ -191,20 +191,22 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
             pool, results = None, map(_relabel_chunk, jobs)
         try:
             for (k, _), (steps, check) in zip(todo, results):
-                write_json(paths[k], steps)
-                counts[str(k)] = check
-                write_json(meta_path, {"source": meta, "chunks": counts})
+                write_json(paths[k], {"steps": steps, "own_goal_agreement": check})
                 bar.update()
         finally:
             if pool is not None:
                 pool.shutdown()
     return [RelabelledStep(**{**s, "goal_xy": tuple(s["goal_xy"]), "subs": tuple(map(tuple, s["subs"]))})
-            for p in paths for s in json.loads(gzip.decompress(p.read_bytes()))]
+            for p in paths for s in _read_chunk(p)["steps"]]
+
+
+def _read_chunk(path: Path) -> dict:
+    return json.loads(gzip.decompress(path.read_bytes()))
 
 
 def own_goal_agreement(out_dir) -> tuple[int, int]:
     """(agreeing, checked): the own-goal label check of a relabelling (see the module docstring)."""
-    counts = json.loads((Path(out_dir) / "meta.json").read_text())["chunks"].values()
+    counts = [_read_chunk(p)["own_goal_agreement"] for p in sorted(Path(out_dir).glob("chunk_*.json.gz"))]
     return sum(a for a, _ in counts), sum(b for _, b in counts)
 
 
