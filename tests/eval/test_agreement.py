@@ -13,7 +13,8 @@ from dgnav.eval.agreement import (
 )
 from dgnav.model.batch import StepRecord
 from dgnav.model.policy import DGNavPlanner
-from dgnav.train.planner import StepSamples, evaluate_steps
+from dgnav.train.planner import evaluate_steps
+from dgnav.train.step_samples import StepSamples
 from tests.train.test_planner_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
 
 

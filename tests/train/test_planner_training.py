@@ -14,7 +14,8 @@ from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.planner import PlannerTrainConfig, StepSamples, evaluate_steps, load_planner, train_planner
+from dgnav.train.planner import PlannerTrainConfig, evaluate_steps, load_planner, train_planner
+from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene
 

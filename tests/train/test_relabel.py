@@ -10,7 +10,7 @@ from dgnav.errors import ConfigError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim.navmesh import NavMesh
 from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
-from dgnav.train.planner import PlannerTrainConfig, StepSamples
+from dgnav.train.planner import PlannerTrainConfig
 from dgnav.train.relabel import (
     PACK,
     RelabelConfig,
@@ -21,6 +21,7 @@ from dgnav.train.relabel import (
     teacher_label,
     with_relabelled,
 )
+from dgnav.train.step_samples import StepSamples
 from tests.conftest import make_scene
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from dgnav.model.policy import DGNavPlanner
-from dgnav.train.planner import StepSamples
+from dgnav.train.step_samples import StepSamples
 
 TURNS = ("left", "right", "around", "none")
 TURN_BEARING_RAD = {"left": np.pi / 2, "right": -np.pi / 2, "around": np.pi, "none": 0.0}  # + = to the left

@@ -33,8 +33,9 @@ from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import token_to_action
 from dgnav.sim.env import NavEnv
 from dgnav.train import checkpoint as ckpt_io
-from dgnav.train.planner import KIND, StepSamples
+from dgnav.train.planner import KIND
 from dgnav.train.run_log import RunLog
+from dgnav.train.step_samples import StepSamples
 
 
 @dataclass(frozen=True)

@@ -153,7 +153,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     (``relabel_packs``, :func:`~dgnav.train.relabel.with_relabelled`)."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
-    from dgnav.train.planner import StepSamples
+    from dgnav.train.step_samples import StepSamples
 
     if sub_instructions and not paraphrases:
         raise ConfigError("the sub-instruction pointer needs paraphrases > 0 (only generated instructions "

@@ -27,19 +27,16 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
-from dgnav.data.augment import mirror_instruction
-from dgnav.data.sub_instructions import current_sub_instruction
-from dgnav.errors import ConfigError, DgnavError
-from dgnav.model.batch import collate, mirror_record, mirror_views
+from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel import PACKS
+from dgnav.train.step_samples import StepSamples
 
 KIND = "planner"
 
@@ -101,106 +98,6 @@ class PlannerTrainConfig:
             if d[key] == default:
                 del d[key]
         return d
-
-
-class StepSamples:
-    """Flattened (rollout, step) samples with their rollouts' views and words.
-
-    A rollout holds its path's ``instructions`` (:mod:`dgnav.train.offline`); ``alternatives``
-    (a rollout's episode id -> more instructions for its path, :mod:`dgnav.data.augment`) add to
-    them. A rollout reads its first instruction until :meth:`draw_instructions` gives each
-    rollout one of its options per epoch. With ``mirror`` (``words_of`` then also holds each
-    option's :func:`~dgnav.data.augment.mirror_instruction`), a draw can also reflect the rollout:
-    its words, panoramas and bearings (:func:`~dgnav.model.batch.mirror_record`).
-
-    ``sub_instructions`` (text -> (K, 3): each sub-instruction's word pieces [start, end) and
-    ``at_m``) and a rollout's ``progress_m`` (per record, metres along the reference path, or None)
-    give the sub-instruction pointer its targets (:meth:`pointer_targets`).
-
-    Training batches hold ``units`` (lists of rollout indices; default: each rollout alone), e.g.
-    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel.with_relabelled`)."""
-
-    def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
-                 alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
-                 sub_instructions: dict[str, np.ndarray] | None = None, units: list[list[int]] | None = None):
-        self.rollouts = rollouts
-        self.units = [[i] for i in range(len(rollouts))] if units is None else units
-        alternatives = alternatives or {}
-        self.texts = [(*r["instructions"], *alternatives.get(r["episode_id"], ())) for r in rollouts]
-        self.sub_instructions = sub_instructions or {}
-        self.drawn = [0] * len(rollouts)  # each rollout's option this epoch
-        self.options = [[words_of[t] for t in ts] for ts in self.texts]
-        self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in self.texts] if mirror else None
-        self.words = [o[0] for o in self.options]
-        self.mirrored = [False] * len(rollouts)
-        self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
-                      if r["records"][j].label >= 0]
-        if not self.index:
-            raise DgnavError("no labelled steps in the rollouts")
-        self.steps_of = [[] for _ in rollouts]  # rollout -> its positions in self.index
-        for k, (i, _) in enumerate(self.index):
-            self.steps_of[i].append(k)
-
-    def draw_instructions(self, seed: int, epoch: int, mirror_p: float = 0.0) -> None:
-        """Each rollout takes one of its options, and is reflected with probability ``mirror_p``,
-        drawn from (seed, epoch, rollout) alone, so a resumed run draws what an uninterrupted one did."""
-        if mirror_p > 0 and self.mirror_options is None:
-            raise ConfigError("mirror_p > 0 needs StepSamples built with mirror=True")
-        for i, options in enumerate(self.options):
-            rng = np.random.default_rng([seed, epoch, i])
-            k = int(rng.integers(len(options))) if len(options) > 1 else 0
-            self.mirrored[i] = bool(mirror_p > 0 and rng.random() < mirror_p)
-            self.words[i] = (self.mirror_options if self.mirrored[i] else self.options)[i][k]
-            self.drawn[i] = k
-
-    def __len__(self) -> int:
-        return len(self.index)
-
-    def batch(self, idx):
-        """Steps ``idx`` as one padded batch; each rollout's panoramas and words go in once."""
-        pairs = [self.index[int(k)] for k in idx]
-        records = [mirror_record(r) if self.mirrored[i] else r
-                   for i, r in ((i, self.rollouts[i]["records"][j]) for i, j in pairs)]
-        views = {i: mirror_views(self.rollouts[i]["views"]) if self.mirrored[i] else self.rollouts[i]["views"]
-                 for i, _ in pairs}
-        words = {i: self.words[i] for i, _ in pairs}
-        # a relabelled step's panoramas are a prefix of its source rollout's: stored once per batch
-        keys = {i: (self.rollouts[i].get("views_of", i), self.mirrored[i]) for i in views}
-        return collate(records, views, words, groups=[i for i, _ in pairs], view_keys=keys)
-
-    def pointer_targets(self, idx) -> torch.Tensor:
-        """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
-        (:func:`~dgnav.data.sub_instructions.current_sub_instruction`); (-1, -1) where the drawn
-        instruction's sub-instructions are unknown (the benchmark's own), the rollout is mirrored
-        (its words shift) or the agent's position was not recorded."""
-        out = torch.full((len(idx), 2), -1, dtype=torch.long)
-        for row, k in enumerate(idx):
-            i, j = self.index[int(k)]
-            subs = self.sub_instructions.get(self.texts[i][self.drawn[i]])
-            progress = self.rollouts[i].get("progress_m")
-            if subs is None or self.mirrored[i] or progress is None or progress[j] is None:
-                continue
-            span = subs[current_sub_instruction(subs[:, 2], progress[j]), :2]
-            if span[0] >= 0:
-                out[row] = torch.as_tensor(span.astype(np.int64))
-        return out
-
-    def rollout_steps(self, rollout_ids) -> list[int]:
-        return [k for i in rollout_ids for k in self.steps_of[int(i)]]
-
-    def unit_steps(self, unit_ids) -> list[int]:
-        return self.rollout_steps([i for u in unit_ids for i in self.units[int(u)]])
-
-    def rollout_batch(self, rollout_ids):
-        """All steps of some rollouts, as :meth:`batch` (their panoramas are encoded once)."""
-        return self.batch(self.rollout_steps(rollout_ids))
-
-    def describe_units(self, unit_ids) -> str:
-        return self.describe(self.unit_steps(unit_ids))
-
-    def describe(self, idx) -> str:
-        ids = sorted({self.rollouts[self.index[int(k)][0]]["episode_id"] for k in idx})
-        return f"episodes {', '.join(ids[:8])}{' ...' if len(ids) > 8 else ''}"
 
 
 @torch.no_grad()
