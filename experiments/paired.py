@@ -6,7 +6,9 @@ Names are planner folders under runs/quick/eval/ (a path relative to it reaches 
 folder, e.g. ../../../../exp_door/runs/quick/eval/dgnav).
 """
 import sys
+from pathlib import Path
 
+from dgnav.errors import DgnavError
 from dgnav.eval.evaluate import read_records
 from dgnav.eval.summary import compare_runs
 
@@ -16,7 +18,11 @@ TAG = "R2R_CE_val_unseen_fixed0.5_learned_shadow"
 def main():
     args = sys.argv[1:]
     for a, b in zip(args[::2], args[1::2]):
-        ra, rb = (read_records(f"runs/quick/eval/{n}/{TAG}/records.jsonl") for n in (a, b))
+        paths = [Path(f"runs/quick/eval/{n}/{TAG}/records.jsonl") for n in (a, b)]
+        for path in paths:
+            if not path.exists():
+                raise DgnavError(f"{path}: no such evaluation (python experiments/eval_pair.py NAME makes it)")
+        ra, rb = (read_records(path) for path in paths)
         c = compare_runs(ra, rb)["SR"]
         print(f"{b} - {a}: SR {c['diff']:+.2f} [{c['low']:+.2f}, {c['high']:+.2f}] p {c['p_value']:.4f}")
 
