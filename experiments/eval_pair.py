@@ -8,7 +8,7 @@ paired difference to the dgnav planner of the same run folder. Run from the fold
 """
 import sys
 
-from dgnav.eval.evaluate import read_records
+from dgnav.eval.records import read_records
 from dgnav.eval.summary import compare_runs, format_summary
 from dgnav.stages import evaluate_run
 

@@ -9,7 +9,7 @@ import sys
 
 import numpy as np
 
-from dgnav.eval.evaluate import read_records
+from dgnav.eval.records import read_records
 from dgnav.eval.summary import format_summary
 from dgnav.stages import evaluate_run
 

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from dgnav.errors import DgnavError
-from dgnav.eval.evaluate import read_records
+from dgnav.eval.records import read_records
 from dgnav.eval.summary import compare_runs
 
 TAG = "R2R_CE_val_unseen_fixed0.5_learned_shadow"

@@ -14,7 +14,7 @@ import sys
 import numpy as np
 
 from dgnav.errors import DgnavError
-from dgnav.eval.evaluate import read_records
+from dgnav.eval.records import read_records
 
 TIES_M = (0.25, 0.5, 1.0)
 REGRETS_M = (0.25, 0.5, 1.0, 2.0)

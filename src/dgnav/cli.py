@@ -143,7 +143,7 @@ def _cmd_eval(args) -> None:
                                 teacher_shadow=shadow)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
     if shadow:
-        from dgnav.eval.evaluate import read_records
+        from dgnav.eval.records import read_records
         from dgnav.eval.regret import regret_by_step
 
         for row in regret_by_step(read_records(out / "records.jsonl")):
@@ -152,7 +152,7 @@ def _cmd_eval(args) -> None:
 
 
 def _cmd_compare(args) -> None:
-    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.records import read_records
     from dgnav.eval.summary import compare_runs
 
     runs = []

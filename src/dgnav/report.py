@@ -46,7 +46,7 @@ LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_relabel", "DGNav + relabelled goa
 
 def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
     """The paired comparison of planner ``name`` (true instructions) vs the same checkpoint with shuffled ones."""
-    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.records import read_records
     from dgnav.eval.summary import compare_runs
     from dgnav.mapping.adaptive import GammaConfig
     from dgnav.stages import eval_tag

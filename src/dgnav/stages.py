@@ -233,7 +233,7 @@ def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE"
                   max_episodes: int | None = None, workers: int = 1, progress: bool = True) -> dict[str, dict]:
     """:func:`evaluate_run` of planner ``name`` under each gamma config (a table's rows);
     returns row -> {"summary", "dir", "gammas" (every step's gamma_t)}."""
-    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.records import read_records
 
     out = {}
     for row, gamma in gammas.items():
@@ -290,7 +290,7 @@ def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE
     (stats, sigmas)."""
     import math
 
-    from dgnav.eval.evaluate import read_records
+    from dgnav.eval.records import read_records
     from dgnav.io import atomic_write_bytes
     from dgnav.mapping.adaptive import GammaConfig, calibrate
 

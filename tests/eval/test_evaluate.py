@@ -4,16 +4,9 @@ import pytest
 from dgnav.agent.teacher_eval import oracle_factory
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError
-from dgnav.eval.evaluate import EvalConfig, Models, evaluate, read_records
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate
+from dgnav.eval.records import read_records
 from dgnav.eval.summary import leaderboard
-
-
-def test_read_records_cuts_a_torn_last_line(tmp_path):
-    path = tmp_path / "records.jsonl"
-    path.write_bytes(b'{"episode_id": "1"}\n{"episode_id": "2"}\n{"episode_id": "3", "met')
-    assert [r["episode_id"] for r in read_records(path)] == ["1", "2"]
-    assert path.read_bytes() == b'{"episode_id": "1"}\n{"episode_id": "2"}\n'
-    assert read_records(tmp_path / "none.jsonl") == []
 
 
 def test_evaluation_resumes_without_losing_or_repeating_episodes(smoke_benchmark, tmp_path):

@@ -4,7 +4,8 @@ import pytest
 from dgnav.agent.teacher_eval import oracle_factory
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.eval.evaluate import EvalConfig, Models, evaluate, read_records
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate
+from dgnav.eval.records import read_records
 from dgnav.eval.regret import TeacherShadow, first_big_regret, regret_by_step, step_regret
 
 

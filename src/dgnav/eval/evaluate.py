@@ -16,7 +16,6 @@ decision to each record (``"shadow"``: :mod:`dgnav.eval.regret`), for on-policy 
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -28,9 +27,10 @@ from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
+from dgnav.eval.records import append_record, read_records, write_records
 from dgnav.eval.regret import TeacherShadow
 from dgnav.eval.summary import summarise_records
-from dgnav.io import dumps_json, json_safe, sha256_file
+from dgnav.io import dumps_json, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.sim.env import NavEnv
 
@@ -93,34 +93,6 @@ def episode_subset(episodes: list, max_episodes: int | None) -> list:
         return list(episodes)
     keep = np.unique(np.linspace(0, len(episodes) - 1, max(max_episodes, 1)).round().astype(int))
     return [episodes[i] for i in keep]
-
-
-def read_records(path: str | Path) -> list[dict]:
-    """Complete records of a records.jsonl; a torn last line (killed writer) is cut off the file."""
-    path = Path(path)
-    if not path.exists():
-        return []
-    data = path.read_bytes()
-    good_end, records = 0, []
-    for line in data.splitlines(keepends=True):
-        if not line.endswith(b"\n"):
-            break
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            break
-        good_end += len(line)
-    if good_end != len(data):
-        with open(path, "r+b") as f:
-            f.truncate(good_end)
-    return records
-
-
-def _append(path: Path, record: dict) -> None:
-    with open(path, "ab") as f:
-        f.write((dumps_json(json_safe(record)) + "\n").encode())
-        f.flush()
-        os.fsync(f.fileno())
 
 
 def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarray:
@@ -217,7 +189,7 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
 
     def on_record(i: int, rec) -> None:
         shadow = {"shadow": shadows.pop(i).steps} if i in shadows else {}
-        _append(records_path, {**rec.to_dict(), "instruction": texts[todo[i][0]], **shadow})
+        append_record(records_path, {**rec.to_dict(), "instruction": texts[todo[i][0]], **shadow})
         bar.update()
 
     batched = None
@@ -259,8 +231,6 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
-    from dgnav.io import atomic_write_bytes
-
     out_dir = Path(out_dir)
     episodes = episode_subset(Benchmark(bench_root).episodes(config.dataset, config.split), config.max_episodes)
     workers = min(workers, max(1, len(episodes) // min_per_worker))
@@ -279,6 +249,5 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     if set(records) != set(order):
         raise DatasetError(f"{out_dir}: the shards hold {len(records)} of {len(order)} episodes")
     records = sorted(records.values(), key=lambda rec: order[rec["episode_id"]])
-    atomic_write_bytes(out_dir / "records.jsonl",
-                       "".join(dumps_json(json_safe(rec)) + "\n" for rec in records).encode())
+    write_records(out_dir / "records.jsonl", records)
     return summarise_records(records)

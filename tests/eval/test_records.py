@@ -1,0 +1,22 @@
+from dgnav.eval.records import append_record, read_records, write_records
+
+
+def test_read_records_cuts_a_torn_last_line(tmp_path):
+    path = tmp_path / "records.jsonl"
+    path.write_bytes(b'{"episode_id": "1"}\n{"episode_id": "2"}\n{"episode_id": "3", "met')
+    assert [r["episode_id"] for r in read_records(path)] == ["1", "2"]
+    assert path.read_bytes() == b'{"episode_id": "1"}\n{"episode_id": "2"}\n'
+    assert read_records(tmp_path / "none.jsonl") == []
+
+
+def test_appended_and_written_records_read_back(tmp_path):
+    path = tmp_path / "records.jsonl"
+    append_record(path, {"episode_id": "1", "sigma": 0.5, "actions": [2, 3], "SPL": float("nan")})
+    append_record(path, {"episode_id": "2", "sigma": 0.25, "actions": []})
+    records = read_records(path)
+    assert records == [{"episode_id": "1", "sigma": 0.5, "actions": [2, 3], "SPL": None},  # undefined metric
+                       {"episode_id": "2", "sigma": 0.25, "actions": []}]
+    merged = tmp_path / "merged.jsonl"
+    write_records(merged, records[::-1])
+    assert read_records(merged) == records[::-1]
+    assert merged.read_bytes().endswith(b"\n")
