@@ -52,7 +52,7 @@ def main():
         torch.nn.utils.clip_grad_norm_(model.parameters(), 1.0)
         opt.step()
         if u % 100 == 0 or u == updates:
-            print(f"update {u}: loss {float(loss):.3f}, agreement on these steps "
+            print(f"update {u}: loss {loss.item():.3f}, agreement on these steps "
                   f"{agreement(model, train, steps):.1f} % (shuffled words {agreement(model, shuffled, steps):.1f} %)",
                   flush=True)
 
