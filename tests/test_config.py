@@ -61,7 +61,7 @@ def test_the_seed_is_set_once_for_every_stage(tmp_path):
 def test_a_finished_planner_is_reused_only_for_the_same_config_and_data(tmp_path):
     import json
 
-    from dgnav.stages import _finished_history
+    from dgnav.stages.training import _finished_history
     from dgnav.train.planner import PlannerTrainConfig
 
     cfg = PlannerTrainConfig(epochs=2)

@@ -5,7 +5,7 @@ MASTER_ADDR (a no-op for a plain single process). Training loops split each glob
 deterministically by rank (:func:`rank_slice`), average gradients across ranks
 (:func:`average_gradients`, as DDP does) and write checkpoints and logs from rank 0 only.
 
-    torchrun --nproc_per_node 2 -m dgnav.cli train-planner --profile quick --distributed
+    torchrun --standalone --nproc_per_node 2 -m dgnav.cli train --config configs/dgnav.yaml
 """
 
 from __future__ import annotations

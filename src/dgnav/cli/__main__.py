@@ -1,0 +1,5 @@
+import sys
+
+from dgnav.cli import main
+
+sys.exit(main())

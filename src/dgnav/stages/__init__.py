@@ -1,0 +1,31 @@
+"""The stages of the experiment, as the notebooks and the ``dgnav`` command call them.
+
+Each stage reads and writes under ``runs/<profile>/`` (:class:`~dgnav.train.pipeline.RunPaths`),
+reuses what is already there when its config matches, and returns a small dict of results:
+
+* :func:`pretrain_waypoints`     -> waypoints/predictor.pt, metrics on val_unseen (+ oracle)
+* :func:`pretrain_view_encoder`  -> view_encoder/view_encoder.pt, accuracy on val_unseen views
+* :func:`train_run`              -> planners/<name>/planner.pt from configs/<name>.yaml
+* :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
+* :func:`evaluate_many`          -> the same for each gamma config of an ablation table
+* :func:`calibrate_sigma`        -> sigma_stats.json from a run's val_seen sigma_t
+* :func:`agreement_run`          -> a planner's teacher agreement on val_seen rollouts, true and shuffled words
+"""
+
+from dgnav.stages.evaluation import (
+    agreement_run,
+    calibrate_sigma,
+    eval_tag,
+    evaluate_many,
+    evaluate_run,
+    evaluate_seeds,
+    load_sigma_stats,
+    sigma_stats_path,
+    trace_episode,
+)
+from dgnav.stages.pretrain import VIEW_POSES, WAYPOINT_POSES, pretrain_view_encoder, pretrain_waypoints
+from dgnav.stages.training import train_run, train_seeds, training_seeds
+
+__all__ = ["VIEW_POSES", "WAYPOINT_POSES", "agreement_run", "calibrate_sigma", "eval_tag", "evaluate_many",
+           "evaluate_run", "evaluate_seeds", "load_sigma_stats", "pretrain_view_encoder", "pretrain_waypoints",
+           "sigma_stats_path", "trace_episode", "train_run", "train_seeds", "training_seeds"]
