@@ -4,13 +4,14 @@
 
 Prints both summaries, the on-policy teacher agreement (the planner's own choices against the
 teacher shadow's), the paired true - shuffled SR difference and, for NAME other than dgnav, the
-paired difference to the dgnav planner of the same run folder. Run from the folder holding runs/.
+paired difference to the dgnav planner of the same run folder (where it is trained). Run from the folder holding runs/.
 """
 import sys
 
 from dgnav.eval.records import read_records
 from dgnav.eval.summary import compare_runs, format_summary
 from dgnav.stages import evaluate_run
+from dgnav.train.pipeline import RunPaths
 
 
 def print_paired(label, d_a, d_b):
@@ -33,9 +34,13 @@ def main():
     print(name, "true    ", format_summary(true))
     print(name, "shuffled", format_summary(shuf))
     print_onpolicy_and_gap(name, d_true, d_shuf)
-    if name != "dgnav":
-        _, d_ref = evaluate_run("quick", "dgnav", workers=2, progress=False, teacher_shadow=True)
-        print_paired(f"{name} - dgnav", d_ref, d_true)
+    if name == "dgnav":
+        return
+    if not (RunPaths("quick").planner_dir("dgnav") / "planner.pt").exists():
+        print(f"{name} - dgnav: not paired, runs/quick/planners/dgnav is not trained")
+        return
+    _, d_ref = evaluate_run("quick", "dgnav", workers=2, progress=False, teacher_shadow=True)
+    print_paired(f"{name} - dgnav", d_ref, d_true)
 
 
 if __name__ == "__main__":
