@@ -4,7 +4,8 @@
 
 Prints both summaries, the on-policy teacher agreement (the planner's own choices against the
 teacher shadow's), the paired true - shuffled SR difference and, for NAME other than dgnav, the
-paired difference to the dgnav planner of the same run folder (where it is trained). Run from the folder holding runs/.
+paired difference to the dgnav planner of the same run folder where that one is trained. Run from
+the folder holding runs/.
 """
 import sys
 
