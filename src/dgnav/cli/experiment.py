@@ -106,21 +106,18 @@ def _cmd_results(args) -> None:
 
 def add_commands(sub) -> None:
     """Register train-waypoints, train-view-encoder, train, eval, compare, notebooks and results."""
-    wp = sub.add_parser("train-waypoints", help="generate depth/heatmap pairs; train and evaluate the predictor")
-    wp.add_argument("--profile", choices=PROFILES, default="quick")
-    wp.add_argument("--poses", type=int, help="training poses per train scene (val_unseen: a quarter)")
-    wp.add_argument("--epochs", type=int)
-    wp.add_argument("--workers", type=int, default=2)
-    wp.add_argument("--seed", type=int, default=0)
-    wp.set_defaults(func=_cmd_train_waypoints)
-
-    ve = sub.add_parser("train-view-encoder", help="render labelled views; pretrain and evaluate the view encoder")
-    ve.add_argument("--profile", choices=PROFILES, default="quick")
-    ve.add_argument("--poses", type=int, help="panoramas per train scene (val_unseen: a quarter)")
-    ve.add_argument("--epochs", type=int)
-    ve.add_argument("--workers", type=int, default=2)
-    ve.add_argument("--seed", type=int, default=0)
-    ve.set_defaults(func=_cmd_train_view_encoder)
+    for name, help_, poses_help, func in (
+            ("train-waypoints", "generate depth/heatmap pairs; train and evaluate the predictor",
+             "training poses per train scene (val_unseen: a quarter)", _cmd_train_waypoints),
+            ("train-view-encoder", "render labelled views; pretrain and evaluate the view encoder",
+             "panoramas per train scene (val_unseen: a quarter)", _cmd_train_view_encoder)):
+        pre = sub.add_parser(name, help=help_)
+        pre.add_argument("--profile", choices=PROFILES, default="quick")
+        pre.add_argument("--poses", type=int, help=poses_help)
+        pre.add_argument("--epochs", type=int)
+        pre.add_argument("--workers", type=int, default=2)
+        pre.add_argument("--seed", type=int, default=0)
+        pre.set_defaults(func=func)
 
     tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
     tr.add_argument("--config", required=True)
