@@ -1,6 +1,6 @@
 """Evaluation benchmark: episodes per second of the learned agent, and where a step's time goes.
 
-Run: .venv/bin/python benchmarks/bench_eval.py [--profile quick] [--episodes 10] [--lockstep 4]
+Run: .venv/bin/python benchmarks/bench_eval.py [--profile quick] [--episodes 10] [--lockstep 4] [--threads 1]
 
 Runs the planner policy (the profile's trained planner, view encoder and waypoint predictor
 when present, otherwise freshly initialised ones: timing does not depend on the weights) on
@@ -11,7 +11,8 @@ planner (step record + forward) and control (low-level actions), plus everything
 episodes per second, milliseconds per planning step per component, and the ratio of total time
 to pure panorama rendering time. ``--lockstep B`` runs B episodes at once
 (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
-batched forward; its planner time per step is then the batched forward's share.
+batched forward; its planner time per step is then the batched forward's share. torch runs
+with ``--threads`` threads, one by default, as in each ``dgnav eval`` worker.
 """
 
 from __future__ import annotations
@@ -57,7 +58,10 @@ def main():
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--planner", default="dgnav")
     parser.add_argument("--lockstep", type=int, default=1, help="episodes run at once, the planner batched")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads (default 1: each `dgnav eval` worker runs with one)")
     args = parser.parse_args()
+    torch.set_num_threads(args.threads)
     base = Path("runs") / args.profile
     torch.manual_seed(0)
     bench = Benchmark(base / "benchmark")
