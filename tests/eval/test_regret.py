@@ -6,7 +6,7 @@ from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate
 from dgnav.eval.records import read_records
-from dgnav.eval.regret import TeacherShadow, first_big_regret, regret_by_step, step_regret
+from dgnav.eval.regret import TeacherShadow, agreement_by_target, first_big_regret, regret_by_step, step_regret
 
 
 def note(here, ghosts, choice, teacher):
@@ -133,3 +133,21 @@ def test_teacher_mix_needs_the_shadow_a_probability_and_is_claimed_only_when_on(
 
     tag = eval_tag("R2R_CE", "val_unseen", GammaConfig(), teacher_shadow=True, teacher_mix=0.5)
     assert tag == "R2R_CE_val_unseen_fixed0.5_learned_shadow_teacher_mix0.5"
+
+
+def test_agreement_by_target_tells_new_ghosts_from_earlier_ones_on_and_off_route():
+    # a: agrees at step 1 (new ghost 1); step 2 the teacher goes back to ghost 2 (left at step 1), the
+    # policy takes new ghost 3; off route at step 3 the teacher goes back to 4, and the policy does too
+    a = {"episode_id": "a", "shadow": [note(9.0, {1: 8.0, 2: 9.5}, 1, 1), note(8.0, {2: 6.0, 3: 9.0, 4: 9.0}, 3, 2),
+                                       note(9.0, {2: 6.0, 4: 8.5, 5: 9.0}, 4, 4)]}
+    # b: stops at step 1 where the teacher moves on to a new ghost
+    b = {"episode_id": "b", "shadow": [note(6.0, {1: 5.0}, -1, 1)]}
+    rows = {(r["route"], r["target"]): r for r in agreement_by_target([a, b])}
+    on_new, on_back = rows[("on", "new ghost")], rows[("on", "earlier ghost")]
+    assert (on_new["steps"], on_new["agreement"]) == (2, 50.0)  # a's step 1 agrees, b's STOP does not
+    assert (on_back["steps"], on_back["agreement"]) == (1, 0.0)  # a's step 2
+    assert on_new["teacher_share"] == pytest.approx(200 / 3) and on_new["policy_share"] == pytest.approx(200 / 3)
+    assert rows[("on", "STOP")]["policy_share"] == pytest.approx(100 / 3) and rows[("on", "STOP")]["agreement"] is None
+    off_back = rows[("off", "earlier ghost")]
+    assert (off_back["steps"], off_back["agreement"], off_back["teacher_share"]) == (1, 100.0, 100.0)
+    assert rows[("off", "new ghost")]["agreement"] is None and rows[("off", "new ghost")]["policy_share"] == 0.0

@@ -14,6 +14,8 @@ runner stores these notes in each episode's record (``EvalConfig.teacher_shadow`
 Agreement is also split by the route so far: "on route" steps are those whose every earlier
 decision agreed with the teacher (the state an off-policy check on teacher rollouts sees),
 "off route" steps come after a disagreement (states the policy led itself into: recovery).
+:func:`agreement_by_target` splits it further by what the teacher picks: a ghost seen first
+from here, a ghost left on the map at an earlier step (going back), or STOP.
 
 With ``take_over=K`` the shadow also *executes* the teacher's choice at the first K decisions
 (the notes keep the policy's own): a what-if that prices the first moves (how much SR a policy
@@ -137,6 +139,43 @@ def regret_by_step(records: list[dict], last_bucket: int = 9) -> list[dict]:
                      "mean_regret_m": float(regrets.mean()) if regrets.size else None,
                      "closer": 100.0 * float(np.mean(closer)) if closer else None,
                      "big_regret": 100.0 * float(np.mean(regrets >= BIG_REGRET_M)) if regrets.size else None})
+    return rows
+
+
+TARGETS = ("new ghost", "earlier ghost", "STOP")
+
+
+def target_kind(step: dict, previous: dict | None, choice: int) -> str:
+    """What ``choice`` (a ghost id, -1 = STOP) at a shadow note is: a "new ghost" (not on the map
+    at the previous decision ``previous``, so seen first from here), an "earlier ghost" (left on
+    the map at an earlier decision: going back to an older frontier) or "STOP"."""
+    if choice < 0:
+        return "STOP"
+    return "earlier ghost" if previous is not None and str(choice) in previous["ghost_m"] else "new ghost"
+
+
+def agreement_by_target(records: list[dict]) -> list[dict]:
+    """On route and off route (as in :func:`regret_by_step`), per kind of the teacher's target
+    (:func:`target_kind`): how often the teacher picks it (% of the route's steps), how often the
+    policy picks that kind (%), and the policy's agreement when the teacher picks it (%, None
+    where it never does). Off route, going back to an earlier ghost is what recovery needs."""
+    notes = {"on": [], "off": []}  # (teacher's kind, policy's kind, agreement)
+    for rec in records:
+        on_route, previous = True, None
+        for step in _shadow(rec):
+            agree = step["choice"] == step["teacher"]
+            notes["on" if on_route else "off"].append(
+                (target_kind(step, previous, step["teacher"]), target_kind(step, previous, step["choice"]), agree))
+            on_route &= agree
+            previous = step
+    rows = []
+    for route, n in notes.items():
+        for kind in TARGETS:
+            picked = [a for t, _, a in n if t == kind]
+            rows.append({"route": route, "target": kind, "steps": len(picked),
+                         "teacher_share": 100.0 * len(picked) / len(n) if n else None,
+                         "policy_share": 100.0 * sum(c == kind for _, c, _ in n) / len(n) if n else None,
+                         "agreement": 100.0 * float(np.mean(picked)) if picked else None})
     return rows
 
 
