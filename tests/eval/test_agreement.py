@@ -6,6 +6,7 @@ import torch
 
 from dgnav.eval.agreement import (
     first_turn,
+    label_target,
     teacher_agreement,
     turn_repeat_rate,
     turn_rule_agreement,
@@ -44,6 +45,7 @@ def test_teacher_agreement_counts_steps_by_kind(rollouts):  # noqa: F811
     assert res["move"]["agreement"] == 0.0
     assert res["step0_right"]["steps"] == res["step0_left"]["steps"] == 2  # two goals on each side
     assert sum(res[f"step{k}"]["steps"] for k in range(3)) == len(labels)
+    assert res["move_new"]["steps"] + res.get("move_earlier", {"steps": 0})["steps"] == res["move"]["steps"]
 
     torch.manual_seed(0)
     model = DGNavPlanner(PLANNER)
@@ -126,3 +128,12 @@ def test_turn_repeat_rate_counts_second_decisions_in_the_first_turns_sector():
     res = teacher_agreement(LeftmostGhost(), StepSamples(data, text_words))
     assert res["step1_left"] == {"agreement": pytest.approx(200 / 3), "steps": 3}  # second decisions, by first turn
     assert res["step1_none"]["steps"] == 1
+
+
+def test_label_target_tells_a_new_ghost_from_one_left_at_an_earlier_step():
+    def record(visited, ghosts, label_ghost):
+        n = 1 + visited + len(ghosts)
+        return StepRecord(visited, ghosts, [[0]] * len(ghosts), np.zeros((n, 7), np.float32),
+                          np.zeros((n, n), np.float32), 1 + visited + ghosts.index(label_ghost))
+    steps = [record(1, [0, 1], 1), record(2, [0, 2, 3], 3), record(3, [0, 2, 4], 0)]
+    assert [label_target(steps, j) for j in range(3)] == ["new", "new", "earlier"]  # ghost 0: seen at step 0

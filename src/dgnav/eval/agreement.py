@@ -51,10 +51,12 @@ def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
 @torch.no_grad()
 def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: int = 5,
                       rollouts_per_batch: int = 16) -> dict[str, dict]:
-    """Agreement (%) and step counts: "all", "move" / "stop" (by the label), "step0" ..
-    "step{last_bucket}" (the last pools the later steps), and "step0_<turn>" / "step1_<turn>"
-    for each :data:`TURNS` (the first turn of the rollout's own instruction, also when its words
-    are shuffled) at the first two steps."""
+    """Agreement (%) and step counts: "all", "move" / "stop" (by the label), "move_new" /
+    "move_earlier" (the labelled ghost first seen at this step, or already on the map at the
+    rollout's previous step: going back, :func:`label_target`), "step0" .. "step{last_bucket}"
+    (the last pools the later steps), and "step0_<turn>" / "step1_<turn>" for each :data:`TURNS`
+    (the first turn of the rollout's own instruction, also when its words are shuffled) at the
+    first two steps."""
     was = planner.training
     planner.eval()
     hits: dict[str, list[int]] = {}
@@ -66,11 +68,21 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
         steps = [samples.index[k] for r in chunk for k in samples.steps_of[r]]
         for (r, j), good, label in zip(steps, ok, y.tolist()):
             keys = ["all", "stop" if label == 0 else "move", f"step{min(j, last_bucket)}"]
+            if label:
+                keys.append(f"move_{label_target(samples.rollouts[r]['records'], j)}")
             if j < 2:
                 keys.append(f"step{j}_{first_turn(samples.rollouts[r]['instructions'][0])}")
             _tally(hits, keys, good)
     planner.train(was)
     return _rates(hits)
+
+
+def label_target(records: list, j: int) -> str:
+    """"earlier" if the ghost labelled at ``records[j]`` (a move) was already on the map at the
+    previous record, else "new" (the off-policy twin of :func:`dgnav.eval.regret.target_kind`)."""
+    rec = records[j]
+    ghost = rec.ghost_ids[rec.label - 1 - rec.num_visited]
+    return "earlier" if j > 0 and ghost in records[j - 1].ghost_ids else "new"
 
 
 def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[str, dict]:
