@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from dgnav.data.sub_instructions import along_path_m, current_sub_instruction
+from dgnav.data.sub_instructions import along_path_m, current_sub_instruction, distance_to_path_m
 
 
 def test_along_path_projects_onto_the_nearest_segment():
@@ -11,6 +11,10 @@ def test_along_path_projects_onto_the_nearest_segment():
     assert along_path_m(path, (4.6, 1.0)) == pytest.approx(5.0)  # beside the second leg
     assert along_path_m(path, (9.0, 9.0)) == pytest.approx(7.0)  # past the end: the end
     assert along_path_m([(1, 1)], (3, 3)) == 0.0
+    assert distance_to_path_m(path, (2.0, 0.5)) == pytest.approx(0.5)
+    assert distance_to_path_m(path, (4.6, 1.0)) == pytest.approx(0.6)
+    assert distance_to_path_m(path, (7.0, 7.0)) == pytest.approx(5.0)  # past the end: to the end (4, 3)
+    assert distance_to_path_m([(1, 1)], (4, 5)) == pytest.approx(5.0)
 
 
 def test_the_current_sub_instruction_is_the_first_event_still_ahead():

@@ -6,6 +6,7 @@ import pytest
 from dgnav.agent.graph_inputs import label_of, step_record, token_positions
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.store import Benchmark
+from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
 from dgnav.errors import ConfigError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim.navmesh import NavMesh
@@ -19,6 +20,7 @@ from dgnav.train.relabel import (
     recover_heading,
     relabel_goals,
     teacher_label,
+    walked_route,
     with_relabelled,
 )
 from dgnav.train.step_samples import StepSamples
@@ -104,6 +106,33 @@ def test_relabelled_goals_are_labelled_for_their_goal_and_resume(train_rollouts,
         relabel_goals(root, "RxR_CE", rollouts, tmp_path / "x", cfg, progress=False)
 
 
+def test_branch_goals_leave_the_walked_route_before_the_state_and_resume(train_rollouts, tmp_path):
+    root, folder, rollouts = train_rollouts
+    bench = Benchmark(root)
+    episodes = {str(e.episode_id): e for e in bench.episodes("R2R_CE", "train")}
+    cfg = RelabelConfig(chunk_size=3, branch=True, off_route_m=0.75)
+    steps = relabel_goals(root, "R2R_CE", rollouts, tmp_path / "b", cfg, folder / "collection.json", progress=False)
+    assert steps and all(s.step >= 1 for s in steps)  # a branch needs an earlier decision
+    assert len({(s.rollout, s.step) for s in steps}) == len(steps)  # one goal per state
+    for s in steps:
+        r, rec = rollouts[s.rollout], rollouts[s.rollout]["records"][s.step]
+        nav = bench.navmesh(episodes[r["episode_id"]].scene_id)
+        ghosts = token_positions(rec, rec.position_xy, rec.heading_rad)[rec.num_visited:]
+        assert s.label == teacher_label(GeodesicTeacher(nav, s.goal_xy), rec, ghosts)
+        assert s.text and s.progress_m >= 0 and 0 <= s.branch_from < s.step
+        positions = np.array([x.position_xy for x in r["records"][:s.branch_from + 1]])
+        path = np.concatenate([walked_route(nav, positions), nav.shortest_path(positions[-1], s.goal_xy)[1:]])
+        assert distance_to_path_m(path, rec.position_xy) >= cfg.off_route_m  # the state is off the new path
+        assert s.progress_m == pytest.approx(along_path_m(path, positions[-1]))
+    assert relabel_goals(root, "R2R_CE", rollouts, tmp_path / "b", cfg, folder / "collection.json",
+                         progress=False) == steps  # reused from its chunks
+    assert RelabelConfig().to_dict() == {k: v for k, v in RelabelConfig().to_dict().items()
+                                         if k not in ("branch", "off_route_m", "branch_draws")}
+    assert cfg.to_dict()["branch"] is True
+    with pytest.raises(ConfigError, match="off_route_m"):
+        RelabelConfig(off_route_m=-1.0)
+
+
 def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     _, _, rollouts = train_rollouts
     steps = [RelabelledStep(k % len(rollouts), 0, (0.0, 0.0), f"go to place {k}", 0, (), 0.5) for k in range(19)]
@@ -126,6 +155,10 @@ def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     half = with_relabelled(rollouts, steps, share=0.5, seed=3)[0]
     assert len(rollouts) < len(half) < len(joined)
     assert with_relabelled(rollouts, steps, share=0.0)[0] == rollouts
+    # one share per step: the first ten kept as with 0.5 for all, the rest never
+    per_step = with_relabelled(rollouts, steps, share=[0.5] * 10 + [0.0] * 9, seed=3)[0]
+    place = [int(r["instructions"][0].split()[-1]) for r in half[len(rollouts):]]
+    assert [int(r["instructions"][0].split()[-1]) for r in per_step[len(rollouts):]] == [k for k in place if k < 10]
     with pytest.raises(ConfigError, match="share"):
         with_relabelled(rollouts, steps, share=1.5)
     with pytest.raises(ConfigError, match="packs"):
@@ -153,5 +186,9 @@ def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off()
     with pytest.raises(ConfigError, match="relabel_packs"):
         PlannerTrainConfig(relabel_packs="sorted")
     assert "relabel_packs" not in PlannerTrainConfig(relabel_share=0.5).to_dict()
+    assert "relabel_branch_share" not in PlannerTrainConfig(relabel_share=0.5).to_dict()
+    assert PlannerTrainConfig(relabel_branch_share=0.5).to_dict()["relabel_branch_share"] == 0.5
+    with pytest.raises(ConfigError, match="relabel_branch_share"):
+        PlannerTrainConfig(relabel_branch_share=-0.1)
     with pytest.raises(ConfigError, match="min_goal_m"):
         RelabelConfig(min_goal_m=5.0, max_goal_m=2.0)

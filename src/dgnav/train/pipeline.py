@@ -139,7 +139,8 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
-                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random"):
+                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
+                    relabel_branch_share: float = 0.0):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -150,7 +151,8 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
     goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
     recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
-    (``relabel_packs``, :func:`~dgnav.train.relabel.with_relabelled`)."""
+    (``relabel_packs``, :func:`~dgnav.train.relabel.with_relabelled`); ``relabel_branch_share`` adds
+    that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.step_samples import StepSamples
@@ -177,13 +179,17 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer) \
         if sub_instructions else None
     train, units = out["train"], None
-    if relabel_share > 0:
+    if relabel_share > 0 or relabel_branch_share > 0:
         from dgnav.train.relabel import RelabelConfig, relabel_goals, with_relabelled
 
-        steps = relabel_goals(paths.benchmark, dataset, train, folder / f"relabel_g{relabel_goals_per_step}",
-                              RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
-                              folder / "collection.json", workers, progress)
-        train, units = with_relabelled(train, steps, relabel_share, seed, relabel_packs)
+        steps, shares = [], []
+        for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
+            if share > 0:
+                kind = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}",
+                                     RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
+                                     folder / "collection.json", workers, progress)
+                steps, shares = steps + kind, shares + [share] * len(kind)
+        train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
             subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}

@@ -67,6 +67,9 @@ class PlannerTrainConfig:
     # relabel_goals_per_step new goals per recorded step; 0 = none (left out of saved configs)
     relabel_share: float = 0.0
     relabel_goals_per_step: int = 1
+    # the share of branch-goal relabelled steps (RelabelConfig.branch: states off the new instruction's
+    # path, labelled with the way back) added as well; 0 = none (left out of saved configs)
+    relabel_branch_share: float = 0.0
     relabel_packs: str = "random"  # or "rollout": a unit packs relabelled steps of one source rollout
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
@@ -81,9 +84,11 @@ class PlannerTrainConfig:
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
-        if not 0 <= self.relabel_share <= 1 or self.relabel_goals_per_step < 1:
-            raise ConfigError(f"PlannerTrainConfig needs relabel_share in [0, 1] and relabel_goals_per_step >= 1, "
-                              f"got {self.relabel_share}, {self.relabel_goals_per_step}")
+        if not 0 <= self.relabel_share <= 1 or not 0 <= self.relabel_branch_share <= 1 \
+                or self.relabel_goals_per_step < 1:
+            raise ConfigError(f"PlannerTrainConfig needs relabel_share and relabel_branch_share in [0, 1] and "
+                              f"relabel_goals_per_step >= 1, got {self.relabel_share}, {self.relabel_branch_share}, "
+                              f"{self.relabel_goals_per_step}")
         if self.relabel_packs not in PACKS:
             raise ConfigError(f"PlannerTrainConfig.relabel_packs must be one of {PACKS}, got {self.relabel_packs!r}")
 
@@ -94,7 +99,7 @@ class PlannerTrainConfig:
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
-                             ("relabel_goals_per_step", 1), ("relabel_packs", "random")):
+                             ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0)):
             if d[key] == default:
                 del d[key]
         return d

@@ -19,6 +19,15 @@ the visited nodes (:func:`recover_heading`); the teacher's label for the rollout
 recomputed from those ghost positions, is counted against the recorded one as a check
 (quick: 13007 of 13015 agree).
 
+**Branch goals** (``RelabelConfig.branch``, for recovery): the new path leaves the walked route
+at an earlier decision b < k (at random): it is the route walked up to step b, then the shortest
+path on from there to g', and it must pass no nearer than ``off_route_m`` to the agent at step k.
+Step k is then a state off the instruction's path, after a wrong move, as the planner's own
+mistakes leave it, and the teacher's label for g' there is mostly the way back. The pointer's
+progress is the branch point's (the clause to redo). On the quick val_unseen episodes two thirds of
+the teacher's off-route decisions go back to an earlier ghost, and the trained planners agree at
+5 % of them (docs/findings.md).
+
 Steps are written in chunks of ``chunk_size`` rollouts (``chunk_00000.json.gz``, atomically), so
 a killed relabelling resumes at the first missing chunk. R2R only: the RxR teacher follows a
 reference path, which a relabelled goal does not have.
@@ -53,13 +62,27 @@ class RelabelConfig:
     max_goal_m: float = 12.0
     seed: int = 0
     chunk_size: int = 40  # rollouts per chunk file
+    branch: bool = False  # the new path leaves the walked route at an earlier decision (module doc)
+    off_route_m: float = 1.0  # with branch: the least distance from the agent to the new path
+    branch_draws: int = 4  # with branch: goals drawn per wanted one (a goal whose path passes the agent is dropped)
 
     def __post_init__(self):
-        if self.goals_per_step < 1 or self.chunk_size < 1:
-            raise ConfigError("RelabelConfig needs goals_per_step >= 1 and chunk_size >= 1")
+        if self.goals_per_step < 1 or self.chunk_size < 1 or self.branch_draws < 1:
+            raise ConfigError("RelabelConfig needs goals_per_step, chunk_size and branch_draws >= 1")
         if not 0 <= self.min_goal_m < self.max_goal_m:
             raise ConfigError(f"RelabelConfig needs 0 <= min_goal_m < max_goal_m, got {self.min_goal_m}, "
                               f"{self.max_goal_m}")
+        if self.off_route_m < 0:
+            raise ConfigError(f"RelabelConfig.off_route_m must be >= 0, got {self.off_route_m}")
+
+    def to_dict(self) -> dict:
+        """The config as fingerprinted; the branch settings are left out while ``branch`` is off,
+        so relabellings made before they existed still match."""
+        d = asdict(self)
+        if not self.branch:
+            for key in ("branch", "off_route_m", "branch_draws"):
+                del d[key]
+        return d
 
 
 @dataclass(frozen=True)
@@ -70,7 +93,8 @@ class RelabelledStep:
     text: str
     label: int  # the teacher's token index for the new goal (0 = STOP)
     subs: tuple[tuple[int, int, float], ...]  # sub-instructions: char [start, end), at_m along the new path
-    progress_m: float  # the agent's position along the new path
+    progress_m: float  # the agent's position along the new path (branch goals: the branch point's)
+    branch_from: int | None = None  # branch goals: the record index where the new path leaves the walked route
 
 
 def recover_heading(record: StepRecord, visited_xy: np.ndarray, start_heading_rad: float) -> float:
@@ -113,7 +137,7 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
     from dgnav.data.instructions import generate_instruction
     from dgnav.data.path_facts import analyse_path
     from dgnav.data.store import Benchmark
-    from dgnav.data.sub_instructions import along_path_m
+    from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
 
     bench_root, dataset, rollouts, first, cfg = args
     bench = Benchmark(bench_root)
@@ -136,7 +160,11 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             ghosts = token_positions(rec, here, heading)[rec.num_visited:]
             agree += teacher_label(GeodesicTeacher(navmesh, e.goal_xy), rec, ghosts) == rec.label
             checked += 1
-            start = here if navmesh.is_navigable(here) else navmesh.snap(here)
+            if cfg.branch and k == 0:
+                continue  # no earlier decision to branch at
+            b = int(rng.integers(0, k)) if cfg.branch else k  # where the new path leaves the walked route
+            origin = positions[b]
+            start = origin if navmesh.is_navigable(origin) else navmesh.snap(origin)
             if start is None:
                 continue
             field = navmesh.distance_field(start)
@@ -144,17 +172,24 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
             if not len(near):
                 continue
-            prefix = walked_route(navmesh, positions[:k + 1])
-            for goal in nodes[rng.choice(near, size=min(cfg.goals_per_step, len(near)), replace=False)]:
+            prefix = walked_route(navmesh, positions[:b + 1])
+            draws = cfg.goals_per_step * (cfg.branch_draws if cfg.branch else 1)
+            kept = 0
+            for goal in nodes[rng.choice(near, size=min(draws, len(near)), replace=False)]:
+                if kept == cfg.goals_per_step:
+                    break
                 try:
-                    path = np.concatenate([prefix, navmesh.shortest_path(here, goal)[1:]])
+                    path = np.concatenate([prefix, navmesh.shortest_path(origin, goal)[1:]])
                 except SceneError:
                     continue
+                if cfg.branch and distance_to_path_m(path, here) < cfg.off_route_m:
+                    continue  # the new path passes by the agent: step k would not be off it
                 gen = generate_instruction(analyse_path(spec, path, e.start_heading_rad), rng, STYLE[dataset])
                 label = teacher_label(GeodesicTeacher(navmesh, goal), rec, ghosts)
                 subs = tuple((int(s.start), int(s.end), float(s.at_m)) for s in gen.sub_instructions)
                 out.append(asdict(RelabelledStep(i, k, (float(goal[0]), float(goal[1])), gen.text, label, subs,
-                                                 float(along_path_m(path, here)))))
+                                                 float(along_path_m(path, origin)), b if cfg.branch else None)))
+                kept += 1
     return out, (agree, checked)
 
 
@@ -168,7 +203,7 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
     if dataset != "R2R_CE":
         raise ConfigError(f"relabelled goals need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
     out_dir = Path(out_dir)
-    meta = {"config": asdict(cfg), "rollouts": len(rollouts),
+    meta = {"config": cfg.to_dict(), "rollouts": len(rollouts),
             "collection": sha256_file(collection) if collection is not None else None}
     meta_path = out_dir / "meta.json"
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
@@ -210,16 +245,17 @@ def own_goal_agreement(out_dir) -> tuple[int, int]:
     return sum(a for a, _ in counts), sum(b for _, b in counts)
 
 
-def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: float, seed: int = 0,
+def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share, seed: int = 0,
                     packs: str = "random") -> tuple[list[dict], list[list[int]]]:
     """``rollouts`` followed by a share of ``steps`` as one-step rollouts (each with its own
     instruction, its new label and a prefix of its source rollout's panoramas, ``views_of`` naming
     the source), and the training units: each rollout alone, then the relabelled steps in packs
     of up to :data:`PACK`, at random (``packs="random"``) or by source rollout (``"rollout"``: a
     batch then encodes each source's panoramas once). Which steps (each with probability
-    ``share``) and the random packs depend on ``seed`` alone."""
-    if not 0 <= share <= 1:
-        raise ConfigError(f"relabel share must be in [0, 1], got {share}")
+    ``share``: one for all, or one per step) and the random packs depend on ``seed`` alone."""
+    share = np.broadcast_to(np.asarray(share, float), (len(steps),))
+    if ((share < 0) | (share > 1)).any():
+        raise ConfigError(f"relabel share must be in [0, 1], got {sorted(set(share.tolist()))}")
     if packs not in PACKS:
         raise ConfigError(f"relabel packs must be one of {PACKS}, got {packs!r}")
     keep = np.random.default_rng(seed + 1).random(len(steps)) < share
