@@ -20,11 +20,13 @@ recomputed from those ghost positions, is counted against the recorded one as a 
 (quick: 13007 of 13015 agree).
 
 **Branch goals** (``RelabelConfig.branch``, for recovery): the new path leaves the walked route
-at an earlier decision b < k (at random): it is the route walked up to step b, then the shortest
+at an earlier decision b < k (drawn uniformly): it is the route walked up to step b, then the shortest
 path on from there to g', and it must pass no nearer than ``off_route_m`` to the agent at step k.
 Step k is then a state off the instruction's path, after a wrong move, as the planner's own
-mistakes leave it, and the teacher's label for g' there is mostly the way back. The pointer's
-progress is the branch point's (the clause to redo). On the quick val_unseen episodes two thirds of
+mistakes leave it, and the teacher's label for g' there is mostly the way back (quick, one goal
+per step: 9916 branch steps from the 11566 train states after a first decision, 87.2 % of them
+labelled with a ghost left on the map at an earlier step). The pointer's progress is the branch
+point's (the clause to redo). On the quick val_unseen episodes two thirds of
 the teacher's off-route decisions go back to an earlier ghost, and the trained planners agree at
 5 % of them (docs/findings.md).
 
@@ -245,7 +247,7 @@ def own_goal_agreement(out_dir) -> tuple[int, int]:
     return sum(a for a, _ in counts), sum(b for _, b in counts)
 
 
-def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share, seed: int = 0,
+def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: float | list[float], seed: int = 0,
                     packs: str = "random") -> tuple[list[dict], list[list[int]]]:
     """``rollouts`` followed by a share of ``steps`` as one-step rollouts (each with its own
     instruction, its new label and a prefix of its source rollout's panoramas, ``views_of`` naming
@@ -253,9 +255,10 @@ def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share, se
     of up to :data:`PACK`, at random (``packs="random"``) or by source rollout (``"rollout"``: a
     batch then encodes each source's panoramas once). Which steps (each with probability
     ``share``: one for all, or one per step) and the random packs depend on ``seed`` alone."""
-    share = np.broadcast_to(np.asarray(share, float), (len(steps),))
+    share = np.asarray(share, float)
     if ((share < 0) | (share > 1)).any():
-        raise ConfigError(f"relabel share must be in [0, 1], got {sorted(set(share.tolist()))}")
+        raise ConfigError(f"relabel share must be in [0, 1], got {sorted(set(share.ravel().tolist()))}")
+    share = np.broadcast_to(share, (len(steps),))
     if packs not in PACKS:
         raise ConfigError(f"relabel packs must be one of {PACKS}, got {packs!r}")
     keep = np.random.default_rng(seed + 1).random(len(steps)) < share
