@@ -13,7 +13,6 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
 from dgnav.train.planner import PlannerTrainConfig
 from dgnav.train.relabel import (
-    PACK,
     RelabelConfig,
     RelabelledStep,
     own_goal_agreement,
@@ -21,8 +20,8 @@ from dgnav.train.relabel import (
     relabel_goals,
     teacher_label,
     walked_route,
-    with_relabelled,
 )
+from dgnav.train.relabel_units import PACK, with_relabelled
 from dgnav.train.step_samples import StepSamples
 from tests.conftest import make_scene
 

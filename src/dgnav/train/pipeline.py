@@ -151,7 +151,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
     goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
     recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
-    (``relabel_packs``, :func:`~dgnav.train.relabel.with_relabelled`); ``relabel_branch_share`` adds
+    (``relabel_packs``, :func:`~dgnav.train.relabel_units.with_relabelled`); ``relabel_branch_share`` adds
     that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
@@ -180,7 +180,8 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         if sub_instructions else None
     train, units = out["train"], None
     if relabel_share > 0 or relabel_branch_share > 0:
-        from dgnav.train.relabel import RelabelConfig, relabel_goals, with_relabelled
+        from dgnav.train.relabel import RelabelConfig, relabel_goals
+        from dgnav.train.relabel_units import with_relabelled
 
         steps, shares = [], []
         for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):

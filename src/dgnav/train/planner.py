@@ -35,7 +35,7 @@ from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
-from dgnav.train.relabel import PACKS
+from dgnav.train.relabel_units import PACKS
 from dgnav.train.step_samples import StepSamples
 
 KIND = "planner"

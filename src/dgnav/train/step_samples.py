@@ -2,7 +2,7 @@
 
 A sample is one recorded step (:mod:`dgnav.train.offline`) with its rollout's panoramas and
 instruction words. :class:`StepSamples` batches the steps of whole *units* (a rollout, or a pack
-of relabelled one-step rollouts, :func:`~dgnav.train.relabel.with_relabelled`), so each
+of relabelled one-step rollouts, :func:`~dgnav.train.relabel_units.with_relabelled`), so each
 panorama and instruction is encoded once per batch, and draws each rollout's instruction (and
 mirroring) per epoch from the seed alone, so a resumed run sees what an uninterrupted one did.
 """
@@ -33,7 +33,7 @@ class StepSamples:
     give the sub-instruction pointer its targets (:meth:`pointer_targets`).
 
     Training batches hold ``units`` (lists of rollout indices; default: each rollout alone), e.g.
-    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel.with_relabelled`)."""
+    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel_units.with_relabelled`)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
                  alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
