@@ -186,10 +186,10 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         steps, shares = [], []
         for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
             if share > 0:
-                kind = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}",
+                made = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}",
                                      RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
                                      folder / "collection.json", workers, progress)
-                steps, shares = steps + kind, shares + [share] * len(kind)
+                steps, shares = steps + made, shares + [share] * len(made)
         train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
