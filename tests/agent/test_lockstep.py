@@ -110,3 +110,6 @@ def test_teacher_shadow_notes_the_same_steps_in_lockstep():
         assert len(a["policy"].steps) == r.planning_steps
         assert [s["choice"] for s in a["policy"].steps] == r.actions
         assert a["policy"].steps == b["policy"].steps
+        for s in a["policy"].steps:  # the planner's probabilities of STOP and each ghost on the map
+            assert set(s["policy_p"]) == {"-1", *s["ghost_m"]}
+            assert sum(s["policy_p"].values()) == pytest.approx(1.0, abs=1e-3)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from dgnav.agent.frontier_memory import FrontierMemory
 from dgnav.agent.graph_inputs import label_of, step_record
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import DgnavError
@@ -40,11 +41,20 @@ class ViewMemory:
 
 
 class PlannerPolicy(ViewMemory):
-    """The learned planner: greedy over STOP and ghosts; stop probability = softmax at STOP."""
+    """The learned planner: greedy over STOP and ghosts; stop probability = softmax at STOP.
+
+    ``frontier_memory`` = w > 0 pools each ghost's present score with its first one
+    (:mod:`dgnav.agent.frontier_memory`; greedy only). :meth:`token_probs` gives the last
+    decision's probabilities of STOP and each ghost, for the teacher shadow."""
 
     def __init__(self, planner: DGNavPlanner, view_encoder: ViewEncoder, words: np.ndarray,
-                 sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False):
+                 sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False,
+                 frontier_memory: float = 0.0):
         super().__init__(view_encoder)
+        if frontier_memory and sample:
+            raise DgnavError("PlannerPolicy: frontier_memory chooses greedily; it cannot be used with sample=True")
+        self.memory = FrontierMemory(frontier_memory) if frontier_memory else None
+        self._token_probs: dict = {}
         self.planner = planner.eval()
         self.words = np.asarray(words, np.float32)
         self.sample = sample
@@ -74,7 +84,17 @@ class PlannerPolicy(ViewMemory):
     def _record(self, graph, current, position, heading_rad) -> StepRecord:
         return step_record(graph, current, position, heading_rad)
 
+    def token_probs(self) -> dict:
+        """The last decision's probabilities: {"-1": STOP, "<ghost id>": that ghost}."""
+        return dict(self._token_probs)
+
     def _choose(self, record: StepRecord, probs: np.ndarray):
+        ghost_p = probs[1 + record.num_visited:]  # tokens: STOP, visited..., ghosts...
+        self._token_probs = {"-1": float(f"{probs[0]:.4g}"),
+                             **{str(g): float(f"{p:.4g}") for g, p in zip(record.ghost_ids, ghost_p)}}
+        if self.memory is not None:
+            ghost = self.memory.choose(record.ghost_ids, float(probs[0]), ghost_p)
+            return (None if ghost < 0 else ghost), float(probs[0])
         k = int(self.rng.choice(len(probs), p=probs / probs.sum())) if self.sample else int(np.argmax(probs))
         return token_to_action(record, k, record.num_visited), float(probs[0])
 

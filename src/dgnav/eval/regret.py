@@ -3,7 +3,8 @@
 :class:`TeacherShadow` wraps any policy of the map agent. At every planning step it asks the
 :class:`~dgnav.agent.teacher.GeodesicTeacher` (true geodesics, never shown to the policy) what
 it would do on the policy's own map, and notes each ghost's geodesic distance to the goal
-d(g), the distance from here d(here), the policy's choice and the teacher's. The evaluation
+d(g), the distance from here d(here), the policy's choice and the teacher's (and, for the
+planner, its probability of STOP and of each ghost, ``policy_p``). The evaluation
 runner stores these notes in each episode's record (``EvalConfig.teacher_shadow``), and
 :func:`regret_by_step` summarises them per planning step:
 
@@ -77,10 +78,11 @@ class TeacherShadow:
         """Record one decision (``choice``: a ghost id or None for STOP)."""
         ghosts = self.teacher.ghost_distances(graph)
         teacher = self.teacher.choose(graph, position)
+        scores = {"policy_p": self.policy.token_probs()} if hasattr(self.policy, "token_probs") else {}
         self.steps.append({"here_m": _finite(self.teacher.distance_m(position)),
                            "ghost_m": {str(g): _finite(d) for g, d in ghosts.items()},
                            "choice": -1 if choice is None else int(choice),
-                           "teacher": -1 if teacher is None else int(teacher)})
+                           "teacher": -1 if teacher is None else int(teacher), **scores})
 
     @staticmethod
     def shadowed(decide_batch):
@@ -121,7 +123,7 @@ def regret_by_step(records: list[dict], last_bucket: int = 9) -> list[dict]:
     buckets: dict[int, list[dict]] = {}
     for rec in records:
         on_route = True
-        for t, step in enumerate(_shadow(rec), start=1):
+        for t, step in enumerate(shadow_notes(rec), start=1):
             r = step_regret(step)
             buckets.setdefault(min(t, last_bucket), []).append({**r, "on_route": on_route})
             on_route &= r["agreement"]
@@ -162,7 +164,7 @@ def agreement_by_target(records: list[dict]) -> list[dict]:
     notes = {"on": [], "off": []}  # (teacher's kind, policy's kind, agreement)
     for rec in records:
         on_route, previous = True, None
-        for step in _shadow(rec):
+        for step in shadow_notes(rec):
             agree = step["choice"] == step["teacher"]
             notes["on" if on_route else "off"].append(
                 (target_kind(step, previous, step["teacher"]), target_kind(step, previous, step["choice"]), agree))
@@ -182,15 +184,16 @@ def agreement_by_target(records: list[dict]) -> list[dict]:
 def first_big_regret(record: dict) -> int | None:
     """The first planning step (1-based) whose move has regret >= 2 m, or that stops where the
     teacher moves on; None if the route is never lost that way."""
-    for t, step in enumerate(_shadow(record), start=1):
+    for t, step in enumerate(shadow_notes(record), start=1):
         r = step_regret(step)
         if (r["regret_m"] is not None and r["regret_m"] >= BIG_REGRET_M) or (step["choice"] < 0 <= step["teacher"]):
             return t
     return None
 
 
-def _shadow(record: dict) -> list[dict]:
+def shadow_notes(record: dict) -> list[dict]:
+    """An evaluation record's teacher-shadow notes, one per decision (a clear error if it has none)."""
     if "shadow" not in record:
         raise DatasetError(f"episode {record.get('episode_id')}: no teacher shadow in its record "
-                       f"(evaluate with EvalConfig.teacher_shadow=True)")
+                           f"(evaluate with EvalConfig.teacher_shadow=True)")
     return record["shadow"]
