@@ -67,9 +67,15 @@ def _cmd_eval(args) -> None:
         from dgnav.eval.records import read_records
         from dgnav.eval.regret import regret_by_step
 
-        for row in regret_by_step(read_records(out / "records.jsonl")):
+        records = read_records(out / "records.jsonl")
+        for row in regret_by_step(records):
             print(f"step {row['step']}: " + ", ".join(f"{k} {v:.2f}" for k, v in row.items()
                                                       if isinstance(v, float)))
+        if all("policy_p" in note for r in records for note in r["shadow"]):  # kept since frontier memory
+            from dgnav.eval.frontier import backtrack_ranks
+
+            print("the way back (off route, where the teacher returns to an earlier ghost):",
+                  ", ".join(f"{k} {v:g}" for k, v in backtrack_ranks(records).items() if v is not None))
 
 
 def _cmd_compare(args) -> None:
