@@ -14,6 +14,10 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    (ours, off by default) each token also reads the words with a query made from p alone:
    g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's bearing can pick out the
    turn words without going through its panorama features.
+   With ``ghost_step_id`` (ours, off by default) a ghost's step-id feature, 0 in DESIGN.md 2.5,
+   is the step id of the visited node that first saw it, read from its candidate views
+   (:func:`ghost_step_ids`): the map's history, so the planner can tell an old frontier from one
+   seen from here.
    With ``sub_instruction_pointer`` (ours, off by default) the STOP token also points at the
    sub-instruction to follow now and each token is matched against it
    (:mod:`dgnav.model.sub_instruction`).
@@ -59,6 +63,7 @@ class PlannerConfig:
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
     geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
     sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
+    ghost_step_id: bool = False  # a ghost's step id = that of the node that first saw it (module doc)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -80,10 +85,10 @@ class PlannerConfig:
         return replace(cls(), **{**presets[name], **overrides})
 
     def to_dict(self) -> dict:
-        """The config as saved; ``geo_text_attention`` and ``sub_instruction_pointer`` are left out
-        while off, so planners saved before they existed still match."""
+        """The config as saved; ``geo_text_attention``, ``sub_instruction_pointer`` and
+        ``ghost_step_id`` are left out while off, so planners saved before they existed still match."""
         return {k: v for k, v in asdict(self).items()
-                if v or k not in ("geo_text_attention", "sub_instruction_pointer")}
+                if v or k not in ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id")}
 
 
 @dataclass
@@ -101,6 +106,15 @@ class PlannerInputs:
     node_type: torch.Tensor  # (B, 1 + P + G) long
     pos_features: torch.Tensor  # (B, 1 + P + G, 7)
     dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
+
+
+def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
+    """(B, G) the step id (visiting order) of the visited node that first saw each ghost: the
+    earliest panorama among its candidate views, counted from its step's first panorama; 0 for
+    padding ghosts."""
+    first = x.ghost_sources.masked_fill(~x.ghost_source_valid, torch.iinfo(torch.long).max).amin(-1)  # (B, G)
+    node = torch.div(first, x.views.shape[1], rounding_mode="floor") - x.visited_index[:, :1]  # (B, G)
+    return node.masked_fill(~x.ghost_source_valid.any(-1), 0)
 
 
 def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
@@ -164,9 +178,14 @@ class DGNavPlanner(nn.Module):
                             ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
         if tokens.shape[1] != x.node_type.shape[1]:
             raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
-        tokens = tokens + self.pos_proj(x.pos_features) + self.type_emb(x.node_type)
+        pos = x.pos_features
+        if self.config.ghost_step_id:  # ghosts: the step id of the node that first saw them, / 10 as visited nodes'
+            g = x.ghost_sources.shape[1]
+            pos = pos.clone()
+            pos[:, -g:, 6] = ghost_step_ids(x).to(pos.dtype) / 10.0
+        tokens = tokens + self.pos_proj(pos) + self.type_emb(x.node_type)
         if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
-            tokens = tokens + self.geo_text(self.geo_query(x.pos_features), words, words,
+            tokens = tokens + self.geo_text(self.geo_query(pos), words, words,
                                             key_padding_mask=~word_valid, need_weights=False)[0]
         v0 = self.drop(self.token_norm(tokens))
         valid = x.node_type != NODE_PAD
