@@ -26,7 +26,7 @@ B = {"episode_id": "b", "shadow": [
 
 def test_backtrack_ranks_reads_the_way_back_now_and_when_it_appeared():
     r = backtrack_ranks([A, B])
-    assert r == {"steps": 1, "top_now": 0.0, "top_then": 0.0, "median_rank_now": 3.0, "median_rank_then": 2.0,
+    assert r == {"steps": 1, "top_now": 0.0, "second_then": 100.0, "median_rank_now": 3.0, "median_rank_then": 2.0,
                  "median_ghosts_now": 3.0, "median_ghosts_then": 2.0}
 
 

@@ -39,8 +39,9 @@ def _rank(probs: dict[str, float], ghost: int) -> int:
 
 def backtrack_ranks(records: list[dict]) -> dict:
     """Over the off-route decisions where the teacher goes back to an earlier ghost g*: their
-    number, the share (%) where g* is the planner's top ghost now and where it was at g*'s first
-    decision, and the median rank of g* and median number of ghosts, now and then."""
+    number, the share (%) where g* is the planner's top ghost now, the share where it was the
+    planner's second at g*'s first decision (never its first there when the planner chose: it
+    would have taken g*), and the median rank of g* and median number of ghosts, now and then."""
     now, then, ghosts_now, ghosts_then = [], [], [], []
     for rec in records:
         on_route, previous, first_p = True, None, {}  # ghost id -> policy_p of its first decision
@@ -59,7 +60,7 @@ def backtrack_ranks(records: list[dict]) -> dict:
     n = len(now)
     return {"steps": n,
             "top_now": 100.0 * float(np.mean(np.array(now) == 1)) if n else None,
-            "top_then": 100.0 * float(np.mean(np.array(then) == 1)) if n else None,
+            "second_then": 100.0 * float(np.mean(np.array(then) == 2)) if n else None,
             "median_rank_now": float(np.median(now)) if n else None,
             "median_rank_then": float(np.median(then)) if n else None,
             "median_ghosts_now": float(np.median(ghosts_now)) if n else None,
