@@ -71,7 +71,7 @@ def _cmd_eval(args) -> None:
         for row in regret_by_step(records):
             print(f"step {row['step']}: " + ", ".join(f"{k} {v:.2f}" for k, v in row.items()
                                                       if isinstance(v, float)))
-        if all("policy_p" in note for r in records for note in r["shadow"]):  # kept since frontier memory
+        if all("policy_p" in note for r in records for note in r["shadow"]):  # planner notes made since they keep it
             from dgnav.eval.frontier import backtrack_ranks
 
             print("the way back (off route, where the teacher returns to an earlier ghost):",
