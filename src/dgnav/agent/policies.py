@@ -54,7 +54,7 @@ class PlannerPolicy(ViewMemory):
         if frontier_memory and sample:
             raise DgnavError("PlannerPolicy: frontier_memory chooses greedily; it cannot be used with sample=True")
         self.memory = FrontierMemory(frontier_memory) if frontier_memory else None
-        self._token_probs: dict = {}
+        self._last: tuple | None = None  # (ghost ids, STOP probability, ghost probabilities) of the last decision
         self.planner = planner.eval()
         self.words = np.asarray(words, np.float32)
         self.sample = sample
@@ -85,13 +85,15 @@ class PlannerPolicy(ViewMemory):
         return step_record(graph, current, position, heading_rad)
 
     def token_probs(self) -> dict:
-        """The last decision's probabilities: {"-1": STOP, "<ghost id>": that ghost}."""
-        return dict(self._token_probs)
+        """The last decision's probabilities (4 significant digits): {"-1": STOP, "<ghost id>": that ghost}."""
+        if self._last is None:
+            return {}
+        ids, stop_p, ghost_p = self._last
+        return {"-1": float(f"{stop_p:.4g}"), **{str(g): float(f"{p:.4g}") for g, p in zip(ids, ghost_p)}}
 
     def _choose(self, record: StepRecord, probs: np.ndarray):
         ghost_p = probs[1 + record.num_visited:]  # tokens: STOP, visited..., ghosts...
-        self._token_probs = {"-1": float(f"{probs[0]:.4g}"),
-                             **{str(g): float(f"{p:.4g}") for g, p in zip(record.ghost_ids, ghost_p)}}
+        self._last = (list(record.ghost_ids), float(probs[0]), ghost_p)  # token_probs() formats it on demand
         if self.memory is not None:
             ghost = self.memory.choose(record.ghost_ids, float(probs[0]), ghost_p)
             return (None if ghost < 0 else ghost), float(probs[0])
