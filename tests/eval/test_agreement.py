@@ -131,9 +131,11 @@ def test_turn_repeat_rate_counts_second_decisions_in_the_first_turns_sector():
 
 
 def test_label_target_tells_a_new_ghost_from_one_left_at_an_earlier_step():
-    def record(visited, ghosts, label_ghost):
+    def record(visited, first_seen, label_ghost):  # first_seen: ghost id -> the node that first saw it
+        ghosts = list(first_seen)
         n = 1 + visited + len(ghosts)
-        return StepRecord(visited, ghosts, [[0]] * len(ghosts), np.zeros((n, 7), np.float32),
+        sources = [[first_seen[g] * 12 + 5, (visited - 1) * 12] for g in ghosts]  # all re-seen from here
+        return StepRecord(visited, ghosts, sources, np.zeros((n, 7), np.float32),
                           np.zeros((n, n), np.float32), 1 + visited + ghosts.index(label_ghost))
-    steps = [record(1, [0, 1], 1), record(2, [0, 2, 3], 3), record(3, [0, 2, 4], 0)]
-    assert [label_target(steps, j) for j in range(3)] == ["new", "new", "earlier"]  # ghost 0: seen at step 0
+    steps = [record(1, {0: 0, 1: 0}, 1), record(2, {0: 0, 2: 1, 3: 1}, 3), record(3, {0: 0, 2: 1, 4: 2}, 0)]
+    assert [label_target(s) for s in steps] == ["new", "new", "earlier"]  # ghost 0: seen first at step 0

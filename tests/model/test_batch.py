@@ -72,3 +72,14 @@ def test_a_mirrored_record_negates_bearings_and_points_at_the_mirrored_views():
     assert (m.label, m.ghost_ids, m.num_visited) == (3, [4, 7], 1) and m.dist_m is rec.dist_m
     assert rec.ghost_sources == [[2], [9, 12 + 9]] and rec.pos_features[2, 0] > 0  # the original is untouched
     assert mirror_record(m).ghost_sources == rec.ghost_sources
+
+
+def test_goes_back_means_the_label_is_a_ghost_an_earlier_node_saw_first():
+    n = 1 + 3 + 2
+    def at(label, sources=([1, 30], [24])):  # ghost 0 first seen from node 0 (view 1), ghost 1 from node 2
+        return StepRecord(3, [7, 9], [list(s) for s in sources], np.zeros((n, 7), np.float32),
+                          np.zeros((n, n), np.float32), label)
+    assert at(4).goes_back  # ghost 0: left at step 0, the agent now stands at node 2
+    assert not at(5).goes_back  # ghost 1: seen first from here
+    assert not at(0).goes_back and not at(2).goes_back and not at(-1).goes_back  # STOP, a visited node, no label
+    assert not at(4, ([30, 25], [24])).goes_back  # both seen first from node 2

@@ -14,7 +14,7 @@ from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.planner import PlannerTrainConfig, evaluate_steps, load_planner, train_planner
+from dgnav.train.planner import PlannerTrainConfig, evaluate_steps, load_planner, return_weighted_loss, train_planner
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene
@@ -192,3 +192,35 @@ def test_select_best_keeps_the_lowest_validation_loss(rollouts, tmp_path):
     from dgnav.train.checkpoint import load_checkpoint
 
     assert load_checkpoint(tmp_path / "planner.pt")["step"] == history["best"]["epoch"]
+
+
+def test_the_return_weight_scales_the_cross_entropy_of_the_steps_that_go_back():
+    logits = torch.tensor([[2.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 3.0]])
+    labels = torch.tensor([1, 1, 0])
+    ce = torch.nn.functional.cross_entropy(logits, labels, reduction="none")
+    back = torch.tensor([True, False, False])
+    assert return_weighted_loss(logits, labels, back, 3.0) == pytest.approx(float(3 * ce[0] + ce[1] + ce[2]) / 5)
+    assert return_weighted_loss(logits, labels, back, 1.0) == pytest.approx(float(ce.mean()))
+    none_back = torch.zeros(3, dtype=torch.bool)
+    assert return_weighted_loss(logits, labels, none_back, 3.0) == pytest.approx(float(ce.mean()))
+    with pytest.raises(ConfigError, match="return_weight"):
+        PlannerTrainConfig(return_weight=0.0)
+    assert "return_weight" not in PlannerTrainConfig().to_dict()
+    assert PlannerTrainConfig(return_weight=3.0).to_dict()["return_weight"] == 3.0
+
+
+def test_samples_tell_the_steps_whose_label_goes_back(rollouts, tmp_path):
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    back = samples.goes_back(range(len(samples)))
+
+    def left_on_the_map(records, j):  # the other reading: the labelled ghost was on the map a step ago
+        rec = records[j]
+        g = rec.label - 1 - rec.num_visited
+        return j > 0 and 0 <= g and rec.ghost_ids[g] in records[j - 1].ghost_ids
+    assert back.tolist() == [left_on_the_map(data[i]["records"], j) for i, j in samples.index]
+    assert 0 < int(back.sum()) < len(samples)  # the deviating rollouts go back at least once
+    runs = [train_planner(samples, samples, tmp_path / str(w), progress=False, config=PlannerTrainConfig(
+        epochs=1, rollouts_per_batch=2, planner=PLANNER, return_weight=w)) for w in (1.0, 4.0)]
+    plain, weighted = (r["epochs"][0] for r in runs)
+    assert weighted["train_loss"] != pytest.approx(plain["train_loss"])  # the weight reaches the loss

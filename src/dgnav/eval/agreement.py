@@ -52,8 +52,8 @@ def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
 def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: int = 5,
                       rollouts_per_batch: int = 16) -> dict[str, dict]:
     """Agreement (%) and step counts: "all", "move" / "stop" (by the label), "move_new" /
-    "move_earlier" (the labelled ghost first seen at this step, or already on the map at the
-    rollout's previous step: going back, :func:`label_target`), "step0" .. "step{last_bucket}"
+    "move_earlier" (the labelled ghost first seen from this step's node, or from an earlier
+    one: going back, :func:`label_target`), "step0" .. "step{last_bucket}"
     (the last pools the later steps), and "step0_<turn>" / "step1_<turn>" for each :data:`TURNS`
     (the first turn of the rollout's own instruction, also when its words are shuffled) at the
     first two steps."""
@@ -69,7 +69,7 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
         for (r, j), good, label in zip(steps, ok, y.tolist()):
             keys = ["all", "stop" if label == 0 else "move", f"step{min(j, last_bucket)}"]
             if label:
-                keys.append(f"move_{label_target(samples.rollouts[r]['records'], j)}")
+                keys.append(f"move_{label_target(samples.rollouts[r]['records'][j])}")
             if j < 2:
                 keys.append(f"step{j}_{first_turn(samples.rollouts[r]['instructions'][0])}")
             _tally(hits, keys, good)
@@ -77,12 +77,12 @@ def teacher_agreement(planner: DGNavPlanner, samples: StepSamples, last_bucket: 
     return _rates(hits)
 
 
-def label_target(records: list, j: int) -> str:
-    """"earlier" if the ghost labelled at ``records[j]`` (a move) was already on the map at the
-    previous record, else "new" (the off-policy twin of :func:`dgnav.eval.regret.target_kind`)."""
-    rec = records[j]
-    ghost = rec.ghost_ids[rec.label - 1 - rec.num_visited]
-    return "earlier" if j > 0 and ghost in records[j - 1].ghost_ids else "new"
+def label_target(record) -> str:
+    """"earlier" if the ghost labelled at ``record`` (a move) was first seen from an earlier node,
+    so the teacher goes back (:attr:`~dgnav.model.batch.StepRecord.goes_back`), else "new" (the
+    off-policy twin of :func:`dgnav.eval.regret.target_kind`). Read from the record alone, so a
+    relabelled one-step rollout is told apart too."""
+    return "earlier" if record.goes_back else "new"
 
 
 def turn_rule_agreement(samples: StepSamples, sector_deg: float = 60.0) -> dict[str, dict]:

@@ -37,6 +37,15 @@ class StepRecord:
     def num_tokens(self) -> int:
         return 1 + self.num_visited + len(self.ghost_ids)
 
+    @property
+    def goes_back(self) -> bool:
+        """The label is a ghost first seen from an earlier visited node than the current one
+        (the last, P - 1, as reaching a ghost adds a node): the teacher returns to a frontier left
+        at an earlier step. False for STOP, a visited node or a ghost the current node first saw."""
+        g = self.label - 1 - self.num_visited
+        return (0 <= g < len(self.ghost_ids) and bool(self.ghost_sources[g])
+                and min(self.ghost_sources[g]) // NUM_VIEWS < self.num_visited - 1)
+
     def to_dict(self) -> dict:
         return {"num_visited": self.num_visited, "ghost_ids": list(self.ghost_ids),
                 "ghost_sources": [list(s) for s in self.ghost_sources],

@@ -18,6 +18,10 @@ With ``PlannerConfig.sub_instruction_pointer`` the loss adds ``pointer_weight`` 
 :func:`~dgnav.model.sub_instruction.pointer_loss` at the steps whose instruction has known
 sub-instructions (the generated paraphrases) and whose agent position was recorded.
 
+With ``return_weight`` w != 1 a train step whose teacher label goes back to a frontier left at an
+earlier step (:attr:`~dgnav.model.batch.StepRecord.goes_back`) weighs w in the cross-entropy
+(:func:`return_weighted_loss`); ours, not the paper's. Validation loss stays unweighted.
+
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
 """
@@ -71,6 +75,10 @@ class PlannerTrainConfig:
     # path, labelled with the way back) added as well; 0 = none (left out of saved configs)
     relabel_branch_share: float = 0.0
     relabel_packs: str = "random"  # or "rollout": a unit packs relabelled steps of one source rollout
+    # the cross-entropy weight of the steps whose label goes back to a ghost an earlier node saw first
+    # (StepRecord.goes_back; ~11 % of quick Stage A's train steps, fitted at 16 %); 1 = unweighted
+    # (left out of saved configs)
+    return_weight: float = 1.0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -89,6 +97,8 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig needs relabel_share and relabel_branch_share in [0, 1] and "
                               f"relabel_goals_per_step >= 1, got {self.relabel_share}, {self.relabel_branch_share}, "
                               f"{self.relabel_goals_per_step}")
+        if not self.return_weight > 0:
+            raise ConfigError(f"PlannerTrainConfig.return_weight must be > 0, got {self.return_weight}")
         if self.relabel_packs not in PACKS:
             raise ConfigError(f"PlannerTrainConfig.relabel_packs must be one of {PACKS}, got {self.relabel_packs!r}")
 
@@ -99,10 +109,21 @@ class PlannerTrainConfig:
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
-                             ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0)):
+                             ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
+                             ("return_weight", 1.0)):
             if d[key] == default:
                 del d[key]
         return d
+
+
+def return_weighted_loss(logits: torch.Tensor, labels: torch.Tensor, goes_back: torch.Tensor,
+                         weight: float) -> torch.Tensor:
+    """Cross-entropy with the steps that go back (``goes_back``, (B,) bool) weighted by ``weight``:
+    sum_i w_i CE_i / sum_i w_i, w_i = weight where step i goes back, else 1. The plain mean at 1."""
+    if weight == 1.0:
+        return F.cross_entropy(logits, labels)
+    w = 1.0 + (weight - 1.0) * goes_back.float()  # (B,)
+    return (w * F.cross_entropy(logits, labels, reduction="none")).sum() / w.sum()
 
 
 @torch.no_grad()
@@ -141,7 +162,7 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         idx = train.unit_steps(unit_ids)
         inputs, labels = train.batch(idx)
         out = model(inputs)
-        loss = F.cross_entropy(out["logits"], labels)
+        loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)
         if "pointer_logits" in out:
             loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
         return loss

@@ -100,6 +100,12 @@ class StepSamples:
                 out[row] = torch.as_tensor(span.astype(np.int64))
         return out
 
+    def goes_back(self, idx) -> torch.Tensor:
+        """(B,) bool: the steps ``idx`` whose label returns to a ghost an earlier node saw first
+        (:attr:`~dgnav.model.batch.StepRecord.goes_back`)."""
+        return torch.tensor([self.rollouts[i]["records"][j].goes_back for i, j in (self.index[int(k)] for k in idx)],
+                            dtype=torch.bool)
+
     def rollout_steps(self, rollout_ids) -> list[int]:
         return [k for i in rollout_ids for k in self.steps_of[int(i)]]
 
