@@ -77,8 +77,8 @@ class PlannerTrainConfig:
     relabel_packs: str = "random"  # or "rollout": a unit packs relabelled steps of one source rollout
     # the cross-entropy weight of the steps whose label goes back to a ghost an earlier node saw first
     # (StepRecord.goes_back; ~11 % of quick Stage A's train steps); 1 = unweighted (left out of saved
-    # configs). Quick, seed 0: 3 raised that agreement on the train states from 15.6 to 22.4 % and gave
-    # SR 7.9 vs 14.2 (paired -6.25, p 0.01; docs/findings.md)
+    # configs). Quick: 3 raised that agreement on the train states from 15.6 to 22.4 % (seed 0) and gave
+    # SR 7.9 / 8.75 with seeds 0 / 1 against 14.2 (seed 0 paired -6.25, p 0.01; docs/findings.md)
     return_weight: float = 1.0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
