@@ -121,8 +121,6 @@ def return_weighted_loss(logits: torch.Tensor, labels: torch.Tensor, goes_back: 
                          weight: float) -> torch.Tensor:
     """Cross-entropy with the steps that go back (``goes_back``, (B,) bool) weighted by ``weight``:
     sum_i w_i CE_i / sum_i w_i, w_i = weight where step i goes back, else 1. The plain mean at 1."""
-    if weight == 1.0:
-        return F.cross_entropy(logits, labels)
     w = 1.0 + (weight - 1.0) * goes_back.float()  # (B,)
     return (w * F.cross_entropy(logits, labels, reduction="none")).sum() / w.sum()
 
@@ -163,7 +161,10 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         idx = train.unit_steps(unit_ids)
         inputs, labels = train.batch(idx)
         out = model(inputs)
-        loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)
+        if cfg.return_weight == 1.0:
+            loss = F.cross_entropy(out["logits"], labels)
+        else:  # only then are the steps that go back looked up
+            loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)
         if "pointer_logits" in out:
             loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
         return loss
