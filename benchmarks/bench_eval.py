@@ -7,7 +7,10 @@ when present, otherwise freshly initialised ones: timing does not depend on the 
 val_unseen episodes and times each component through wrappers: render (panoramas), waypoints
 (predictor + NMS), graph (TopoGraph update), encode (view encoder per visited panorama),
 planner (step record + forward) and control (low-level actions), plus everything else
-(including building each scene's pybullet world once). Prints
+(including building each scene's pybullet world once). One untimed warm-up episode on its own
+environment runs first, so one-time costs of the process (torch imports parts of itself lazily on
+the first attention call: ~1 s, which a `dgnav eval` worker pays once for hundreds of episodes)
+are not charged to the few timed ones; the timed environments still build their worlds. Prints
 episodes per second, milliseconds per planning step per component, and the ratio of total time
 to pure panorama rendering time. ``--lockstep B`` runs B episodes at once
 (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
@@ -73,6 +76,10 @@ def main():
     scenes = bench.scenes(sorted({e.scene_id for e in episodes}))
     envs = [NavEnv(scenes) for _ in range(args.lockstep)]
     words = np.random.default_rng(0).normal(size=(30, 384)).astype(np.float32)
+    warm_env = NavEnv(scenes)  # the warm-up: untimed, and its world is not reused
+    run_episode(warm_env, episodes[0], predictor, PlannerPolicy(planner, encoder, words), MapAgentConfig(),
+                np.random.default_rng(0))
+    warm_env.close()
     for env in envs:
         env.observe = timed("render", env.observe)
         env.act = timed("control", env.act)

@@ -63,7 +63,7 @@ class PlannerPolicy(ViewMemory):
         self._info: dict = {}
         self._cache: dict = {}  # this episode's encoded instruction and panoramas
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def scores(self, record: StepRecord) -> np.ndarray:
         inputs, _ = collate([record], [self.stacked()], [self.words])
         out = self.planner(inputs, return_maps=self.keep_maps, cache=self._cache)
@@ -101,7 +101,7 @@ class PlannerPolicy(ViewMemory):
         return token_to_action(record, k, record.num_visited), float(probs[0])
 
     @staticmethod
-    @torch.no_grad()
+    @torch.inference_mode()
     def decide_batch(policies: list[PlannerPolicy], requests) -> list:
         """``decide`` for several episodes at once (:func:`~dgnav.agent.map_agent.run_episodes`):
         one planner forward over all their steps, padded; each policy then chooses from its own

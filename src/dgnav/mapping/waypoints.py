@@ -127,7 +127,7 @@ class WaypointPredictor(nn.Module):
         heat = logits.reshape(b, v * c.bins_per_view, c.heatmap.distance_bins)  # (B, 120, 12)
         return torch.roll(heat, -(c.bins_per_view // 2), dims=1)
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def predict_heatmap(self, depth_m) -> np.ndarray:
         """Heatmaps (B, 120, 12) for a numpy batch (B, 12, H, W) or one panorama (12, H, W)."""
         d = torch.as_tensor(np.asarray(depth_m, np.float32))

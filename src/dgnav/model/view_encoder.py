@@ -75,7 +75,7 @@ class ViewEncoder(nn.Module):
         return {"categories": self.category_head(features), "colors": self.color_head(features),
                 "room": self.room_head(features)}
 
-    @torch.no_grad()
+    @torch.inference_mode()
     def encode(self, rgb, depth_m, batch_size: int = 256) -> np.ndarray:
         """Frozen features (N, feature_dim) float32 for numpy views (N, P, P, 3) / (N, P, P)."""
         was = self.training

@@ -25,6 +25,7 @@ from dgnav.sim.occupancy import Grid, erode, label_components
 from dgnav.sim.scene_spec import SceneSpec
 
 _NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
+_ENDPOINTS = np.array([0.0, 1.0])  # segment parameters of a and b
 
 
 class NavMesh:
@@ -84,19 +85,29 @@ class NavMesh:
         """True if every cell the straight segment a-b passes through is navigable (exact).
 
         The cells are found from the parameters where the segment crosses grid lines: the
-        midpoint between consecutive crossings lies inside exactly one crossed cell.
+        midpoint between consecutive crossings lies inside exactly one crossed cell. (Written
+        with scalar arithmetic and few numpy calls: it is the inner loop of path finding, the
+        controller and the metrics.)
         """
-        a, b = np.asarray(a_xy, float), np.asarray(b_xy, float)
-        g, d = self.grid, b - a
-        ts = [np.array([0.0, 1.0])]
-        for axis, origin in ((0, g.origin_x), (1, g.origin_y)):
-            if abs(d[axis]) > 1e-12:
-                lo, hi = sorted((a[axis], b[axis]))
+        ax, ay = float(a_xy[0]), float(a_xy[1])
+        dx, dy = float(b_xy[0]) - ax, float(b_xy[1]) - ay
+        g = self.grid
+        ts = [_ENDPOINTS]
+        for p, dp, origin in ((ax, dx, g.origin_x), (ay, dy, g.origin_y)):
+            if abs(dp) > 1e-12:
+                lo, hi = (p, p + dp) if dp > 0 else (p + dp, p)
                 k = np.arange(math.ceil((lo - origin) / g.cell_m), math.floor((hi - origin) / g.cell_m) + 1)
-                ts.append((origin + k * g.cell_m - a[axis]) / d[axis])
-        t = np.unique(np.clip(np.concatenate(ts), 0.0, 1.0))
-        mids = np.concatenate([[0.0], 0.5 * (t[:-1] + t[1:]), [1.0]])
-        return bool(np.all(self.navigable_many(a + mids[:, None] * d)))
+                ts.append((origin + k * g.cell_m - p) / dp)
+        t = np.concatenate(ts)
+        np.clip(t, 0.0, 1.0, out=t)
+        t.sort()
+        t = t[np.concatenate(([True], t[1:] != t[:-1]))]  # np.unique of a sorted array
+        mids = np.concatenate(([0.0], 0.5 * (t[:-1] + t[1:]), [1.0]))
+        i = np.floor((ax + mids * dx - g.origin_x) / g.cell_m).astype(np.int64)
+        j = np.floor((ay + mids * dy - g.origin_y) / g.cell_m).astype(np.int64)
+        if i.min() < 0 or j.min() < 0 or i.max() >= g.nx or j.max() >= g.ny:
+            return False
+        return bool(self.navigable[i, j].all())
 
     def component_of(self, xy) -> int:
         """Label (>= 1) of the navigable component containing ``xy``, 0 if not navigable."""
