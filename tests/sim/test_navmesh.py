@@ -98,3 +98,21 @@ def test_shortest_path_segments_are_navigable_everywhere():
         path = nav.shortest_path(a, b)
         for p, q in zip(path[:-1], path[1:]):
             assert nav.navigable_many(p + t * (q - p)).all()  # dense, independent of the exact check
+
+
+def test_segment_navigable_known_cells():
+    """A 5 x 5 grid of 1 m cells where only the centre cell (2, 2) is not navigable."""
+    from dgnav.sim.occupancy import Grid
+
+    occupied = np.zeros((5, 5), bool)
+    occupied[2, 2] = True
+    nav = NavMesh("grid", Grid(0.0, 0.0, 1.0, 5, 5), occupied, 0.0)
+    nav.navigable = ~occupied  # no erosion margin, so the answers can be read off the grid
+    assert not nav.segment_navigable((0.5, 0.5), (4.5, 4.5))  # the diagonal through the centre
+    assert not nav.segment_navigable((0.5, 2.5), (4.5, 2.5))  # the centre row
+    assert nav.segment_navigable((0.5, 1.5), (4.5, 1.5))  # the row below
+    assert nav.segment_navigable((1.5, 2.5), (2.5, 3.5))  # touches the blocked cell's corner only
+    assert not nav.segment_navigable((1.5, 2.5), (2.6, 3.5))  # cuts into it
+    assert nav.segment_navigable((0.5, 0.5), (0.5, 0.5))  # a point
+    assert not nav.segment_navigable((4.5, 4.5), (5.5, 4.5))  # leaves the grid
+    assert not nav.segment_navigable((2.5, 2.5), (2.5, 2.5))  # a blocked point
