@@ -140,7 +140,7 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
                     relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
-                    relabel_branch_share: float = 0.0):
+                    relabel_branch_share: float = 0.0, goal_distances: bool = False):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -152,7 +152,9 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
     recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
     (``relabel_packs``, :func:`~dgnav.train.relabel_units.with_relabelled`); ``relabel_branch_share`` adds
-    that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too."""
+    that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too. ``goal_distances``
+    gives every train step its ghosts' distances to the goal, for soft targets
+    (:func:`~dgnav.train.goal_distances.attach_goal_distances`)."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.step_samples import StepSamples
@@ -194,6 +196,10 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
             subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}
+    if goal_distances:
+        from dgnav.train.goal_distances import attach_goal_distances
+
+        attach_goal_distances(bench, dataset, train, progress)
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     if mirror:

@@ -22,6 +22,13 @@ With ``return_weight`` w != 1 a train step whose teacher label goes back to a fr
 earlier step (:attr:`~dgnav.model.batch.StepRecord.goes_back`) weighs w in the cross-entropy
 (:func:`return_weighted_loss`); ours, not the paper's. Validation loss stays unweighted.
 
+With ``soft_target_m`` tau > 0 (ours, not the paper's) a train step's target is not only the
+teacher's ghost: every ghost g gets exp(-(d_g - d_min) / tau), normalised, where d_g is its
+geodesic distance to the goal (:mod:`dgnav.train.goal_distances`), so a ghost nearly as good as
+the teacher's earns part of the credit and the planner learns how far worse each other one is
+(:func:`soft_teacher_targets`, :func:`soft_target_loss`). STOP steps keep their one-hot target.
+The validation loss stays the cross-entropy with the teacher's choice.
+
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
 """
@@ -31,12 +38,13 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.policy import NODE_GHOST, DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
@@ -80,6 +88,9 @@ class PlannerTrainConfig:
     # configs). Quick: 3 raised that agreement on the train states from 15.6 to 22.4 % (seed 0) and gave
     # SR 7.9 / 8.75 with seeds 0 / 1 against 14.2 (seed 0 paired -6.25, p 0.01; docs/findings.md)
     return_weight: float = 1.0
+    # soft targets over the ghosts by their geodesic distance to the goal, temperature in metres
+    # (module doc; dgnav.train.goal_distances); 0 = the teacher's choice only (left out of saved configs)
+    soft_target_m: float = 0.0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -98,6 +109,10 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig needs relabel_share and relabel_branch_share in [0, 1] and "
                               f"relabel_goals_per_step >= 1, got {self.relabel_share}, {self.relabel_branch_share}, "
                               f"{self.relabel_goals_per_step}")
+        if self.soft_target_m < 0:
+            raise ConfigError(f"PlannerTrainConfig.soft_target_m must be >= 0 (0 = off), got {self.soft_target_m}")
+        if self.soft_target_m > 0 and self.return_weight != 1.0:
+            raise ConfigError("PlannerTrainConfig: soft_target_m and return_weight cannot be combined")
         if not self.return_weight > 0:
             raise ConfigError(f"PlannerTrainConfig.return_weight must be > 0, got {self.return_weight}")
         if self.relabel_packs not in PACKS:
@@ -111,7 +126,7 @@ class PlannerTrainConfig:
             del d["pointer_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
-                             ("return_weight", 1.0)):
+                             ("return_weight", 1.0), ("soft_target_m", 0.0)):
             if d[key] == default:
                 del d[key]
         return d
@@ -123,6 +138,35 @@ def return_weighted_loss(logits: torch.Tensor, labels: torch.Tensor, goes_back: 
     sum_i w_i CE_i / sum_i w_i, w_i = weight where step i goes back, else 1. The plain mean at 1."""
     w = 1.0 + (weight - 1.0) * goes_back.float()  # (B,)
     return (w * F.cross_entropy(logits, labels, reduction="none")).sum() / w.sum()
+
+
+def soft_teacher_targets(node_type: torch.Tensor, labels: torch.Tensor, ghost_goal_m: list,
+                         temperature_m: float) -> torch.Tensor:
+    """(B, N) target distributions over the padded tokens (module doc). ``ghost_goal_m[i]`` (G_i,)
+    holds step i's ghosts' distances to the goal in token order (None: unknown). A step keeps the
+    one-hot target of its label where it is STOP, the distances are unknown, or their nearest ghost
+    is not the labelled one (positions not recovered exactly): then they cannot be trusted."""
+    targets = torch.zeros(node_type.shape, dtype=torch.float32)
+    targets[torch.arange(len(labels)), labels] = 1.0
+    for i, d in enumerate(ghost_goal_m):
+        if d is None or labels[i] == 0:
+            continue
+        cols = torch.nonzero(node_type[i] == NODE_GHOST).squeeze(1)  # (G_i,) this step's ghosts, in order
+        d = torch.as_tensor(np.asarray(d, np.float32))
+        if len(d) != len(cols):
+            raise ValueError(f"step {i}: {len(d)} ghost distances for {len(cols)} ghosts")
+        if cols[int(torch.argmin(d))] != labels[i]:
+            continue
+        targets[i] = 0.0
+        targets[i, cols] = torch.softmax(-(d - d.min()) / temperature_m, 0)  # inf distance -> 0
+    return targets
+
+
+def soft_target_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """Mean over steps of -sum_k t_k log softmax(logits)_k; tokens with t = 0 (also the -inf,
+    unchoosable ones) contribute nothing. Equals the cross-entropy for one-hot targets."""
+    logp = torch.log_softmax(logits, -1)
+    return -torch.where(targets > 0, targets * logp, torch.zeros_like(logp)).sum(-1).mean()
 
 
 @torch.no_grad()
@@ -161,7 +205,10 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         idx = train.unit_steps(unit_ids)
         inputs, labels = train.batch(idx)
         out = model(inputs)
-        if cfg.return_weight == 1.0:
+        if cfg.soft_target_m > 0:
+            targets = soft_teacher_targets(inputs.node_type, labels, train.ghost_goal_m(idx), cfg.soft_target_m)
+            loss = soft_target_loss(out["logits"], targets)
+        elif cfg.return_weight == 1.0:
             loss = F.cross_entropy(out["logits"], labels)
         else:  # only then are the steps that go back looked up
             loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)

@@ -39,6 +39,7 @@ def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: fl
         rec = src["records"][s.step]
         new.append({"episode_id": f"{src['episode_id']}#relabel{n}", "instructions": [s.text],
                     "views": src["views"][:rec.num_visited], "views_of": s.rollout, "progress_m": [s.progress_m],
+                    "goal_xy": s.goal_xy,
                     "records": [StepRecord(rec.num_visited, list(rec.ghost_ids), rec.ghost_sources, rec.pos_features,
                                            rec.dist_m, s.label, rec.position_xy, rec.heading_rad)]})
         by_source.setdefault(s.rollout, []).append(first + n)

@@ -106,6 +106,16 @@ class StepSamples:
         return torch.tensor([self.rollouts[i]["records"][j].goes_back for i, j in (self.index[int(k)] for k in idx)],
                             dtype=torch.bool)
 
+    def ghost_goal_m(self, idx) -> list:
+        """Per step ``idx``, its ghosts' geodesic distances to the goal (G,), or None where the
+        rollout has none (:func:`~dgnav.train.goal_distances.attach_goal_distances`)."""
+        out = []
+        for k in idx:
+            i, j = self.index[int(k)]
+            d = self.rollouts[i].get("ghost_goal_m")
+            out.append(None if d is None else d[j])
+        return out
+
     def rollout_steps(self, rollout_ids) -> list[int]:
         return [k for i in rollout_ids for k in self.steps_of[int(i)]]
 

@@ -1,0 +1,58 @@
+"""Every ghost's geodesic distance to the goal at each recorded Stage A step (for soft targets).
+
+The geodesic ("spl") teacher (DESIGN.md 2.5) labels a step with the ghost geodesically nearest
+the goal; Stage A keeps only that choice. The distances it compared say more: how much worse
+each other ghost is. :func:`attach_goal_distances` recomputes them from the records alone (the
+ghosts' world positions from their bearings and distances and the agent's pose, as
+:mod:`dgnav.train.relabel` does), with the teacher's own measure
+(:meth:`~dgnav.agent.teacher.GeodesicTeacher.distance_m`), so the nearest ghost is the teacher's
+choice wherever the positions are recovered exactly. ``PlannerTrainConfig.soft_target_m`` turns
+them into soft targets (:func:`dgnav.train.planner.soft_teacher_targets`). R2R only: the RxR
+teacher aims at a point on the reference path, not at the goal.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from dgnav.agent.graph_inputs import token_positions
+from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.model.batch import StepRecord
+from dgnav.train.relabel import recover_heading
+
+
+def ghost_goal_distances(teacher: GeodesicTeacher, record: StepRecord, heading_rad: float) -> np.ndarray:
+    """(G,) float32: the geodesic distance (m) from each ghost of ``record`` to the teacher's goal,
+    for the agent at ``record.position_xy`` facing ``heading_rad``; inf where unreachable."""
+    ghosts = token_positions(record, record.position_xy, heading_rad)[record.num_visited:]  # (G, 2)
+    return np.array([teacher.distance_m(xy) for xy in ghosts], np.float32)
+
+
+def attach_goal_distances(bench, dataset: str, rollouts: list[dict], progress: bool = True) -> None:
+    """Set ``rollout["ghost_goal_m"]``: per record, :func:`ghost_goal_distances` (None where the
+    record has no label). The goal is the rollout's ``goal_xy`` (relabelled steps) or its episode's."""
+    if dataset != "R2R_CE":
+        raise ConfigError(f"soft targets need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
+    episodes = {str(e.episode_id): e for e in bench.episodes(dataset, "train")}
+    for r in tqdm(rollouts, desc="ghost goal distances", disable=not progress):
+        source = r["episode_id"].split("#")[0]  # relabelled steps: "<episode>#relabel<n>"
+        e = episodes.get(source)
+        if e is None:
+            raise DatasetError(f"rollout {r['episode_id']}: no train episode {source!r} in {dataset}")
+        records = r["records"]
+        if any(rec.position_xy is None for rec in records):
+            raise DatasetError(f"rollout {r['episode_id']}: recorded without the agent's positions; collect "
+                               f"the rollouts again for soft targets")
+        teacher = GeodesicTeacher(bench.navmesh(e.scene_id), r.get("goal_xy", e.goal_xy))
+        positions = np.array([rec.position_xy for rec in records], float)
+        out = []
+        for k, rec in enumerate(records):
+            if rec.label < 0:
+                out.append(None)
+                continue
+            heading = rec.heading_rad if rec.heading_rad is not None else \
+                recover_heading(rec, positions[:k + 1], e.start_heading_rad)
+            out.append(ghost_goal_distances(teacher, rec, heading))
+        r["ghost_goal_m"] = out
