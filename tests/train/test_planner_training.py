@@ -16,8 +16,15 @@ from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
 from dgnav.train.goal_distances import ghost_goal_distances
-from dgnav.train.planner import (PlannerTrainConfig, evaluate_steps, load_planner, return_weighted_loss,
-                                 soft_target_loss, soft_teacher_targets, train_planner)
+from dgnav.train.planner import (
+    PlannerTrainConfig,
+    evaluate_steps,
+    load_planner,
+    return_weighted_loss,
+    soft_target_loss,
+    soft_teacher_targets,
+    train_planner,
+)
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene
