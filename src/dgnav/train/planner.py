@@ -89,7 +89,8 @@ class PlannerTrainConfig:
     # SR 7.9 / 8.75 with seeds 0 / 1 against 14.2 (seed 0 paired -6.25, p 0.01; docs/findings.md)
     return_weight: float = 1.0
     # soft targets over the ghosts by their geodesic distance to the goal, temperature in metres
-    # (module doc; dgnav.train.goal_distances); 0 = the teacher's choice only (left out of saved configs)
+    # (module doc; dgnav.train.goal_distances); 0 = the teacher's choice only (left out of saved configs).
+    # Quick: 0.5 gave SR 9.6 / 15.4 with seeds 0 / 1 against 14.2 (docs/findings.md, "Soft targets")
     soft_target_m: float = 0.0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
