@@ -246,6 +246,8 @@ def test_soft_targets_credit_each_ghost_by_how_much_further_from_the_goal_it_is(
     assert t[1].tolist() == [1, 0, 0, 0, 0]  # STOP keeps its one-hot target
     assert t[2].tolist() == [0, 0, 1, 0, 0]  # the nearest ghost is not the label: one-hot
     assert t[3].tolist() == [0, 0, 0, 1, 0]  # distances unknown: one-hot
+    inf = soft_teacher_targets(node_type[3:], labels[3:], [np.array([np.inf, np.inf])], 0.5)
+    assert inf[0].tolist() == [0, 0, 0, 1, 0]  # no ghost reachable: one-hot
     logits = torch.tensor([[0.1, -math.inf, 0.3, 1.0, 0.0]] * 4)
     one_hot = F.one_hot(labels, 5).float()
     assert soft_target_loss(logits, one_hot) == pytest.approx(float(F.cross_entropy(logits, labels)))

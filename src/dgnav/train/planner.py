@@ -145,8 +145,8 @@ def soft_teacher_targets(node_type: torch.Tensor, labels: torch.Tensor, ghost_go
                          temperature_m: float) -> torch.Tensor:
     """(B, N) target distributions over the padded tokens (module doc). ``ghost_goal_m[i]`` (G_i,)
     holds step i's ghosts' distances to the goal in token order (None: unknown). A step keeps the
-    one-hot target of its label where it is STOP, the distances are unknown, or their nearest ghost
-    is not the labelled one (positions not recovered exactly): then they cannot be trusted."""
+    one-hot target of its label where it is STOP, the distances are unknown or all infinite, or their
+    nearest ghost is not the labelled one (positions not recovered exactly): then they cannot be trusted."""
     targets = torch.zeros(node_type.shape, dtype=torch.float32)
     targets[torch.arange(len(labels)), labels] = 1.0
     for i, d in enumerate(ghost_goal_m):
@@ -156,7 +156,7 @@ def soft_teacher_targets(node_type: torch.Tensor, labels: torch.Tensor, ghost_go
         d = torch.as_tensor(np.asarray(d, np.float32))
         if len(d) != len(cols):
             raise ValueError(f"step {i}: {len(d)} ghost distances for {len(cols)} ghosts")
-        if cols[int(torch.argmin(d))] != labels[i]:
+        if not torch.isfinite(d.min()) or cols[int(torch.argmin(d))] != labels[i]:
             continue
         targets[i] = 0.0
         targets[i, cols] = torch.softmax(-(d - d.min()) / temperature_m, 0)  # inf distance -> 0
