@@ -7,7 +7,7 @@ ghosts' world positions from their bearings and distances and the agent's pose, 
 :mod:`dgnav.train.relabel` does), with the teacher's own measure
 (:meth:`~dgnav.agent.teacher.GeodesicTeacher.distance_m`), so the nearest ghost is the teacher's
 choice wherever the positions are recovered exactly. ``PlannerTrainConfig.soft_target_m`` turns
-them into soft targets (:func:`dgnav.train.planner.soft_teacher_targets`). R2R only: the RxR
+them into soft targets (:func:`dgnav.train.teacher_targets.soft_teacher_targets`). R2R only: the RxR
 teacher aims at a point on the reference path, not at the goal.
 """
 

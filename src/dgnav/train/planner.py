@@ -20,13 +20,13 @@ sub-instructions (the generated paraphrases) and whose agent position was record
 
 With ``return_weight`` w != 1 a train step whose teacher label goes back to a frontier left at an
 earlier step (:attr:`~dgnav.model.batch.StepRecord.goes_back`) weighs w in the cross-entropy
-(:func:`return_weighted_loss`); ours, not the paper's. Validation loss stays unweighted.
+(:func:`~dgnav.train.teacher_targets.return_weighted_loss`); ours, not the paper's. Validation loss stays unweighted.
 
 With ``soft_target_m`` tau > 0 (ours, not the paper's) a train step's target is not only the
 teacher's ghost: every ghost g gets exp(-(d_g - d_min) / tau), normalised, where d_g is its
 geodesic distance to the goal (:mod:`dgnav.train.goal_distances`), so a ghost nearly as good as
 the teacher's earns part of the credit and the planner learns how far worse each other one is
-(:func:`soft_teacher_targets`, :func:`soft_target_loss`). STOP steps keep their one-hot target.
+(:mod:`dgnav.train.teacher_targets`). STOP steps keep their one-hot target.
 The validation loss stays the cross-entropy with the teacher's choice.
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
@@ -38,17 +38,17 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.policy import NODE_GHOST, DGNavPlanner, PlannerConfig
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
 from dgnav.train.step_samples import StepSamples
+from dgnav.train.teacher_targets import return_weighted_loss, soft_target_loss, soft_teacher_targets
 
 KIND = "planner"
 
@@ -131,43 +131,6 @@ class PlannerTrainConfig:
             if d[key] == default:
                 del d[key]
         return d
-
-
-def return_weighted_loss(logits: torch.Tensor, labels: torch.Tensor, goes_back: torch.Tensor,
-                         weight: float) -> torch.Tensor:
-    """Cross-entropy with the steps that go back (``goes_back``, (B,) bool) weighted by ``weight``:
-    sum_i w_i CE_i / sum_i w_i, w_i = weight where step i goes back, else 1. The plain mean at 1."""
-    w = 1.0 + (weight - 1.0) * goes_back.float()  # (B,)
-    return (w * F.cross_entropy(logits, labels, reduction="none")).sum() / w.sum()
-
-
-def soft_teacher_targets(node_type: torch.Tensor, labels: torch.Tensor, ghost_goal_m: list,
-                         temperature_m: float) -> torch.Tensor:
-    """(B, N) target distributions over the padded tokens (module doc). ``ghost_goal_m[i]`` (G_i,)
-    holds step i's ghosts' distances to the goal in token order (None: unknown). A step keeps the
-    one-hot target of its label where it is STOP, the distances are unknown or all infinite, or their
-    nearest ghost is not the labelled one (positions not recovered exactly): then they cannot be trusted."""
-    targets = torch.zeros(node_type.shape, dtype=torch.float32)
-    targets[torch.arange(len(labels)), labels] = 1.0
-    for i, d in enumerate(ghost_goal_m):
-        if d is None or labels[i] == 0:
-            continue
-        cols = torch.nonzero(node_type[i] == NODE_GHOST).squeeze(1)  # (G_i,) this step's ghosts, in order
-        d = torch.as_tensor(np.asarray(d, np.float32))
-        if len(d) != len(cols):
-            raise ValueError(f"step {i}: {len(d)} ghost distances for {len(cols)} ghosts")
-        if not torch.isfinite(d.min()) or cols[int(torch.argmin(d))] != labels[i]:
-            continue
-        targets[i] = 0.0
-        targets[i, cols] = torch.softmax(-(d - d.min()) / temperature_m, 0)  # inf distance -> 0
-    return targets
-
-
-def soft_target_loss(logits: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
-    """Mean over steps of -sum_k t_k log softmax(logits)_k; tokens with t = 0 (also the -inf,
-    unchoosable ones) contribute nothing. Equals the cross-entropy for one-hot targets."""
-    logp = torch.log_softmax(logits, -1)
-    return -torch.where(targets > 0, targets * logp, torch.zeros_like(logp)).sum(-1).mean()
 
 
 @torch.no_grad()
