@@ -31,8 +31,7 @@ def test_the_nearest_ghost_is_the_recorded_teachers_choice(rollouts):  # noqa: F
     nav = NavMesh.from_scene(make_scene())
     checked = 0
     for r in data:
-        goal = (5.0, 2.0) if r["instructions"] == ["right"] else (1.0, 3.5)
-        teacher = GeodesicTeacher(nav, goal)
+        teacher = GeodesicTeacher(nav, r["goal_xy"])
         for rec in r["records"]:
             if rec.label <= 0:
                 continue

@@ -39,7 +39,7 @@ def rollouts():
                                   rng=np.random.default_rng(k))
         rec = run_episode(env, ep, FanWaypoints(), policy, MapAgentConfig(max_planning_steps=6),
                           np.random.default_rng(k))
-        out.append({"episode_id": ep.episode_id, "instructions": ["right" if goal[0] > 3 else "left"],
+        out.append({"episode_id": ep.episode_id, "goal_xy": goal, "instructions": ["right" if goal[0] > 3 else "left"],
                     "views": policy.stacked().astype(np.float32), "records": policy.records, "record": rec})
     env.close()
     return out, encoder
@@ -217,7 +217,7 @@ def test_training_with_soft_targets_reads_each_steps_ghost_distances(rollouts, t
     nav = NavMesh.from_scene(make_scene())
     soft = [dict(r) for r in data]
     for r in soft:
-        teacher = GeodesicTeacher(nav, (5.0, 2.0) if r["instructions"] == ["right"] else (1.0, 3.5))
+        teacher = GeodesicTeacher(nav, r["goal_xy"])
         r["ghost_goal_m"] = [ghost_goal_distances(teacher, rec, rec.heading_rad) if rec.label >= 0 else None
                              for rec in r["records"]]
     samples = StepSamples(soft, words())
