@@ -9,12 +9,14 @@ from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import PlannerPolicy, RandomGhostPolicy, RecordingTeacher
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import ConfigError, DgnavError
+from dgnav.model.batch import collate
 from dgnav.model.policy import PlannerConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.goal_distances import ghost_goal_distances
+from dgnav.train.goal_distances import ghost_goal_distances, goal_offset_m
+from dgnav.train.offline import attach_start_poses
 from dgnav.train.planner import PlannerTrainConfig, evaluate_steps, load_planner, train_planner
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
@@ -227,3 +229,54 @@ def test_training_with_soft_targets_reads_each_steps_ghost_distances(rollouts, t
         epochs=1, rollouts_per_batch=2, planner=PLANNER, soft_target_m=tau)) for tau in (0.0, 2.0)]
     hard, smooth = (r["epochs"][0] for r in runs)
     assert smooth["train_loss"] != pytest.approx(hard["train_loss"])  # the targets reach the loss
+
+
+def test_training_with_the_goal_head_learns_where_the_goal_is(rollouts, tmp_path):
+    data, _ = rollouts
+    placed = [dict(r) for r in data]
+    for r in placed:
+        r["goal_offset_m"] = [goal_offset_m(rec.position_xy, rec.heading_rad, r["goal_xy"]) if rec.label >= 0
+                              else None for rec in r["records"]]
+    samples = StepSamples(placed, words())
+    target = samples.goal_offsets(range(len(samples)))
+    assert not target.isnan().any()
+    first = placed[0]["records"][0]  # the goal seen from the start: its distance is the agent's from it
+    assert float(target[0].norm()) == pytest.approx(math.dist(first.position_xy, placed[0]["goal_xy"]), abs=1e-4)
+    samples.mirrored[0] = True  # a reflected rollout has its goal on the other side
+    assert samples.goal_offsets([0])[0].tolist() == pytest.approx([float(target[0, 0]), -float(target[0, 1])])
+    samples.mirrored[0] = False
+    cfg = PlannerTrainConfig(epochs=8, rollouts_per_batch=2, planner=replace(PLANNER, goal_head=True), lr=3e-3)
+    assert "goal_weight" in cfg.to_dict() and "goal_weight" not in PlannerTrainConfig(planner=PLANNER).to_dict()
+    history = train_planner(samples, samples, tmp_path / "goal", progress=False, config=cfg)
+    errors = [e["val_goal_error_m"] for e in history["epochs"]]
+    assert errors[-1] < 0.7 * errors[0]  # it learns the goals of its training rollouts
+    planner = load_planner(tmp_path / "goal" / "planner.pt")
+    assert planner.goal is not None and planner.config.goal_head
+    with pytest.raises(ConfigError, match="goal_weight"):
+        PlannerTrainConfig(goal_weight=-1.0)
+
+
+def test_the_start_frame_planner_trains_on_recorded_start_poses_and_drives(rollouts, tmp_path):
+    data, encoder = rollouts
+    for r in data:  # the recording teacher gave every record the episode's first pose
+        first = r["records"][0]
+        assert first.start_pose == pytest.approx((0.0, 0.0, 0.0), abs=1e-6)
+        assert all(rec.start_pose is not None for rec in r["records"])
+    relabelled = {"episode_id": "e1#relabel0", "views_of": 1, "records": [replace(data[1]["records"][-1])]}
+    copies = [dict(r, records=[replace(rec, start_pose=None) for rec in r["records"]]) for r in data] + [relabelled]
+    attach_start_poses(copies)  # the same poses from the records' positions and headings
+    for r, c in zip(data, copies):
+        assert [x.start_pose for x in c["records"]] == [pytest.approx(x.start_pose, abs=1e-5) for x in r["records"]]
+    assert relabelled["records"][0].start_pose == pytest.approx(data[1]["records"][-1].start_pose, abs=1e-5)
+    cfg = PlannerTrainConfig(epochs=1, rollouts_per_batch=2, planner=replace(PLANNER, start_frame=True))
+    train_planner(StepSamples(data, words()), StepSamples(data, words()), tmp_path, cfg, progress=False)
+    model = load_planner(tmp_path / "planner.pt")
+    assert model.start_proj is not None
+    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
+    policy = PlannerPolicy(model, encoder, words()["left"])
+    rec = run_episode(env, Episode(), FanWaypoints(), policy, MapAgentConfig(max_planning_steps=3),
+                      np.random.default_rng(0))
+    env.close()
+    assert rec.num_visited >= 1 and policy.start is not None
+    with pytest.raises(ValueError, match="start_pose"):
+        model(collate([replace(data[0]["records"][0], start_pose=None)], [data[0]["views"]], [words()["left"]])[0])

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from dgnav.agent.frontier_memory import FrontierMemory
-from dgnav.agent.graph_inputs import label_of, step_record
+from dgnav.agent.graph_inputs import label_of, start_pose_in_agent_frame, step_record
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import DgnavError
 from dgnav.mapping.topo_graph import TopoGraph
@@ -21,13 +21,23 @@ from dgnav.model.view_encoder import ViewEncoder
 
 
 class ViewMemory:
-    """View features (12, Dv) of each visited node, in visiting order."""
+    """View features (12, Dv) of each visited node, in visiting order, and the episode's first
+    planning pose (:meth:`with_start_pose`)."""
 
     needs_observation = True
 
     def __init__(self, view_encoder: ViewEncoder):
         self.view_encoder = view_encoder
         self.views: list[np.ndarray] = []
+        self.start: tuple | None = None  # (position, heading) at the first decision
+
+    def with_start_pose(self, record: StepRecord, position, heading_rad: float) -> StepRecord:
+        """``record`` with its :attr:`~dgnav.model.batch.StepRecord.start_pose`; the first call of an
+        episode (one memory per episode) fixes the start."""
+        if self.start is None:
+            self.start = ((float(position[0]), float(position[1])), float(heading_rad))
+        record.start_pose = start_pose_in_agent_frame(position, heading_rad, *self.start)
+        return record
 
     def on_visit(self, graph: TopoGraph, node: int, observation) -> None:
         if node != len(self.views):
@@ -78,7 +88,7 @@ class PlannerPolicy(ViewMemory):
         return dict(self._info)
 
     def decide(self, graph, current, position, heading_rad, observation=None):
-        record = self._record(graph, current, position, heading_rad)
+        record = self.with_start_pose(self._record(graph, current, position, heading_rad), position, heading_rad)
         return self._choose(record, self.scores(record))
 
     def _record(self, graph, current, position, heading_rad) -> StepRecord:
@@ -109,7 +119,8 @@ class PlannerPolicy(ViewMemory):
         planner = policies[0].planner
         if any(p.planner is not planner for p in policies):
             raise DgnavError("PlannerPolicy.decide_batch: the policies must share one planner")
-        records = [p._record(r.graph, r.current, r.position, r.heading_rad) for p, r in zip(policies, requests)]
+        records = [p.with_start_pose(p._record(r.graph, r.current, r.position, r.heading_rad), r.position, r.heading_rad)
+                   for p, r in zip(policies, requests)]
         inputs, _ = collate(records, [p.stacked() for p in policies], [p.words for p in policies])
         out = planner(inputs, return_maps=any(p.keep_maps for p in policies))
         probs = torch.softmax(out["logits"], dim=-1).numpy()  # (B, N_max), 0 at padding
@@ -154,7 +165,7 @@ class RecordingTeacher(ViewMemory):
 
     def decide(self, graph, current, position, heading_rad, observation=None):
         choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
-        self.records.append(record)
+        self.records.append(self.with_start_pose(record, position, heading_rad))
         executed = choice
         if graph.num_ghosts and self.rng.random() < self.deviation_p:
             executed = graph.ghost_ids()[int(self.rng.integers(graph.num_ghosts))]

@@ -32,6 +32,9 @@ class StepRecord:
     label: int = -1  # teacher's token index (0 = STOP), -1 if none
     position_xy: tuple[float, float] | None = None  # the agent's position (world frame, m), recorded in Stage A
     heading_rad: float | None = None  # and its heading (world frame); None in collections made before it was kept
+    # the episode's first planning pose in this step's agent frame: (x ahead, y left) m, heading difference rad
+    # (dgnav.agent.graph_inputs.start_pose_in_agent_frame); for PlannerConfig.start_frame
+    start_pose: tuple[float, float, float] | None = None
 
     @property
     def num_tokens(self) -> int:
@@ -50,8 +53,8 @@ class StepRecord:
         return {"num_visited": self.num_visited, "ghost_ids": list(self.ghost_ids),
                 "ghost_sources": [list(s) for s in self.ghost_sources],
                 "pos_features": self.pos_features.astype(np.float32), "dist_m": self.dist_m.astype(np.float32),
-                "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy),
-                                                                ("heading_rad", self.heading_rad)) if v is not None}
+                "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy), ("heading_rad", self.heading_rad),
+                                                                ("start_pose", self.start_pose)) if v is not None}
 
 
 def mirror_views(views: np.ndarray) -> np.ndarray:
@@ -62,13 +65,14 @@ def mirror_views(views: np.ndarray) -> np.ndarray:
 
 def mirror_record(record: StepRecord) -> StepRecord:
     """The step in the reflected house: every bearing is negated (sin of the relative heading,
-    position feature 0) and ghost sources point at the reflected views; distances, the step id
-    and the teacher's label are unchanged."""
+    position feature 0; the start pose's y and heading difference) and ghost sources point at the
+    reflected views; distances, the step id and the teacher's label are unchanged."""
     pos = record.pos_features.copy()
     pos[:, 0] = -pos[:, 0]
     sources = [[s - s % NUM_VIEWS + int(MIRROR_VIEW[s % NUM_VIEWS]) for s in src] for src in record.ghost_sources]
+    start = None if record.start_pose is None else (record.start_pose[0], -record.start_pose[1], -record.start_pose[2])
     return StepRecord(record.num_visited, list(record.ghost_ids), sources, pos, record.dist_m, record.label,
-                      record.position_xy, record.heading_rad)
+                      record.position_xy, record.heading_rad, start)
 
 
 def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,
@@ -112,6 +116,8 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
     pos = np.zeros((b, n, POS_FEATURES), np.float32)
     dist = np.zeros((b, n, n), np.float32)
     labels = np.full(b, -100, np.int64)  # -100: ignored by cross_entropy
+    start_poses = None if any(r.start_pose is None for r in records) else \
+        np.array([r.start_pose for r in records], np.float32)  # (B, 3)
     for i, r in enumerate(records):
         pv, gv = r.num_visited, len(r.ghost_ids)
         base = offsets[step_group[i]]
@@ -132,6 +138,7 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
         words=out_words, word_valid=word_valid, step_group=step_group, views=out_views, visited_index=visited_index,
         ghost_sources=sources, ghost_source_valid=source_valid, node_type=node_type, pos_features=pos,
         dist_m=dist).items()}
+    t["start_pose"] = None if start_poses is None else torch.from_numpy(start_poses).to(device)
     return PlannerInputs(**t), torch.from_numpy(labels).to(device)
 
 

@@ -21,6 +21,10 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    With ``sub_instruction_pointer`` (ours, off by default) the STOP token also points at the
    sub-instruction to follow now and each token is matched against it
    (:mod:`dgnav.model.sub_instruction`).
+   With ``goal_head`` (ours, off by default) the STOP token also predicts where the goal lies and
+   each token's score gains minus a learned scale times its distance from that prediction
+   (:mod:`dgnav.model.goal_head`). With ``start_frame`` (ours, off by default) each token also
+   gets Linear(its place seen from the episode's first pose) (:mod:`dgnav.model.start_frame`).
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -36,12 +40,15 @@ import torch
 from torch import nn
 
 from dgnav.errors import ConfigError
+from dgnav.model.goal_head import GoalHead
 from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
+from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
+OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame")
 
 
 @dataclass(frozen=True)
@@ -64,6 +71,8 @@ class PlannerConfig:
     geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
     sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
     ghost_step_id: bool = False  # a ghost's step id = that of the node that first saw it (module doc)
+    goal_head: bool = False  # predict the goal's place and score tokens by their distance from it (module doc)
+    start_frame: bool = False  # tokens also placed in the frame of the episode's first pose (module doc)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -85,10 +94,9 @@ class PlannerConfig:
         return replace(cls(), **{**presets[name], **overrides})
 
     def to_dict(self) -> dict:
-        """The config as saved; ``geo_text_attention``, ``sub_instruction_pointer`` and
-        ``ghost_step_id`` are left out while off, so planners saved before they existed still match."""
-        return {k: v for k, v in asdict(self).items()
-                if v or k not in ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id")}
+        """The config as saved; the options of ours in :data:`OFF_BY_DEFAULT` are left out while off,
+        so planners saved before they existed still match."""
+        return {k: v for k, v in asdict(self).items() if v or k not in OFF_BY_DEFAULT}
 
 
 @dataclass
@@ -106,6 +114,7 @@ class PlannerInputs:
     node_type: torch.Tensor  # (B, 1 + P + G) long
     pos_features: torch.Tensor  # (B, 1 + P + G, 7)
     dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
+    start_pose: torch.Tensor | None = None  # (B, 3) the first planning pose in each step's agent frame, if known
 
 
 def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
@@ -133,11 +142,13 @@ class DGNavPlanner(nn.Module):
         self.stop_token = nn.Parameter(torch.zeros(c.hidden))
         self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
         self.type_emb = nn.Embedding(4, c.hidden)
+        self.start_proj = nn.Linear(START_FEATURES, c.hidden) if c.start_frame else None
         self.token_norm = nn.LayerNorm(c.hidden)
         if c.geo_text_attention:
             self.geo_query = nn.Sequential(nn.Linear(POS_FEATURES, c.hidden), nn.ReLU(), nn.Linear(c.hidden, c.hidden))
             self.geo_text = nn.MultiheadAttention(c.hidden, c.heads, dropout=c.dropout, batch_first=True)
         self.pointer = SubInstructionPointer(c.hidden) if c.sub_instruction_pointer else None
+        self.goal = GoalHead(c.hidden) if c.goal_head else None
         self.drop = nn.Dropout(c.dropout)
         self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
                                              c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
@@ -184,6 +195,10 @@ class DGNavPlanner(nn.Module):
             pos = pos.clone()
             pos[:, -g:, 6] = ghost_step_ids(x).to(pos.dtype) / 10.0
         tokens = tokens + self.pos_proj(pos) + self.type_emb(x.node_type)
+        if self.start_proj is not None:
+            if x.start_pose is None:
+                raise ValueError("PlannerConfig.start_frame needs every step's start_pose (StepRecord.start_pose)")
+            tokens = tokens + self.start_proj(start_frame_features(x.pos_features, x.dist_m, x.start_pose))
         if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
             tokens = tokens + self.geo_text(self.geo_query(pos), words, words,
                                             key_padding_mask=~word_valid, need_weights=False)[0]
@@ -195,6 +210,9 @@ class DGNavPlanner(nn.Module):
         if self.pointer is not None:
             out["pointer_logits"], match = self.pointer(v[:, 0], words, word_valid, v0)
             logits = logits + match
+        if self.goal is not None:  # the true position features: ghost_step_id only changes feature 6
+            out["goal_xy"], near = self.goal(v[:, 0], x.pos_features)
+            logits = logits + near
         choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
         out |= {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
         if return_maps:

@@ -135,7 +135,8 @@ def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", sh
 
     paths = RunPaths(profile)
     planner = load_planner(paths.planner(name))
-    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer)
+    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer,
+                             start_poses=planner.config.start_frame)
     shuffled = with_shuffled_words(val, shuffle_seed)
     return {"true": teacher_agreement(planner, val), "shuffled": teacher_agreement(planner, shuffled),
             "rule": turn_rule_agreement(val), "repeat": turn_repeat_rate(planner, val),

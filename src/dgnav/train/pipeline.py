@@ -140,7 +140,8 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0)
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
                     relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
-                    relabel_branch_share: float = 0.0, goal_distances: bool = False):
+                    relabel_branch_share: float = 0.0, goal_distances: bool = False,
+                    goal_offsets: bool = False, start_poses: bool = False):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -154,7 +155,10 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     (``relabel_packs``, :func:`~dgnav.train.relabel_units.with_relabelled`); ``relabel_branch_share`` adds
     that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too. ``goal_distances``
     gives every train step its ghosts' distances to the goal, for soft targets
-    (:func:`~dgnav.train.goal_distances.attach_goal_distances`)."""
+    (:func:`~dgnav.train.goal_distances.attach_goal_distances`); ``goal_offsets`` gives every train and
+    val_seen step the goal's place in the agent's frame, for the goal head
+    (:func:`~dgnav.train.goal_distances.attach_goal_offsets`); ``start_poses`` gives every step the
+    episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`)."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.step_samples import StepSamples
@@ -200,6 +204,16 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         from dgnav.train.goal_distances import attach_goal_distances
 
         attach_goal_distances(bench, dataset, train, progress)
+    if start_poses:
+        from dgnav.train.offline import attach_start_poses
+
+        attach_start_poses(train)
+        attach_start_poses(out["val_seen"])
+    if goal_offsets:
+        from dgnav.train.goal_distances import attach_goal_offsets
+
+        attach_goal_offsets(bench, dataset, "train", train, progress)
+        attach_goal_offsets(bench, dataset, "val_seen", out["val_seen"], progress)
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     if mirror:

@@ -29,6 +29,10 @@ the teacher's earns part of the credit and the planner learns how far worse each
 (:mod:`dgnav.train.teacher_targets`). STOP steps keep their one-hot target.
 The validation loss stays the cross-entropy with the teacher's choice.
 
+With ``PlannerConfig.goal_head`` (ours) the loss adds ``goal_weight`` x
+:func:`~dgnav.model.goal_head.goal_loss`, the Huber loss of the predicted goal against the goal's
+true place in the agent's frame; validation also reports the mean error of that prediction (m).
+
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
 """
@@ -42,6 +46,7 @@ import torch
 import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
+from dgnav.model.goal_head import goal_error_m, goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
@@ -92,6 +97,9 @@ class PlannerTrainConfig:
     # (module doc; dgnav.train.goal_distances); 0 = the teacher's choice only (left out of saved configs).
     # Quick: 0.5 gave SR 9.6 / 15.4 with seeds 0 / 1 against 14.2 (docs/findings.md, "Soft targets")
     soft_target_m: float = 0.0
+    # the goal head's loss (with planner.goal_head; dgnav.model.goal_head), per metre of Huber loss:
+    # 0.1 puts it near a tenth of the cross-entropy at the start (fixed before any run)
+    goal_weight: float = 0.1
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -102,6 +110,8 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
         if not 0 <= self.mirror_p <= 1:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
+        if self.goal_weight < 0:
+            raise ConfigError(f"PlannerTrainConfig.goal_weight must be >= 0, got {self.goal_weight}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
@@ -125,6 +135,8 @@ class PlannerTrainConfig:
             del d["mirror_p"]
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
+        if not self.planner.goal_head:
+            del d["goal_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
                              ("return_weight", 1.0), ("soft_target_m", 0.0)):
@@ -135,21 +147,28 @@ class PlannerTrainConfig:
 
 @torch.no_grad()
 def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 128) -> dict[str, float]:
-    """Loss and teacher agreement (argmax == label) over all samples, in eval mode."""
+    """Loss and teacher agreement (argmax == label) over all samples, in eval mode; with a goal
+    head and known goals, also the mean error of its predicted goal (m)."""
     was = model.training
     model.eval()
-    losses, correct, stop_correct, stops = [], 0, 0, 0
+    losses, correct, stop_correct, stops, goal_errors = [], 0, 0, 0, []
     for i in range(0, len(samples), batch_size):
-        inputs, labels = samples.batch(range(i, min(i + batch_size, len(samples))))
-        logits = model(inputs)["logits"]
+        idx = range(i, min(i + batch_size, len(samples)))
+        inputs, labels = samples.batch(idx)
+        out = model(inputs)
+        logits = out["logits"]
+        if "goal_xy" in out:
+            goal_errors.append(goal_error_m(out["goal_xy"], samples.goal_offsets(idx)))
         losses.append(float(F.cross_entropy(logits, labels, reduction="sum")))
         pred = logits.argmax(-1)
         correct += int((pred == labels).sum())
         stops += int((labels == 0).sum())
         stop_correct += int(((pred == 0) & (labels == 0)).sum())
     model.train(was)
-    return {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
-            "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
+    row = {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
+           "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
+    errors = torch.cat(goal_errors) if goal_errors else torch.zeros(0)
+    return row | ({"goal_error_m": float(errors.mean())} if len(errors) else {})
 
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
@@ -178,6 +197,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)
         if "pointer_logits" in out:
             loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
+        if "goal_xy" in out:
+            loss = loss + cfg.goal_weight * goal_loss(out["goal_xy"], train.goal_offsets(idx))
         return loss
 
     train_config = cfg.to_dict() | ({"data": data} if data else {})

@@ -116,6 +116,18 @@ class StepSamples:
             out.append(None if d is None else d[j])
         return out
 
+    def goal_offsets(self, idx) -> torch.Tensor:
+        """(B, 2) float: the goal in each step's agent frame (m; x ahead, y left), reflected with a
+        mirrored rollout; NaN where the rollout has none
+        (:func:`~dgnav.train.goal_distances.attach_goal_offsets`)."""
+        out = torch.full((len(idx), 2), float("nan"))
+        for row, k in enumerate(idx):
+            i, j = self.index[int(k)]
+            g = self.rollouts[i].get("goal_offset_m")
+            if g is not None and g[j] is not None:
+                out[row] = torch.as_tensor(g[j]) * torch.tensor([1.0, -1.0 if self.mirrored[i] else 1.0])
+        return out
+
     def rollout_steps(self, rollout_ids) -> list[int]:
         return [k for i in rollout_ids for k in self.steps_of[int(i)]]
 
