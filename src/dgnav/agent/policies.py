@@ -119,8 +119,8 @@ class PlannerPolicy(ViewMemory):
         planner = policies[0].planner
         if any(p.planner is not planner for p in policies):
             raise DgnavError("PlannerPolicy.decide_batch: the policies must share one planner")
-        records = [p.with_start_pose(p._record(r.graph, r.current, r.position, r.heading_rad), r.position, r.heading_rad)
-                   for p, r in zip(policies, requests)]
+        records = [p.with_start_pose(p._record(r.graph, r.current, r.position, r.heading_rad), r.position,
+                                     r.heading_rad) for p, r in zip(policies, requests)]
         inputs, _ = collate(records, [p.stacked() for p in policies], [p.words for p in policies])
         out = planner(inputs, return_maps=any(p.keep_maps for p in policies))
         probs = torch.softmax(out["logits"], dim=-1).numpy()  # (B, N_max), 0 at padding

@@ -53,7 +53,8 @@ class StepRecord:
         return {"num_visited": self.num_visited, "ghost_ids": list(self.ghost_ids),
                 "ghost_sources": [list(s) for s in self.ghost_sources],
                 "pos_features": self.pos_features.astype(np.float32), "dist_m": self.dist_m.astype(np.float32),
-                "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy), ("heading_rad", self.heading_rad),
+                "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy),
+                                                                ("heading_rad", self.heading_rad),
                                                                 ("start_pose", self.start_pose)) if v is not None}
 
 
