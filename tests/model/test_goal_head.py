@@ -34,7 +34,7 @@ def test_goal_loss_is_huber_over_the_known_targets_only():
     goal = torch.tensor([[1.0, 0.0], [0.0, 0.0], [9.0, 9.0]], requires_grad=True)
     target = torch.tensor([[1.5, 0.0], [3.0, 0.0], [float("nan")] * 2])
     # step 0: 0.5 * 0.5^2 = 0.125; step 1: 3 - 0.5 = 2.5; step 2 unknown
-    assert float(goal_loss(goal, target)) == pytest.approx((0.125 + 2.5) / 2)
+    assert float(goal_loss(goal, target).detach()) == pytest.approx((0.125 + 2.5) / 2)
     assert goal_error_m(goal, target).tolist() == pytest.approx([0.5, 3.0])
     none = goal_loss(goal, torch.full((3, 2), float("nan")))
     none.backward()
