@@ -38,4 +38,4 @@ def test_goal_loss_is_huber_over_the_known_targets_only():
     assert goal_error_m(goal, target).tolist() == pytest.approx([0.5, 3.0])
     none = goal_loss(goal, torch.full((3, 2), float("nan")))
     none.backward()
-    assert float(none) == 0.0 and goal.grad is not None
+    assert float(none.detach()) == 0.0 and goal.grad is not None
