@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -56,6 +58,30 @@ def test_a_collection_depends_on_its_splits_episodes(smoke_benchmark, models, tm
     split = Benchmark(root).split_path("R2R_CE", "train")
     save_episodes(split, load_dataset(split)[0][::-1])
     assert collection_meta(cfg, root, *models) != before
+
+
+def test_a_collection_can_roll_out_the_episodes_of_a_file(smoke_benchmark, models, tmp_path):
+    from dgnav.data.episode import load_dataset, save_episodes
+    from dgnav.train.offline import collection_meta
+
+    root = smoke_benchmark[0]
+    bench = Benchmark(root)
+    assert "episodes_file" not in collection_meta(CollectConfig(), root, *models)["config"]  # old fingerprints hold
+    episodes, vocab = load_dataset(bench.split_path("R2R_CE", "train"))
+    mine = [replace(e, episode_id=f"x{e.episode_id}", trajectory_id=f"x{e.trajectory_id}") for e in episodes[:3]]
+    save_episodes(tmp_path / "mine.json.gz", mine, vocab)
+    cfg = CollectConfig(max_paths=1, max_planning_steps=3, episodes_file=str(tmp_path / "mine.json.gz"))
+    assert set(collection_meta(cfg, root, *models)["episodes"]) == {"mine.json.gz"}
+    rollouts = load_rollouts(collect_rollouts(root, tmp_path / "out", *models, cfg, progress=False))
+    assert [r["episode_ids"] for r in rollouts] == [[str(e.episode_id) for e in mine]]
+    assert rollouts[0]["records"] and all(rec.label >= 0 for rec in rollouts[0]["records"])
+    elsewhere = [replace(mine[0], scene_id=bench.scene_ids("val_unseen")[0])]
+    save_episodes(tmp_path / "elsewhere.json.gz", elsewhere, vocab)
+    with pytest.raises(DatasetError, match=r"elsewhere.json.gz: episode x\d+: scene_id .* not a train house"):
+        collect_rollouts(root, tmp_path / "out2", *models,
+                         replace(cfg, episodes_file=str(tmp_path / "elsewhere.json.gz")), progress=False)
+    with pytest.raises(ConfigError, match="teacher 'spl'"):
+        CollectConfig(teacher="ndtw", episodes_file="a.json.gz")
 
 
 def test_rollouts_keep_positions_for_thesub_instruction_targets(smoke_benchmark, models, tmp_path):

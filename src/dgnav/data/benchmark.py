@@ -154,6 +154,24 @@ def _sample_paths(nav: NavMesh, graph, rng, n_paths: int, dist_range, paths_per_
     return out
 
 
+def path_records(spec, nav: NavMesh, graph, rng, split: str, style: str, n_paths: int, n_instructions: int,
+                 cfg: BenchmarkConfig, exclude: set) -> list[_PathRecord]:
+    """Up to ``n_paths`` sampled paths of one style in a scene, each with ``n_instructions``
+    generated instructions; the (start node, goal node) pairs in ``exclude`` are skipped, and the
+    new ones are added to it."""
+    dist = cfg.r2r_geodesic_m if style == "r2r" else cfg.rxr_geodesic_m
+    records = []
+    for start, _, geo, heading, path, follow in _sample_paths(nav, graph, rng, n_paths, dist, cfg.paths_per_hub,
+                                                             exclude, cfg.max_follow_steps):
+        facts = analyse_path(spec, path, heading)
+        texts = tuple(generate_instruction(facts, rng, style).text for _ in range(n_instructions))
+        records.append(_PathRecord(
+            split, style, spec.scene_id, tuple(map(float, path[0])), heading, tuple(map(float, path[-1])),
+            tuple(tuple(map(float, p)) for p in path), float(geo), texts,
+            tuple(tuple(map(float, p)) for p in follow.positions), follow.actions, start))
+    return records
+
+
 def _build_scene(args) -> tuple[dict, list[_PathRecord]]:
     """Generate one scene and all its paths for the splits it serves (runs in a worker)."""
     seed, role, cfg = args
@@ -169,16 +187,8 @@ def _build_scene(args) -> tuple[dict, list[_PathRecord]]:
     records, used = [], {"r2r": set(), "rxr": set()}
     for split, style, n in plan:
         rng = np.random.default_rng([cfg.seed, seed, SPLITS.index(split), 0 if style == "r2r" else 1])
-        dist = cfg.r2r_geodesic_m if style == "r2r" else cfg.rxr_geodesic_m
-        for start, _, geo, heading, path, follow in _sample_paths(
-                nav, graph, rng, n, dist, cfg.paths_per_hub, used[style], cfg.max_follow_steps):
-            facts = analyse_path(spec, path, heading)
-            n_instr = cfg.r2r_instructions_per_path if style == "r2r" else 1
-            texts = tuple(generate_instruction(facts, rng, style).text for _ in range(n_instr))
-            records.append(_PathRecord(
-                split, style, spec.scene_id, tuple(map(float, path[0])), heading, tuple(map(float, path[-1])),
-                tuple(tuple(map(float, p)) for p in path), float(geo), texts,
-                tuple(tuple(map(float, p)) for p in follow.positions), follow.actions, start))
+        n_instr = cfg.r2r_instructions_per_path if style == "r2r" else 1
+        records += path_records(spec, nav, graph, rng, split, style, n, n_instr, cfg, used[style])
     return {"spec": spec.to_json(), "graph": graph.to_json(), "scene_id": spec.scene_id}, records
 
 
@@ -186,11 +196,15 @@ def _r(v: float) -> float:
     return round(float(v), 4)
 
 
-def _episodes(records: list[_PathRecord], vocab: Vocab, goal_radius_m: float):
+def episodes_of(records: list[_PathRecord], vocab: Vocab, goal_radius_m: float, id_prefix: str = ""):
+    """(episodes, ground truth) of path records, ids counted from 1; with ``id_prefix``, string ids:
+    trajectory ``{id_prefix}{k}``, episode ``{id_prefix}{k}_{n}``."""
     episodes, gt = [], {}
     for trajectory_id, rec in enumerate(records, start=1):
+        if id_prefix:
+            trajectory_id = f"{id_prefix}{trajectory_id}"
         for text in rec.texts:
-            eid = len(episodes) + 1
+            eid = f"{trajectory_id}_{len(episodes) + 1}" if id_prefix else len(episodes) + 1
             episodes.append(Episode(
                 episode_id=eid, trajectory_id=trajectory_id, scene_id=rec.scene_id,
                 start_position=tuple(_r(v) for v in coords.to_habitat_position(rec.start_xy)),
@@ -248,7 +262,7 @@ def build_benchmark(config: BenchmarkConfig, out_dir: str | Path, workers: int =
         style_records = [r for r in records if r.style == style]
         vocab = Vocab.build(t for r in style_records if r.split == "train" for t in r.texts)
         for split in SPLITS:
-            episodes, gt = _episodes([r for r in style_records if r.split == split], vocab, config.goal_radius_m)
+            episodes, gt = episodes_of([r for r in style_records if r.split == split], vocab, config.goal_radius_m)
             _write_split(out_dir, dataset, split, episodes, gt, vocab)
             counts[f"{dataset}/{split}"] = len(episodes)
     shutil.rmtree(out_dir / ".staging", ignore_errors=True)

@@ -47,7 +47,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     options = (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.mirror_p > 0,
                train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
                train_cfg.relabel_packs, train_cfg.relabel_branch_share, train_cfg.soft_target_m > 0,
-               train_cfg.planner.goal_head, train_cfg.planner.start_frame)
+               train_cfg.planner.goal_head, train_cfg.planner.start_frame, train_cfg.augment_paths)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
         out.mkdir(parents=True, exist_ok=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()

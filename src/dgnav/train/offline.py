@@ -32,7 +32,7 @@ from dgnav.agent.graph_inputs import start_pose_in_agent_frame
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import RecordingTeacher
 from dgnav.agent.teacher import make_teacher
-from dgnav.data.episode import episodes_by_path
+from dgnav.data.episode import episodes_by_path, load_episodes
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.io import atomic_write_bytes, sha256_file, write_json
@@ -53,6 +53,9 @@ class CollectConfig:
     max_paths: int | None = None
     teacher: str = "spl"  # "spl" (R2R) or "ndtw" (RxR: follow the reference path)
     seed: int = 0
+    # episodes from this file instead of the benchmark's split (augmented paths, dgnav.data.augment_paths);
+    # its scenes are the benchmark's. Left out of the collection's fingerprint while None
+    episodes_file: str | None = None
 
     def __post_init__(self):
         if self.rollouts_per_path < 1 or self.shard_size < 1:
@@ -63,6 +66,31 @@ class CollectConfig:
             raise ConfigError(f"CollectConfig.deviation_p must be in [0, 1], got {self.deviation_p}")
         if self.teacher not in ("spl", "ndtw"):
             raise ConfigError(f"CollectConfig.teacher must be 'spl' or 'ndtw', got {self.teacher!r}")
+        if self.episodes_file is not None and self.teacher != "spl":
+            raise ConfigError("CollectConfig.episodes_file needs teacher 'spl' (the file has no ground truth)")
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        if d["episodes_file"] is None:
+            del d["episodes_file"]
+        return d
+
+    def episodes(self, bench: Benchmark) -> list:
+        """The episodes to roll out: the benchmark split's, or those of :attr:`episodes_file`."""
+        if self.episodes_file is None:
+            return bench.episodes(self.dataset, self.split)
+        episodes = load_episodes(self.episodes_file)
+        known = set(bench.scene_ids("train"))
+        for e in episodes:
+            if e.scene_id not in known:
+                raise DatasetError(f"{self.episodes_file}: episode {e.episode_id}: scene_id {e.scene_id!r} is not "
+                                   f"a train house of the benchmark {bench.root}")
+        return episodes
+
+    def episode_files(self, bench: Benchmark) -> list[Path]:
+        if self.episodes_file is not None:
+            return [Path(self.episodes_file)]
+        return [bench.split_path(self.dataset, self.split), bench.gt_path(self.dataset, self.split)]
 
 
 def _collect_shard(args) -> bytes:
@@ -72,7 +100,7 @@ def _collect_shard(args) -> bytes:
 
     torch.set_num_threads(1)
     bench = Benchmark(root)
-    by_path = episodes_by_path(bench.episodes(cfg.dataset, cfg.split))
+    by_path = episodes_by_path(cfg.episodes(bench))
     groups = [by_path[t] for t in paths]
     episodes = [g[0] for g in groups]  # the rollouts start and end where every episode of the path does
     predictor, encoder = load_predictor(waypoints_path), load_view_encoder(view_encoder_path)
@@ -95,7 +123,7 @@ def _collect_shard(args) -> bytes:
     finally:
         env.close()
     buf = io.BytesIO()
-    torch.save({"config": asdict(cfg), "rollouts": rollouts}, buf)
+    torch.save({"config": cfg.to_dict(), "rollouts": rollouts}, buf)
     return buf.getvalue()
 
 
@@ -110,9 +138,8 @@ def collection_meta(config: CollectConfig, bench_root, waypoints_path, view_enco
     """What a collection depends on: its config, the split's episode files and the checkpoints
     (sha256 of their contents, not paths) and the controller's settings. Kept as
     ``collection.json`` beside the shards."""
-    bench = Benchmark(bench_root)
-    files = [bench.split_path(config.dataset, config.split), bench.gt_path(config.dataset, config.split)]
-    return {"config": asdict(config), "episodes": {f.name: sha256_file(f) for f in files if f.exists()},
+    files = config.episode_files(Benchmark(bench_root))
+    return {"config": config.to_dict(), "episodes": {f.name: sha256_file(f) for f in files if f.exists()},
             "waypoints": sha256_file(waypoints_path), "view_encoder": sha256_file(view_encoder_path),
             "controller": asdict(ControllerConfig())}
 
@@ -131,9 +158,9 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
                           f"other model checkpoints; delete the folder to collect again")
     write_json(meta_path, meta)
     bench = Benchmark(bench_root)
-    ids = list(episodes_by_path(bench.episodes(cfg.dataset, cfg.split)))[:cfg.max_paths]
+    ids = list(episodes_by_path(cfg.episodes(bench)))[:cfg.max_paths]
     if not ids:
-        raise DatasetError(f"{bench.split_path(cfg.dataset, cfg.split)}: no episodes")
+        raise DatasetError(f"{cfg.episode_files(bench)[0]}: no episodes")
     shards = [ids[i:i + cfg.shard_size] for i in range(0, len(ids), cfg.shard_size)]
     paths = [out_dir / f"shard_{k:05d}.pt" for k in range(len(shards))]
     todo = [(str(bench.root), shard, k, cfg, str(waypoints_path), str(view_encoder_path))

@@ -141,7 +141,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
                     relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
                     relabel_branch_share: float = 0.0, goal_distances: bool = False,
-                    goal_offsets: bool = False, start_poses: bool = False):
+                    goal_offsets: bool = False, start_poses: bool = False, augment_paths: int = 0):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -158,7 +158,9 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     (:func:`~dgnav.train.goal_distances.attach_goal_distances`); ``goal_offsets`` gives every train and
     val_seen step the goal's place in the agent's frame, for the goal head
     (:func:`~dgnav.train.goal_distances.attach_goal_offsets`); ``start_poses`` gives every step the
-    episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`)."""
+    episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`).
+    ``augment_paths`` adds that many augmented paths per train house (:mod:`dgnav.data.augment_paths`),
+    recorded as the train paths are, to the train rollouts."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.step_samples import StepSamples
@@ -166,20 +168,30 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     if sub_instructions and not paraphrases:
         raise ConfigError("the sub-instruction pointer needs paraphrases > 0 (only generated instructions "
                           "come with their sub-instructions)")
+    if augment_paths and (sub_instructions or relabel_share or relabel_branch_share or goal_distances
+                          or goal_offsets):
+        raise ConfigError("augmented paths combine with paraphrases, mirror and start poses only (the "
+                          "sub-instruction, relabel and goal targets look episodes up in the benchmark's train split)")
     out = {}
-    for split, cfg in stage_a_configs(paths.profile, dataset, seed).items():
+    configs = stage_a_configs(paths.profile, dataset, seed)
+    for split, cfg in configs.items():
         shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
                                   paths.view_encoder, cfg, workers=workers, progress=progress)
         out[split] = load_rollouts(shards)
     out["val_seen"] = one_per_instruction(out["val_seen"])
     bench = Benchmark(paths.benchmark)
+    train_episodes = bench.episodes(dataset, "train")
+    if augment_paths:
+        extra, shards = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers, progress)
+        out["train"] += load_rollouts(shards)
+        train_episodes += extra
     generated = {}
     if paraphrases:
         from dgnav.data.augment import generated_paraphrases
 
         wanted = {r["episode_id"] for r in out["train"]}
-        generated = generated_paraphrases(bench, dataset, [e for e in bench.episodes(dataset, "train")
-                                                           if str(e.episode_id) in wanted], paraphrases, seed)
+        generated = generated_paraphrases(bench, dataset, [e for e in train_episodes if str(e.episode_id) in wanted],
+                                          paraphrases, seed)
     alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
     folder = paths.rollouts(dataset, "train", seed)
     subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer) \
@@ -225,6 +237,26 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
     return (StepSamples(train, words, alternatives, mirror, subs, units=units),
             StepSamples(out["val_seen"], words))
+
+
+def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: int, workers: int = 2,
+                       progress: bool = True):
+    """(episodes, shard paths) of ``per_scene`` augmented paths per train house
+    (:mod:`dgnav.data.augment_paths`), collected as ``train_config`` collects the train split, in
+    ``rollouts/<dataset>/seed<k>/train_aug<per_scene>``."""
+    from dataclasses import replace
+
+    from dgnav.data.augment_paths import AugmentPathsConfig, augmented_paths
+    from dgnav.train.offline import collect_rollouts
+
+    folder = paths.rollouts(dataset, f"train_aug{per_scene}", train_config.seed)
+    episodes_file = folder / "episodes.json.gz"
+    episodes = augmented_paths(paths.benchmark, dataset, episodes_file,
+                               AugmentPathsConfig(paths_per_scene=per_scene, seed=train_config.seed), workers, progress)
+    shards = collect_rollouts(paths.benchmark, folder, paths.predictor, paths.view_encoder,
+                              replace(train_config, episodes_file=str(episodes_file)), workers=workers,
+                              progress=progress)
+    return episodes, shards
 
 
 def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,

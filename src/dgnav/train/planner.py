@@ -100,6 +100,10 @@ class PlannerTrainConfig:
     # the goal head's loss (with planner.goal_head; dgnav.model.goal_head), per metre of Huber loss:
     # 0.1 puts it near a tenth of the cross-entropy at the start (fixed before any run)
     goal_weight: float = 0.1
+    # augmented paths per train house (dgnav.data.augment_paths: the benchmark's sampler and instruction
+    # generator in the train houses), recorded as the train paths and added to them; 0 = none (left out
+    # of saved configs)
+    augment_paths: int = 0
     seed: int = 0
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
@@ -110,6 +114,8 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
         if not 0 <= self.mirror_p <= 1:
             raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
+        if self.augment_paths < 0:
+            raise ConfigError(f"PlannerTrainConfig.augment_paths must be >= 0, got {self.augment_paths}")
         if self.goal_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.goal_weight must be >= 0, got {self.goal_weight}")
         if self.pointer_weight < 0:
@@ -139,7 +145,7 @@ class PlannerTrainConfig:
             del d["goal_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
-                             ("return_weight", 1.0), ("soft_target_m", 0.0)):
+                             ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0)):
             if d[key] == default:
                 del d[key]
         return d
