@@ -280,3 +280,10 @@ def test_the_start_frame_planner_trains_on_recorded_start_poses_and_drives(rollo
     assert rec.num_visited >= 1 and policy.start is not None
     with pytest.raises(ValueError, match="start_pose"):
         model(collate([replace(data[0]["records"][0], start_pose=None)], [data[0]["views"]], [words()["left"]])[0])
+
+
+def test_augmented_paths_are_checked_and_left_out_of_saved_configs_at_zero():
+    assert "augment_paths" not in PlannerTrainConfig().to_dict()
+    assert PlannerTrainConfig(augment_paths=5).to_dict()["augment_paths"] == 5
+    with pytest.raises(ConfigError, match="augment_paths must be >= 0"):
+        PlannerTrainConfig(augment_paths=-1)

@@ -7,7 +7,7 @@ from dgnav.agent.graph_inputs import label_of, step_record, token_positions
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.store import Benchmark
 from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
-from dgnav.errors import ConfigError
+from dgnav.errors import ConfigError, DatasetError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim.navmesh import NavMesh
 from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
@@ -103,6 +103,20 @@ def test_relabelled_goals_are_labelled_for_their_goal_and_resume(train_rollouts,
                       folder / "collection.json", progress=False)
     with pytest.raises(ConfigError, match="R2R_CE"):
         relabel_goals(root, "RxR_CE", rollouts, tmp_path / "x", cfg, progress=False)
+
+
+def test_rollouts_of_other_episodes_are_relabelled_from_those_episodes(train_rollouts, tmp_path):
+    from dataclasses import replace
+
+    root, folder, rollouts = train_rollouts
+    cfg = RelabelConfig(chunk_size=3)
+    mine = [{**r, "episode_id": f"aug{r['episode_id']}"} for r in rollouts]  # as augmented paths' rollouts
+    episodes = [replace(e, episode_id=f"aug{e.episode_id}") for e in Benchmark(root).episodes("R2R_CE", "train")]
+    with pytest.raises(DatasetError, match="not among the given train episodes"):
+        relabel_goals(root, "R2R_CE", mine, tmp_path / "a", cfg, progress=False)
+    steps = relabel_goals(root, "R2R_CE", mine, tmp_path / "b", cfg, progress=False, episodes=episodes)
+    same = relabel_goals(root, "R2R_CE", rollouts, tmp_path / "c", cfg, progress=False)
+    assert steps and steps == same  # the same episodes under other ids: the same relabelled steps
 
 
 def test_branch_goals_leave_the_walked_route_before_the_state_and_resume(train_rollouts, tmp_path):

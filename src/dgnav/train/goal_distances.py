@@ -39,10 +39,12 @@ def goal_offset_m(position_xy, heading_rad: float, goal_xy) -> np.ndarray:
     return to_agent_frame(position_xy, heading_rad, goal_xy)
 
 
-def _labelled_poses(bench, dataset: str, split: str, rollouts: list[dict], desc: str, progress: bool):
+def _labelled_poses(bench, dataset: str, split: str, rollouts: list[dict], desc: str, progress: bool,
+                    episodes=None):
     """Per rollout: (rollout, its episode, its goal, [(record index, record, heading) per labelled
-    record]). The goal is the rollout's ``goal_xy`` (relabelled steps) or its episode's."""
-    episodes = {str(e.episode_id): e for e in bench.episodes(dataset, split)}
+    record]). The goal is the rollout's ``goal_xy`` (relabelled steps) or its episode's; the episodes
+    are ``episodes`` or, by default, the benchmark split's."""
+    episodes = {str(e.episode_id): e for e in (bench.episodes(dataset, split) if episodes is None else episodes)}
     for r in tqdm(rollouts, desc=desc, disable=not progress):
         source = r["episode_id"].split("#")[0]  # relabelled steps: "<episode>#relabel<n>"
         e = episodes.get(source)
@@ -59,12 +61,14 @@ def _labelled_poses(bench, dataset: str, split: str, rollouts: list[dict], desc:
         yield r, e, r.get("goal_xy", e.goal_xy), poses
 
 
-def attach_goal_distances(bench, dataset: str, rollouts: list[dict], progress: bool = True) -> None:
+def attach_goal_distances(bench, dataset: str, rollouts: list[dict], progress: bool = True, episodes=None) -> None:
     """Set ``rollout["ghost_goal_m"]``: per record, :func:`ghost_goal_distances` (None where the
-    record has no label). The goal is the rollout's ``goal_xy`` (relabelled steps) or its episode's."""
+    record has no label). The goal is the rollout's ``goal_xy`` (relabelled steps) or its episode's
+    (from ``episodes``, default the benchmark's train split)."""
     if dataset != "R2R_CE":
         raise ConfigError(f"soft targets need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
-    for r, e, goal, poses in _labelled_poses(bench, dataset, "train", rollouts, "ghost goal distances", progress):
+    for r, e, goal, poses in _labelled_poses(bench, dataset, "train", rollouts, "ghost goal distances", progress,
+                                             episodes):
         teacher = GeodesicTeacher(bench.navmesh(e.scene_id), goal)
         out = [None] * len(r["records"])
         for k, rec, heading in poses:
@@ -72,10 +76,12 @@ def attach_goal_distances(bench, dataset: str, rollouts: list[dict], progress: b
         r["ghost_goal_m"] = out
 
 
-def attach_goal_offsets(bench, dataset: str, split: str, rollouts: list[dict], progress: bool = True) -> None:
+def attach_goal_offsets(bench, dataset: str, split: str, rollouts: list[dict], progress: bool = True,
+                        episodes=None) -> None:
     """Set ``rollout["goal_offset_m"]``: per record, :func:`goal_offset_m` at its pose (None where the
-    record has no label), for the rollouts of ``split``."""
-    for r, _, goal, poses in _labelled_poses(bench, dataset, split, rollouts, f"goal offsets ({split})", progress):
+    record has no label), for the rollouts of ``split`` (episodes from ``episodes``, default the split's)."""
+    for r, _, goal, poses in _labelled_poses(bench, dataset, split, rollouts, f"goal offsets ({split})", progress,
+                                             episodes):
         out = [None] * len(r["records"])
         for k, rec, heading in poses:
             out[k] = goal_offset_m(rec.position_xy, heading, goal)

@@ -168,10 +168,6 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     if sub_instructions and not paraphrases:
         raise ConfigError("the sub-instruction pointer needs paraphrases > 0 (only generated instructions "
                           "come with their sub-instructions)")
-    if augment_paths and (sub_instructions or relabel_share or relabel_branch_share or goal_distances
-                          or goal_offsets):
-        raise ConfigError("augmented paths combine with paraphrases, mirror and start poses only (the "
-                          "sub-instruction, relabel and goal targets look episodes up in the benchmark's train split)")
     out = {}
     configs = stage_a_configs(paths.profile, dataset, seed)
     for split, cfg in configs.items():
@@ -194,7 +190,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
                                           paraphrases, seed)
     alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
     folder = paths.rollouts(dataset, "train", seed)
-    subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer) \
+    subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer, train_episodes) \
         if sub_instructions else None
     train, units = out["train"], None
     if relabel_share > 0 or relabel_branch_share > 0:
@@ -202,11 +198,12 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         from dgnav.train.relabel_units import with_relabelled
 
         steps, shares = [], []
+        aug = f"_aug{augment_paths}" if augment_paths else ""  # other rollouts: relabelled apart
         for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
             if share > 0:
-                made = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}",
+                made = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}{aug}",
                                      RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
-                                     folder / "collection.json", workers, progress)
+                                     folder / "collection.json", workers, progress, train_episodes)
                 steps, shares = steps + made, shares + [share] * len(made)
         train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
         if sub_instructions:
@@ -215,7 +212,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     if goal_distances:
         from dgnav.train.goal_distances import attach_goal_distances
 
-        attach_goal_distances(bench, dataset, train, progress)
+        attach_goal_distances(bench, dataset, train, progress, train_episodes)
     if start_poses:
         from dgnav.train.offline import attach_start_poses
 
@@ -224,7 +221,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     if goal_offsets:
         from dgnav.train.goal_distances import attach_goal_offsets
 
-        attach_goal_offsets(bench, dataset, "train", train, progress)
+        attach_goal_offsets(bench, dataset, "train", train, progress, train_episodes)
         attach_goal_offsets(bench, dataset, "val_seen", out["val_seen"], progress)
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
@@ -260,12 +257,14 @@ def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: i
 
 
 def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,
-                             text_layer: int) -> dict[str, np.ndarray]:
+                             text_layer: int, episodes=None) -> dict[str, np.ndarray]:
     """text -> (K, 3) [word-piece start, end, at_m] of each generated instruction's sub-instructions;
-    sets each train rollout's ``progress_m`` (per record, along its reference path)."""
+    sets each train rollout's ``progress_m`` (per record, along its reference path; the episodes are
+    ``episodes``, default the benchmark's train split)."""
     from dgnav.data.sub_instructions import along_path_m
 
-    reference = {str(e.episode_id): e.reference_path_xy for e in bench.episodes(dataset, "train")}
+    episodes = bench.episodes(dataset, "train") if episodes is None else episodes
+    reference = {str(e.episode_id): e.reference_path_xy for e in episodes}
     for r in train:
         if any(rec.position_xy is None for rec in r["records"]):
             raise DatasetError(f"{folder}: rollouts recorded without the agent's "

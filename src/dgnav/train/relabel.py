@@ -49,7 +49,7 @@ from tqdm.auto import tqdm
 
 from dgnav.agent.graph_inputs import token_polar, token_positions
 from dgnav.agent.teacher import GeodesicTeacher
-from dgnav.errors import ConfigError, SceneError
+from dgnav.errors import ConfigError, DatasetError, SceneError
 from dgnav.io import sha256_file, write_json
 from dgnav.model.batch import StepRecord
 
@@ -138,9 +138,8 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
     from dgnav.data.store import Benchmark
     from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
 
-    bench_root, dataset, rollouts, first, cfg = args
+    bench_root, dataset, rollouts, first, cfg, episodes = args  # episodes: id -> Episode of these rollouts
     bench = Benchmark(bench_root)
-    episodes = {str(e.episode_id): e for e in bench.episodes(dataset, "train")}
     out, agree, checked = [], 0, 0
     for n, r in enumerate(rollouts):
         i = first + n
@@ -193,11 +192,15 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
 
 
 def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, config: RelabelConfig | None = None,
-                  collection: Path | None = None, workers: int = 1, progress: bool = True) -> list[RelabelledStep]:
+                  collection: Path | None = None, workers: int = 1, progress: bool = True,
+                  episodes=None) -> list[RelabelledStep]:
     """Relabel (or finish relabelling) the train ``rollouts`` (:func:`~dgnav.train.offline.load_rollouts`
     order) into ``out_dir``; returns every relabelled step. ``collection`` (the rollouts'
     ``collection.json``) is fingerprinted in ``out_dir/meta.json``, so steps relabelled from other
-    rollouts are never mixed in."""
+    rollouts are never mixed in. ``episodes`` (default: the benchmark's train split) are the episodes
+    the rollouts were recorded for."""
+    from dgnav.data.store import Benchmark
+
     cfg = config or RelabelConfig()
     if dataset != "R2R_CE":
         raise ConfigError(f"relabelled goals need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
@@ -213,7 +216,14 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
     paths = [out_dir / f"chunk_{k:05d}.json.gz" for k, _ in chunks]
     records_only = [{"episode_id": r["episode_id"], "records": r["records"]} for r in rollouts]
     todo = [(k, first) for (k, first), p in zip(chunks, paths) if not p.exists()]
-    jobs = [(str(bench_root), dataset, records_only[first:first + cfg.chunk_size], first, cfg) for _, first in todo]
+    by_id = {str(e.episode_id): e for e in (Benchmark(bench_root).episodes(dataset, "train") if episodes is None
+                                            else episodes)}
+    missing = next((r["episode_id"] for r in records_only if r["episode_id"] not in by_id), None)
+    if missing is not None:
+        raise DatasetError(f"rollout of episode {missing!r}: not among the given train episodes "
+                           f"({'the benchmark split' if episodes is None else f'{len(by_id)} passed'})")
+    jobs = [(str(bench_root), dataset, part, first, cfg, {r["episode_id"]: by_id[r["episode_id"]] for r in part})
+            for _, first in todo for part in [records_only[first:first + cfg.chunk_size]]]
     with tqdm(total=len(chunks), initial=len(chunks) - len(todo), desc="relabelled goals",
               disable=not progress) as bar:
         if workers > 1 and len(jobs) > 1:
