@@ -15,7 +15,7 @@ Layout under ``runs/<profile>/`` (each stage names the one that produces its inp
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -177,9 +177,13 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     out["val_seen"] = one_per_instruction(out["val_seen"])
     bench = Benchmark(paths.benchmark)
     train_episodes = bench.episodes(dataset, "train")
+    folder = paths.rollouts(dataset, "train", seed)
+    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, relabelled apart
     if augment_paths:
-        extra, shards = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers, progress)
-        out["train"] += load_rollouts(shards)
+        extra, rollouts, aug_folder = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers,
+                                                         progress)
+        collections.append((rollouts, aug_folder))
+        out["train"] = out["train"] + rollouts
         train_episodes += extra
     generated = {}
     if paraphrases:
@@ -189,7 +193,6 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         generated = generated_paraphrases(bench, dataset, [e for e in train_episodes if str(e.episode_id) in wanted],
                                           paraphrases, seed)
     alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
-    folder = paths.rollouts(dataset, "train", seed)
     subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer, train_episodes) \
         if sub_instructions else None
     train, units = out["train"], None
@@ -198,13 +201,17 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         from dgnav.train.relabel_units import with_relabelled
 
         steps, shares = [], []
-        aug = f"_aug{augment_paths}" if augment_paths else ""  # other rollouts: relabelled apart
         for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
-            if share > 0:
-                made = relabel_goals(paths.benchmark, dataset, train, folder / f"{name}_g{relabel_goals_per_step}{aug}",
+            if share == 0:
+                continue
+            offset = 0  # each collection's steps point at its rollouts' place in the train list
+            for rollouts, where in collections:
+                made = relabel_goals(paths.benchmark, dataset, rollouts, where / f"{name}_g{relabel_goals_per_step}",
                                      RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
-                                     folder / "collection.json", workers, progress, train_episodes)
-                steps, shares = steps + made, shares + [share] * len(made)
+                                     where / "collection.json", workers, progress, train_episodes)
+                steps += [replace(s, rollout=s.rollout + offset) for s in made]
+                shares += [share] * len(made)
+                offset += len(rollouts)
         train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
         if sub_instructions:
             encoder = _instruction_encoder(text_layer)
@@ -238,13 +245,11 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
 
 def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: int, workers: int = 2,
                        progress: bool = True):
-    """(episodes, shard paths) of ``per_scene`` augmented paths per train house
+    """(episodes, rollouts, folder) of ``per_scene`` augmented paths per train house
     (:mod:`dgnav.data.augment_paths`), collected as ``train_config`` collects the train split, in
     ``rollouts/<dataset>/seed<k>/train_aug<per_scene>``."""
-    from dataclasses import replace
-
     from dgnav.data.augment_paths import AugmentPathsConfig, augmented_paths
-    from dgnav.train.offline import collect_rollouts
+    from dgnav.train.offline import collect_rollouts, load_rollouts
 
     folder = paths.rollouts(dataset, f"train_aug{per_scene}", train_config.seed)
     episodes_file = folder / "episodes.json.gz"
@@ -253,7 +258,7 @@ def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: i
     shards = collect_rollouts(paths.benchmark, folder, paths.predictor, paths.view_encoder,
                               replace(train_config, episodes_file=str(episodes_file)), workers=workers,
                               progress=progress)
-    return episodes, shards
+    return episodes, load_rollouts(shards), folder
 
 
 def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,

@@ -1,0 +1,42 @@
+"""Off-policy teacher agreement of planners on teacher rollouts in the val_unseen houses.
+
+    python experiments/unseen_agreement.py NAME...
+
+Records (once, into runs/quick/rollouts/R2R_CE/seed0/val_unseen) one teacher rollout per
+val_unseen path as Stage A records its val_seen rollouts, pairs each with every instruction of its
+path, and prints each planner's agreement with the teacher there (all steps, first step, moves
+that go back), true and shuffled words, next to its agreement on Stage A's val_seen rollouts
+(the train houses). Run from the folder holding runs/.
+"""
+import sys
+from dataclasses import replace
+
+from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
+from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
+from dgnav.train.pipeline import RunPaths, stage_a_configs, stage_a_samples, words_lookup
+from dgnav.train.planner import load_planner
+from dgnav.train.step_samples import StepSamples
+
+
+def main():
+    paths = RunPaths("quick")
+    cfg = replace(stage_a_configs("quick")["val_seen"], split="val_unseen")
+    shards = collect_rollouts(paths.benchmark, paths.rollouts("R2R_CE", "val_unseen"), paths.predictor,
+                              paths.view_encoder, cfg, workers=2, progress=False)
+    unseen = one_per_instruction(load_rollouts(shards))
+    texts = sorted({t for r in unseen for t in r["instructions"]})
+    words = dict(zip(texts, words_lookup(paths, 0)(texts)))
+    samples = {"val_unseen": StepSamples(unseen, words)}
+    _, samples["val_seen"] = stage_a_samples(paths, "R2R_CE", progress=False)
+    for name in sys.argv[1:]:
+        planner = load_planner(paths.planner(name))
+        for split, s in samples.items():
+            for words_kind, ss in (("true", s), ("shuffled", with_shuffled_words(s, 0))):
+                a = teacher_agreement(planner, ss)
+                row = {k: f"{a[k]['agreement']:.1f} ({a[k]['steps']})" for k in ("all", "step0", "move_earlier")
+                       if k in a}
+                print(name, split, words_kind, row, flush=True)
+
+
+if __name__ == "__main__":
+    main()
