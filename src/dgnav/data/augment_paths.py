@@ -75,7 +75,8 @@ def _scene_paths(args) -> list:
 
 def augmented_paths(bench_root, dataset: str, out_path, config: AugmentPathsConfig | None = None,
                     workers: int = 1, progress: bool = True) -> list[Episode]:
-    """Write (or reuse, when ``out_path`` exists) the augmented train episodes; returns them."""
+    """Write the augmented train episodes to ``out_path`` (or reuse them, when it exists with a
+    matching meta); returns them."""
     cfg = config or AugmentPathsConfig()
     if dataset not in STYLES:
         raise ConfigError(f"augmented paths: only {sorted(STYLES)} (an RxR path needs its reference-path "
