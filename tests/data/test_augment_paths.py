@@ -26,11 +26,14 @@ def test_augmented_paths_are_new_train_house_paths_with_instructions(smoke_bench
     assert all(str(e.episode_id).startswith(f"{e.trajectory_id}_") and str(e.trajectory_id).startswith("aug")
                for e in episodes)
     lo, hi = benchmark_config(bench).r2r_geodesic_m
+    used = used_pairs(bench, "R2R_CE")
+    assert sum(map(len, used.values())) == len(episodes_by_path(bench.episodes("R2R_CE", "train"))) + \
+        len(episodes_by_path(bench.episodes("R2R_CE", "val_seen")))
     for group in by_path.values():
         e = group[0]
         graph = bench.navgraph(e.scene_id)
         pair = (graph.nearest_node(e.start_xy), graph.nearest_node(e.goal_xy))
-        assert pair not in used_pairs(bench, "R2R_CE", e.scene_id)  # not a train or val_seen path
+        assert pair not in used[e.scene_id]  # not a train or val_seen path
         assert lo <= e.geodesic_distance_m <= hi
         assert np.allclose(e.reference_path_xy[0], e.start_xy) and np.allclose(e.reference_path_xy[-1], e.goal_xy)
         texts = [g.instruction.instruction_text for g in group]

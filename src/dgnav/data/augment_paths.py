@@ -56,21 +56,23 @@ def benchmark_config(bench: Benchmark) -> BenchmarkConfig:
     return BenchmarkConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
 
 
-def used_pairs(bench: Benchmark, dataset: str, scene_id: str) -> set[tuple[int, int]]:
-    """(start node, goal node) of every train and val_seen path of the benchmark in ``scene_id``."""
-    graph = bench.navgraph(scene_id)
-    return {(graph.nearest_node(e.start_xy), graph.nearest_node(e.goal_xy))
-            for split in ("train", "val_seen") for e in bench.episodes(dataset, split) if e.scene_id == scene_id}
+def used_pairs(bench: Benchmark, dataset: str) -> dict[str, set[tuple[int, int]]]:
+    """scene id -> (start node, goal node) of every train and val_seen path of the benchmark there."""
+    out: dict[str, set[tuple[int, int]]] = {}
+    for split in ("train", "val_seen"):
+        for e in bench.episodes(dataset, split):
+            graph = bench.navgraph(e.scene_id)
+            out.setdefault(e.scene_id, set()).add((graph.nearest_node(e.start_xy), graph.nearest_node(e.goal_xy)))
+    return out
 
 
 def _scene_paths(args) -> list:
-    root, dataset, scene_index, scene_id, cfg = args
+    root, dataset, scene_index, scene_id, used, cfg = args
     bench = Benchmark(root)
     bcfg = benchmark_config(bench)
     rng = np.random.default_rng([bcfg.seed, cfg.seed, scene_index, 77])  # 77: never a benchmark stream
     return path_records(bench.scene(scene_id), bench.navmesh(scene_id), bench.navgraph(scene_id), rng, "train",
-                        STYLES[dataset], cfg.paths_per_scene, cfg.instructions_per_path, bcfg,
-                        used_pairs(bench, dataset, scene_id))
+                        STYLES[dataset], cfg.paths_per_scene, cfg.instructions_per_path, bcfg, used)
 
 
 def augmented_paths(bench_root, dataset: str, out_path, config: AugmentPathsConfig | None = None,
@@ -91,7 +93,8 @@ def augmented_paths(bench_root, dataset: str, out_path, config: AugmentPathsConf
                               f"files to make them again")
         return load_episodes(out_path)
     scenes = bench.scene_ids("train")
-    jobs = [(str(bench.root), dataset, k, s, cfg) for k, s in enumerate(scenes)]
+    used = used_pairs(bench, dataset)
+    jobs = [(str(bench.root), dataset, k, s, used.get(s, set()), cfg) for k, s in enumerate(scenes)]
     records = [r for rs in run_scene_jobs(_scene_paths, jobs, workers, f"augmented paths [{dataset}]", progress)
                for r in rs]
     if not records:
