@@ -1,7 +1,8 @@
 import json
+from pathlib import Path
 
 from dgnav.mapping.adaptive import GammaConfig
-from dgnav.report import language_check
+from dgnav.report import PAGE_RUNS, _training_commits, language_check
 from dgnav.stages import eval_tag
 
 
@@ -29,3 +30,17 @@ def test_language_check_reads_notebook_05s_evaluations_and_states_a_verdict(tmp_
     write_records(relabel / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [0] * 40)
     text = language_check("smoke", "dgnav_relabel", "the relabel recipe")
     assert text.startswith("the relabel recipe with") and "SR +50.00" in text
+
+
+def test_training_commits_name_only_the_pages_planners(tmp_path):
+    for name, commit in (("dgnav", "aaaaaaa1"), ("baseline", "aaaaaaa1"), ("esem", "bbbbbbb2"),
+                         ("dgnav_aug20", "ccccccc3"), ("dgnav_seed1", "ccccccc3")):  # a probe, another seed
+        (tmp_path / "planners" / name).mkdir(parents=True)
+        (tmp_path / "planners" / name / "config.yaml").write_text(f"name: {name}\ngit_commit: {commit}\n")
+    assert _training_commits(tmp_path, "smoke") == "planners trained at aaaaaaa: baseline, dgnav; bbbbbbb: esem"
+    assert _training_commits(tmp_path / "none", "smoke") == "no planner trained yet"
+
+
+def test_page_runs_are_the_configs_the_notebooks_train():
+    configs = Path(__file__).parents[1] / "configs"
+    assert sorted(PAGE_RUNS) == sorted(p.stem for p in configs.glob("*.yaml"))
