@@ -25,6 +25,9 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    each token's score gains minus a learned scale times its distance from that prediction
    (:mod:`dgnav.model.goal_head`). With ``start_frame`` (ours, off by default) each token also
    gets Linear(its place seen from the episode's first pose) (:mod:`dgnav.model.start_frame`).
+   With ``object_tags`` (ours, off by default) each token also gets Linear(the object categories
+   and colours its views show, by the view encoder's heads, and which of them the instruction
+   names) (:mod:`dgnav.model.object_tags`).
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -42,13 +45,15 @@ from torch import nn
 from dgnav.errors import ConfigError
 from dgnav.model.goal_head import GoalHead
 from dgnav.model.graph_transformer import DynamicGraphTransformer
+from dgnav.model.object_tags import ObjectTags
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
 from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
-OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame")
+OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame",
+                  "object_tags")
 
 
 @dataclass(frozen=True)
@@ -73,6 +78,7 @@ class PlannerConfig:
     ghost_step_id: bool = False  # a ghost's step id = that of the node that first saw it (module doc)
     goal_head: bool = False  # predict the goal's place and score tokens by their distance from it (module doc)
     start_frame: bool = False  # tokens also placed in the frame of the episode's first pose (module doc)
+    object_tags: bool = False  # tokens also get the view encoder's object / colour tags, matched to the words
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -143,6 +149,7 @@ class DGNavPlanner(nn.Module):
         self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
         self.type_emb = nn.Embedding(4, c.hidden)
         self.start_proj = nn.Linear(START_FEATURES, c.hidden) if c.start_frame else None
+        self.tags = ObjectTags(c.view_dim, c.text_dim, c.hidden) if c.object_tags else None  # filled by tags.load
         self.token_norm = nn.LayerNorm(c.hidden)
         if c.geo_text_attention:
             self.geo_query = nn.Sequential(nn.Linear(POS_FEATURES, c.hidden), nn.ReLU(), nn.Linear(c.hidden, c.hidden))
@@ -199,6 +206,10 @@ class DGNavPlanner(nn.Module):
             if x.start_pose is None:
                 raise ValueError("PlannerConfig.start_frame needs every step's start_pose (StepRecord.start_pose)")
             tokens = tokens + self.start_proj(start_frame_features(x.pos_features, x.dist_m, x.start_pose))
+        if self.tags is not None:  # which tags each group's instruction names: (R, T) -> (B, T)
+            m, r = self.tags.named(x.words, x.word_valid)
+            tokens = tokens + self.tags(x.views, x.visited_index, x.ghost_sources, x.ghost_source_valid,
+                                        m[x.step_group], r[x.step_group])
         if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
             tokens = tokens + self.geo_text(self.geo_query(pos), words, words,
                                             key_padding_mask=~word_valid, need_weights=False)[0]

@@ -12,7 +12,7 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
-from dgnav.train.pipeline import SIZES, RunPaths, stage_a_fingerprint, stage_a_samples
+from dgnav.train.pipeline import SIZES, RunPaths, object_tag_sources, stage_a_fingerprint, stage_a_samples
 
 
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
@@ -57,7 +57,8 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     distributed.barrier()
     if not distributed.is_main():
         train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *options)
-    history = train_planner(train, val, out, train_cfg, progress=progress, data=data)
+    tags_from = object_tag_sources(paths, train_cfg.planner.text_layer) if train_cfg.planner.object_tags else None
+    history = train_planner(train, val, out, train_cfg, progress=progress, data=data, tags_from=tags_from)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark

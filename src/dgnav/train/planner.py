@@ -178,12 +178,20 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
 
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
-                  config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None) -> dict:
+                  config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None,
+                  tags_from: tuple | None = None) -> dict:
     """Stage A training; ``data`` (e.g. :func:`~dgnav.train.pipeline.stage_a_fingerprint`) is kept
-    with the training config, so resuming or reusing a run on other data is refused."""
+    with the training config, so resuming or reusing a run on other data is refused. A planner with
+    ``object_tags`` needs ``tags_from`` = (the view encoder that made the cached view features, the
+    tag names' word features :func:`~dgnav.model.object_tags.name_words`)."""
     cfg = config or PlannerTrainConfig()
     torch.manual_seed(cfg.seed)
     model = DGNavPlanner(cfg.planner)
+    if model.tags is not None:
+        if tags_from is None:
+            raise ConfigError("PlannerConfig.object_tags needs tags_from: the view encoder and the tag names' "
+                              "word features")
+        model.tags.load(*tags_from)
 
     def start_epoch(epoch: int) -> None:
         train.draw_instructions(cfg.seed, epoch, cfg.mirror_p)
