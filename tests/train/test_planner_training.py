@@ -282,6 +282,26 @@ def test_the_start_frame_planner_trains_on_recorded_start_poses_and_drives(rollo
         model(collate([replace(data[0]["records"][0], start_pose=None)], [data[0]["views"]], [words()["left"]])[0])
 
 
+def test_a_tagged_planner_trains_keeps_the_encoders_heads_and_drives(rollouts, tmp_path):
+    from dgnav.model.object_tags import TAG_NAMES
+
+    data, encoder = rollouts
+    names = torch.randn(len(TAG_NAMES), 384)
+    cfg = PlannerTrainConfig(epochs=1, rollouts_per_batch=2, planner=replace(PLANNER, object_tags=True))
+    train_planner(StepSamples(data, words()), StepSamples(data, words()), tmp_path, cfg, progress=False,
+                  tags_from=(encoder, names))
+    model = load_planner(tmp_path / "planner.pt")
+    heads = torch.cat([encoder.category_head.weight, encoder.color_head.weight])
+    assert torch.equal(model.tags.head_weight, heads)  # frozen through training, saved with the planner
+    assert torch.allclose(model.tags.name_words, torch.nn.functional.normalize(names, dim=-1))
+    assert model.tags.proj.weight.abs().sum() > 0  # trained from zero
+    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
+    rec = run_episode(env, Episode(), FanWaypoints(), PlannerPolicy(model, encoder, words()["left"]),
+                      MapAgentConfig(max_planning_steps=3), np.random.default_rng(0))
+    env.close()
+    assert rec.num_visited >= 1
+
+
 def test_augmented_paths_are_checked_and_left_out_of_saved_configs_at_zero():
     assert "augment_paths" not in PlannerTrainConfig().to_dict()
     assert PlannerTrainConfig(augment_paths=5).to_dict()["augment_paths"] == 5
