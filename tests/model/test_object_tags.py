@@ -93,8 +93,7 @@ def test_a_new_planner_scores_as_without_tags_and_the_tags_are_saved():
     again.load_state_dict(tagged.state_dict())  # strict: the frozen heads travel with the planner
     assert torch.equal(again.tags.head_weight, tagged.tags.head_weight)
     assert "object_tags" not in cfg.to_dict() and replace(cfg, object_tags=True).to_dict()["object_tags"]
-    assert all(not p.requires_grad or p is tagged.tags.proj.weight or p is tagged.tags.proj.bias
-               for p in tagged.tags.parameters()) and len(list(tagged.tags.parameters())) == 2
+    assert [n for n, _ in tagged.tags.named_parameters()] == ["proj.weight", "proj.bias"]  # the rest is frozen
 
 
 def test_training_a_tagged_planner_needs_its_tag_sources(tmp_path):

@@ -21,7 +21,7 @@ A token's tag features are [p, p * m, p * m * r] (3T) with p averaged over its v
 node: its panorama's 12; a ghost: its candidate views; STOP: 0), added to the token as
 Linear(3T -> D) before the graph layers. The Linear starts at zero, so a new planner scores as it
 did without tags. With MiniLM's embedding layer (``text_layer`` 0) a named tag's best word has
-cosine 0.92-0.95 with its name, and unnamed tags at most 0.51 (measured on generated
+cosine 0.92-0.95 with its name, and unnamed tags at most 0.51 (measured on three generated
 instructions), hence the 0.6 / 0.3 ramp.
 """
 
