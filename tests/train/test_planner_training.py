@@ -307,3 +307,51 @@ def test_augmented_paths_are_checked_and_left_out_of_saved_configs_at_zero():
     assert PlannerTrainConfig(augment_paths=5).to_dict()["augment_paths"] == 5
     with pytest.raises(ConfigError, match="augment_paths must be >= 0"):
         PlannerTrainConfig(augment_paths=-1)
+
+
+def test_match_batch_pairs_each_routes_last_step_with_its_candidate_instructions(rollouts):
+    data, _ = rollouts
+    samples = StepSamples(data, words(), mirror=True)  # "right" and "left" are each other's mirror
+    inputs, valid = samples.match_batch(samples.rollout_steps([0, 1, 2]), others=2)
+    assert valid.shape == (3, 4) and bool(valid.all())  # own, swapped, two others: three paths
+    c = 4
+    assert inputs.node_type.shape[0] == 3 * c
+    for a, i in enumerate([0, 1, 2]):
+        last = data[i]["records"][-1]
+        rows = slice(a * c, (a + 1) * c)
+        assert (inputs.node_type[rows] != 3).sum(-1).tolist() == [last.num_tokens] * c  # the route's last step
+        own, swapped, *others = (inputs.words[inputs.step_group[a * c + n]] for n in range(c))
+        text = data[i]["instructions"][0]
+        assert torch.equal(own[:len(words()[text])], torch.from_numpy(words()[text]))
+        flip = "left" if text == "right" else "right"
+        assert torch.equal(swapped[:len(words()[flip])], torch.from_numpy(words()[flip]))
+        other = data[(a + 1) % 3]["instructions"][0]
+        assert torch.equal(others[0][:len(words()[other])], torch.from_numpy(words()[other]))
+    # two routes: a second other is the route itself, invalid; the same path is never a negative
+    same = [data[0], {**data[2], "trajectory_id": "p"}, {**data[1], "trajectory_id": "p"}]
+    _, valid = StepSamples(same, words(), mirror=True).match_batch(range(len(StepSamples(same, words()))), 2, 2)
+    assert valid.tolist() == [[True, True, True, False], [True, True, True, False]]
+    _, valid = StepSamples(same, words(), mirror=True).match_batch(
+        StepSamples(same, words()).rollout_steps([1, 2]), 2)
+    assert valid.tolist() == [[True, True, False, False], [True, True, False, False]]
+    # a mirrored rollout's own words are the swapped instruction, and its negative the original
+    samples.draw_instructions(seed=0, epoch=0, mirror_p=1.0)
+    inputs, _ = samples.match_batch(samples.rollout_steps([0]), others=0)
+    assert torch.equal(inputs.words[inputs.step_group[0]][:4], torch.from_numpy(words()["left"]))
+    assert torch.equal(inputs.words[inputs.step_group[1]][:3], torch.from_numpy(words()["right"]))
+    with pytest.raises(ConfigError, match="mirror=True"):
+        StepSamples(data, words()).match_batch([0])
+
+
+def test_a_matching_planner_trains_and_reports_how_often_its_own_instruction_wins(rollouts, tmp_path):
+    data, _ = rollouts
+    samples = StepSamples(data, words(), mirror=True)
+    cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=4, lr=1e-3, planner=replace(PLANNER, path_matching=True))
+    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
+    row = history["epochs"][-1]
+    assert math.isfinite(row["train_loss"]) and 0 <= row["val_match_accuracy"] <= 1
+    assert 0 <= row["val_match_side_accuracy"] <= 1
+    assert load_planner(tmp_path / "planner.pt").matcher is not None
+    assert "match_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["match_weight"] == 0.5
+    with pytest.raises(ConfigError, match="match_weight"):
+        PlannerTrainConfig(match_weight=-1.0)

@@ -28,6 +28,8 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    With ``object_tags`` (ours, off by default) each token also gets Linear(the object categories
    and colours its views show, by the view encoder's heads, and which of them the instruction
    names) (:mod:`dgnav.model.object_tags`).
+   With ``path_matching`` (ours, off by default) the STOP token's final state also scores how well
+   the instruction describes the route on the map (:mod:`dgnav.model.path_matching`), a training task.
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -47,13 +49,14 @@ from dgnav.model.goal_head import GoalHead
 from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.object_tags import ObjectTags
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
+from dgnav.model.path_matching import PathMatchHead
 from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
 OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame",
-                  "object_tags")
+                  "object_tags", "path_matching")
 
 
 @dataclass(frozen=True)
@@ -79,6 +82,7 @@ class PlannerConfig:
     goal_head: bool = False  # predict the goal's place and score tokens by their distance from it (module doc)
     start_frame: bool = False  # tokens also placed in the frame of the episode's first pose (module doc)
     object_tags: bool = False  # tokens also get the view encoder's object / colour tags, matched to the words
+    path_matching: bool = False  # a head scoring instruction against route (dgnav.model.path_matching)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -161,6 +165,8 @@ class DGNavPlanner(nn.Module):
                                              c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
         self.head = nn.Sequential(nn.Linear(c.hidden, c.hidden), nn.ReLU(), nn.LayerNorm(c.hidden),
                                   nn.Linear(c.hidden, 1))
+        # made last, so the other weights start as a planner's without it (same seed)
+        self.matcher = PathMatchHead(c.hidden) if c.path_matching else None
 
     def encode_text(self, words: torch.Tensor, word_valid: torch.Tensor):
         w = self.text_proj(words)
@@ -224,6 +230,8 @@ class DGNavPlanner(nn.Module):
         if self.goal is not None:  # the true position features: ghost_step_id only changes feature 6
             out["goal_xy"], near = self.goal(v[:, 0], x.pos_features)
             logits = logits + near
+        if self.matcher is not None:
+            out["match_logits"] = self.matcher(v[:, 0])
         choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
         out |= {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
         if return_maps:

@@ -44,7 +44,8 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     from dgnav.train import distributed
 
     distributed.setup()  # a no-op outside torchrun
-    options = (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.mirror_p > 0,
+    options = (train_cfg.planner.text_layer, train_cfg.paraphrases,
+               train_cfg.mirror_p > 0 or train_cfg.planner.path_matching,
                train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
                train_cfg.relabel_packs, train_cfg.relabel_branch_share, train_cfg.soft_target_m > 0,
                train_cfg.planner.goal_head, train_cfg.planner.start_frame, train_cfg.augment_paths)

@@ -155,8 +155,8 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
     a val_seen rollout is paired with each of its path's instructions. ``mirror`` also encodes the
-    train instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for
-    mirror augmentation. ``sub_instructions`` gives the train samples the targets of the
+    instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for mirror
+    augmentation and instruction-path matching. ``sub_instructions`` gives the train samples the targets of the
     sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
     its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
     goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
@@ -244,12 +244,12 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     if mirror:
         from dgnav.data.augment import mirror_instruction
 
-        texts |= {mirror_instruction(t) for r in train for t in r["instructions"]}
+        texts |= {mirror_instruction(t) for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
         texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
     return (StepSamples(train, words, alternatives, mirror, subs, units=units),
-            StepSamples(out["val_seen"], words))
+            StepSamples(out["val_seen"], words, mirror=mirror))
 
 
 def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: int, workers: int = 2,

@@ -33,6 +33,13 @@ With ``PlannerConfig.goal_head`` (ours) the loss adds ``goal_weight`` x
 :func:`~dgnav.model.goal_head.goal_loss`, the Huber loss of the predicted goal against the goal's
 true place in the agent's frame; validation also reports the mean error of that prediction (m).
 
+With ``PlannerConfig.path_matching`` (ours) the loss adds ``match_weight`` x
+:func:`~dgnav.model.path_matching.match_loss`: each batch's routes (the last step of up to
+:data:`MATCH_ROUTES` of its rollouts) scored against their own instruction, its left-right swap and
+:data:`MATCH_OTHERS` other rollouts' (:meth:`~dgnav.train.step_samples.StepSamples.match_batch`);
+validation also reports how often the own instruction wins (``match_accuracy``) and how often it
+beats its own swap (``match_side_accuracy``).
+
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
 """
@@ -42,12 +49,14 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
 from dgnav.model.goal_head import goal_error_m, goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
+from dgnav.model.path_matching import match_accuracy, match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
@@ -56,6 +65,7 @@ from dgnav.train.step_samples import StepSamples
 from dgnav.train.teacher_targets import return_weighted_loss, soft_target_loss, soft_teacher_targets
 
 KIND = "planner"
+MATCH_ROUTES, MATCH_OTHERS = 8, 2  # instruction-path matching: routes per batch, other rollouts' instructions each
 
 
 @dataclass(frozen=True)
@@ -100,6 +110,9 @@ class PlannerTrainConfig:
     # the goal head's loss (with planner.goal_head; dgnav.model.goal_head), per metre of Huber loss:
     # 0.1 puts it near a tenth of the cross-entropy at the start (fixed before any run)
     goal_weight: float = 0.1
+    # the instruction-path matching loss (with planner.path_matching; dgnav.model.path_matching): 0.5 puts it
+    # near half the cross-entropy at the start (log 4 against ~2; fixed before any run)
+    match_weight: float = 0.5
     # augmented paths per train house (dgnav.data.augment_paths: the benchmark's sampler and instruction
     # generator in the train houses), recorded as the train paths and added to them; 0 = none (left out
     # of saved configs)
@@ -118,6 +131,8 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.augment_paths must be >= 0, got {self.augment_paths}")
         if self.goal_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.goal_weight must be >= 0, got {self.goal_weight}")
+        if self.match_weight < 0:
+            raise ConfigError(f"PlannerTrainConfig.match_weight must be >= 0, got {self.match_weight}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
@@ -143,6 +158,8 @@ class PlannerTrainConfig:
             del d["pointer_weight"]
         if not self.planner.goal_head:
             del d["goal_weight"]
+        if not self.planner.path_matching:
+            del d["match_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
                              ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0)):
@@ -174,7 +191,33 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
     row = {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
            "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
     errors = torch.cat(goal_errors) if goal_errors else torch.zeros(0)
-    return row | ({"goal_error_m": float(errors.mean())} if len(errors) else {})
+    row |= {"goal_error_m": float(errors.mean())} if len(errors) else {}
+    if model.matcher is not None and samples.mirror_options is not None:
+        row |= evaluate_matching(model, samples)
+    return row
+
+
+@torch.no_grad()
+def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, float]:
+    """Instruction-path matching on held-out rollouts, in eval mode, in groups of
+    :data:`MATCH_ROUTES` rollouts in a fixed shuffled order (so a group seldom holds one path twice):
+    how often a route's own instruction scores highest among its candidates, and how often it
+    scores above its own left-right swap."""
+    was = model.training
+    model.eval()
+    order = np.random.default_rng(0).permutation(len(samples.rollouts))
+    wins = rows = side_wins = side_rows = 0
+    for a in range(0, len(order), MATCH_ROUTES):
+        inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]), MATCH_OTHERS,
+                                            MATCH_ROUTES)
+        logits = model(inputs)["match_logits"].view(valid.shape)  # (R, C)
+        w, n = match_accuracy(logits, valid)
+        wins, rows = wins + w, rows + n
+        sided = valid[:, 1]
+        side_wins += int((logits[sided, 0] > logits[sided, 1]).sum())
+        side_rows += int(sided.sum())
+    model.train(was)
+    return {"match_accuracy": wins / max(rows, 1), "match_side_accuracy": side_wins / max(side_rows, 1)}
 
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
@@ -213,6 +256,10 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
         if "goal_xy" in out:
             loss = loss + cfg.goal_weight * goal_loss(out["goal_xy"], train.goal_offsets(idx))
+        if model.matcher is not None:  # a second forward: routes x candidate instructions
+            match_inputs, valid = train.match_batch(idx, MATCH_OTHERS, MATCH_ROUTES)
+            match_logits = model(match_inputs)["match_logits"].view(valid.shape)  # (R, C)
+            loss = loss + cfg.match_weight * match_loss(match_logits, valid)
         return loss
 
     train_config = cfg.to_dict() | ({"data": data} if data else {})

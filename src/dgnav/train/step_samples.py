@@ -33,7 +33,10 @@ class StepSamples:
     give the sub-instruction pointer its targets (:meth:`pointer_targets`).
 
     Training batches hold ``units`` (lists of rollout indices; default: each rollout alone), e.g.
-    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel_units.with_relabelled`)."""
+    a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel_units.with_relabelled`).
+
+    :meth:`match_batch` pairs routes with candidate instructions for instruction-path matching
+    (:mod:`dgnav.model.path_matching`; needs ``mirror``)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
                  alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
@@ -46,6 +49,7 @@ class StepSamples:
         self.drawn = [0] * len(rollouts)  # each rollout's option this epoch
         self.options = [[words_of[t] for t in ts] for ts in self.texts]
         self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in self.texts] if mirror else None
+        self.sided = [[mirror_instruction(t) != t for t in ts] for ts in self.texts]  # names a side
         self.words = [o[0] for o in self.options]
         self.mirrored = [False] * len(rollouts)
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
@@ -82,6 +86,42 @@ class StepSamples:
         # a relabelled step's panoramas are a prefix of its source rollout's: stored once per batch
         keys = {i: (self.rollouts[i].get("views_of", i), self.mirrored[i]) for i in views}
         return collate(records, views, words, groups=[i for i, _ in pairs], view_keys=keys)
+
+    def match_batch(self, idx, others: int = 2, max_routes: int = 8):
+        """Routes and candidate instructions for instruction-path matching
+        (:mod:`dgnav.model.path_matching`): the last of the steps ``idx`` of each of their first
+        ``max_routes`` rollouts (in ``idx`` order), each repeated for C = 2 + ``others`` candidates:
+        its own words, its own with "left" and "right" swapped, and the words of the next ``others``
+        of these rollouts (cyclically). A candidate is invalid where the swap changes nothing, where
+        there are too few rollouts, or where the other rollout follows the same path. Returns
+        (inputs of R * C steps, route-major, and valid (R, C) bool)."""
+        if self.mirror_options is None:
+            raise ConfigError("instruction-path matching needs StepSamples built with mirror=True")
+        last = {}  # rollout -> its last step among idx, in idx order
+        for k in idx:
+            i, j = self.index[int(k)]
+            last[i] = max(last.get(i, -1), j)
+        routes = list(last)[:max_routes]
+        path = [self.rollouts[i].get("trajectory_id", self.rollouts[i]["episode_id"]) for i in routes]
+        c = 2 + others
+        records, views, words, keys, groups = [], {}, {}, {}, []
+        valid = np.zeros((len(routes), c), bool)
+        for a, i in enumerate(routes):
+            rec = self.rollouts[i]["records"][last[i]]
+            rec = mirror_record(rec) if self.mirrored[i] else rec
+            pano = mirror_views(self.rollouts[i]["views"]) if self.mirrored[i] else self.rollouts[i]["views"]
+            swapped = (self.options if self.mirrored[i] else self.mirror_options)[i][self.drawn[i]]
+            other = [(a + s) % len(routes) for s in range(1, others + 1)]
+            candidates = [self.words[i], swapped, *(self.words[routes[b]] for b in other)]
+            valid[a] = [True, self.sided[i][self.drawn[i]],
+                        *(s < len(routes) and path[b] != path[a] for s, b in zip(range(1, others + 1), other))]
+            for n, w in enumerate(candidates):  # group a * C + n: route a with candidate n
+                views[a * c + n], words[a * c + n] = pano, w
+                keys[a * c + n] = (self.rollouts[i].get("views_of", i), self.mirrored[i])
+                records.append(rec)
+                groups.append(a * c + n)
+        inputs, _ = collate(records, views, words, groups=groups, view_keys=keys)
+        return inputs, torch.from_numpy(valid)
 
     def pointer_targets(self, idx) -> torch.Tensor:
         """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
