@@ -2,19 +2,24 @@ import shutil
 
 import pytest
 
-from dgnav.train.pipeline import RunPaths, stage_a_samples
+from dgnav.train.pipeline import RunPaths, stage_a_fingerprint, stage_a_samples
 
 
-@pytest.mark.slow
-def test_stage_a_adds_augmented_rollouts_with_paraphrases_pointer_targets_and_relabels(smoke_benchmark, models,
-                                                                                       tmp_path):
-    run = tmp_path / "smoke"
+def smoke_run(root, smoke_benchmark, models) -> RunPaths:
+    """A smoke run folder under ``root``: the benchmark and the two frozen models."""
+    run = root / "smoke"
     run.mkdir()
     (run / "benchmark").symlink_to(smoke_benchmark[0])
     for name, model in (("waypoints/predictor.pt", models[0]), ("view_encoder/view_encoder.pt", models[1])):
         (run / name).parent.mkdir()
         shutil.copy(model, run / name)
-    paths = RunPaths("smoke", root=tmp_path)
+    return RunPaths("smoke", root=root)
+
+
+@pytest.mark.slow
+def test_stage_a_adds_augmented_rollouts_with_paraphrases_pointer_targets_and_relabels(smoke_benchmark, models,
+                                                                                       tmp_path):
+    paths = smoke_run(tmp_path, smoke_benchmark, models)
     options = dict(workers=1, progress=False, paraphrases=2, sub_instructions=True, relabel_share=1.0)
     base, _ = stage_a_samples(paths, **options)
     train, val = stage_a_samples(paths, **options, augment_paths=2)
@@ -35,3 +40,13 @@ def test_stage_a_adds_augmented_rollouts_with_paraphrases_pointer_targets_and_re
     assert [r["instructions"] for r in train.rollouts[len(recorded):]][:len(base_relabels)] == base_relabels
     assert (paths.rollouts("R2R_CE", "train_aug2") / "relabel_g1" / "meta.json").exists()
     assert all(not r["episode_id"].startswith("aug") for r in val.rollouts)  # validation is the benchmark's
+
+
+def test_the_fingerprint_covers_augmented_paths_before_they_are_made(smoke_benchmark, models, tmp_path):
+    paths = smoke_run(tmp_path, smoke_benchmark, models)
+    plain = stage_a_fingerprint(paths)
+    aug = stage_a_fingerprint(paths, augment_paths=2)
+    assert set(plain) == {"train", "val_seen"} and aug == plain | {"train_aug2": aug["train_aug2"]}
+    assert stage_a_fingerprint(paths, augment_paths=3)["train_aug3"] != aug["train_aug2"]
+    assert stage_a_fingerprint(paths, seed=1, augment_paths=2)["train_aug2"] != aug["train_aug2"]
+    assert not paths.rollouts("R2R_CE", "train_aug2").exists()  # known without making the paths

@@ -37,7 +37,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
     if train_cfg.paraphrases > SIZES[profile].get("max_paraphrases", train_cfg.paraphrases):
         train_cfg = dataclasses.replace(train_cfg, paraphrases=SIZES[profile]["max_paraphrases"])
-    data = stage_a_fingerprint(paths, run.dataset, run.seed)
+    data = stage_a_fingerprint(paths, run.dataset, run.seed, train_cfg.augment_paths)
     finished = _finished_history(out, train_cfg, data)
     if finished is not None and run.dagger is None:  # trained already, same config and data: reuse it
         return {"name": run.name, "reused": True, **finished["epochs"][-1]}

@@ -132,18 +132,29 @@ def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dic
                                          ("val_seen", 1, size["val_paths"]))}
 
 
-def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0) -> dict:
+def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0, augment_paths: int = 0) -> dict:
     """split -> sha256 of what its collection depends on (config, episodes, checkpoints,
-    controller), so a planner trained on other data is never taken for a finished run."""
+    controller), so a planner trained on other data is never taken for a finished run. With
+    ``augment_paths`` also "train_aug<n>": the train collection's dependencies and the augmented
+    paths' config (the paths are made from the benchmark by that config, so this is known before
+    they are)."""
     import hashlib
+    from dataclasses import asdict
 
     from dgnav.io import dumps_json
     from dgnav.train.offline import collection_meta
 
-    return {split: hashlib.sha256(dumps_json(collection_meta(cfg, paths.benchmark, paths.predictor,
-                                                             paths.view_encoder))
-                                  .encode()).hexdigest()
-            for split, cfg in stage_a_configs(paths.profile, dataset, seed).items()}
+    def sha(meta: dict) -> str:
+        return hashlib.sha256(dumps_json(meta).encode()).hexdigest()
+
+    configs = stage_a_configs(paths.profile, dataset, seed)
+    metas = {split: collection_meta(cfg, paths.benchmark, paths.predictor, paths.view_encoder)
+             for split, cfg in configs.items()}
+    out = {split: sha(meta) for split, meta in metas.items()}
+    if augment_paths:
+        augment = augment_paths_config(configs["train"], augment_paths)
+        out[f"train_aug{augment_paths}"] = sha(metas["train"] | {"augment_paths": asdict(augment)})
+    return out
 
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
@@ -252,18 +263,25 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
             StepSamples(out["val_seen"], words, mirror=mirror))
 
 
+def augment_paths_config(train_config, per_scene: int):
+    """The augmented paths of a train collection: ``per_scene`` per train house, drawn with its seed."""
+    from dgnav.data.augment_paths import AugmentPathsConfig
+
+    return AugmentPathsConfig(paths_per_scene=per_scene, seed=train_config.seed)
+
+
 def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: int, workers: int = 2,
                        progress: bool = True):
     """(episodes, rollouts, folder) of ``per_scene`` augmented paths per train house
     (:mod:`dgnav.data.augment_paths`), collected as ``train_config`` collects the train split, in
     ``rollouts/<dataset>/seed<k>/train_aug<per_scene>``."""
-    from dgnav.data.augment_paths import AugmentPathsConfig, augmented_paths
+    from dgnav.data.augment_paths import augmented_paths
     from dgnav.train.offline import collect_rollouts, load_rollouts
 
     folder = paths.rollouts(dataset, f"train_aug{per_scene}", train_config.seed)
     episodes_file = folder / "episodes.json.gz"
-    episodes = augmented_paths(paths.benchmark, dataset, episodes_file,
-                               AugmentPathsConfig(paths_per_scene=per_scene, seed=train_config.seed), workers, progress)
+    episodes = augmented_paths(paths.benchmark, dataset, episodes_file, augment_paths_config(train_config, per_scene),
+                               workers, progress)
     shards = collect_rollouts(paths.benchmark, folder, paths.predictor, paths.view_encoder,
                               replace(train_config, episodes_file=str(episodes_file)), workers=workers,
                               progress=progress)
