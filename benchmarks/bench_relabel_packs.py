@@ -23,7 +23,8 @@ import torch.nn.functional as F
 
 from dgnav.config import load_run_config
 from dgnav.model.policy import DGNavPlanner
-from dgnav.train.pipeline import RunPaths, stage_a_samples
+from dgnav.train.pipeline import RunPaths
+from dgnav.train.stage_a import stage_a_samples
 
 
 def batches(samples, first_pack: int, per_batch: int, count: int, seed: int = 0):

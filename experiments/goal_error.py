@@ -14,8 +14,9 @@ import numpy as np
 import torch
 
 from dgnav.eval.agreement import with_shuffled_words
-from dgnav.train.pipeline import RunPaths, stage_a_samples
+from dgnav.train.pipeline import RunPaths
 from dgnav.train.planner import load_planner
+from dgnav.train.stage_a import stage_a_samples
 
 BINS_M = ((0, 2), (2, 4), (4, 7), (7, 10), (10, 30))
 

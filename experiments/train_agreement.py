@@ -11,8 +11,9 @@ states as on new ones is not overfitting them. Run from the folder holding runs/
 import sys
 
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
-from dgnav.train.pipeline import RunPaths, stage_a_samples
+from dgnav.train.pipeline import RunPaths
 from dgnav.train.planner import load_planner
+from dgnav.train.stage_a import stage_a_samples
 
 
 def main():

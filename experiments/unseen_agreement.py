@@ -16,8 +16,9 @@ from dataclasses import replace
 from dgnav.data.augment import mirror_instruction
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
-from dgnav.train.pipeline import RunPaths, stage_a_configs, stage_a_samples, words_lookup
+from dgnav.train.pipeline import RunPaths, words_lookup
 from dgnav.train.planner import evaluate_matching, load_planner
+from dgnav.train.stage_a import stage_a_configs, stage_a_samples
 from dgnav.train.step_samples import StepSamples
 
 

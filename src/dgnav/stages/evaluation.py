@@ -9,7 +9,8 @@ from pathlib import Path
 
 from dgnav.io import json_safe, write_json
 from dgnav.stages.training import training_seeds
-from dgnav.train.pipeline import ModelSpec, RunPaths, stage_a_samples
+from dgnav.train.pipeline import ModelSpec, RunPaths
+from dgnav.train.stage_a import stage_a_samples
 
 
 def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict, list[Path]]:

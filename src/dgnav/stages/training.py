@@ -12,7 +12,8 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
-from dgnav.train.pipeline import SIZES, RunPaths, object_tag_sources, stage_a_fingerprint, stage_a_samples
+from dgnav.train.pipeline import SIZES, RunPaths, object_tag_sources
+from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
 
 
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,

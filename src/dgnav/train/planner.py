@@ -223,7 +223,7 @@ def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, fl
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                   config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None,
                   tags_from: tuple | None = None) -> dict:
-    """Stage A training; ``data`` (e.g. :func:`~dgnav.train.pipeline.stage_a_fingerprint`) is kept
+    """Stage A training; ``data`` (e.g. :func:`~dgnav.train.stage_a.stage_a_fingerprint`) is kept
     with the training config, so resuming or reusing a run on other data is refused. A planner with
     ``object_tags`` needs ``tags_from`` = (the view encoder that made the cached view features, the
     tag names' word features :func:`~dgnav.model.object_tags.name_words`)."""

@@ -2,7 +2,8 @@ import shutil
 
 import pytest
 
-from dgnav.train.pipeline import RunPaths, stage_a_fingerprint, stage_a_samples
+from dgnav.train.pipeline import RunPaths
+from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
 
 
 def smoke_run(root, smoke_benchmark, models) -> RunPaths:

@@ -1,0 +1,207 @@
+"""Stage A's data for a run folder (DESIGN.md 2.4b): which teacher rollouts a profile records, what
+they depend on, and the training and validation samples built from them, with paraphrases,
+sub-instruction targets, relabelled goals and augmented paths (:mod:`dgnav.train.offline` records
+the rollouts; :mod:`dgnav.train.pipeline` says where they live)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.train.pipeline import SIZES, RunPaths, instruction_encoder, words_lookup
+
+
+def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dict:
+    """The Stage A collections of a profile: split -> CollectConfig (train and val_seen)."""
+    from dgnav.train.offline import CollectConfig
+
+    size = SIZES[profile]
+    steps = 25 if dataset == "RxR_CE" else 15
+    return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_path=rollouts, max_paths=cap,
+                                 max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
+            for split, rollouts, cap in (("train", size["rollouts_per_path"], size["max_paths"]),
+                                         ("val_seen", 1, size["val_paths"]))}
+
+
+def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0, augment_paths: int = 0) -> dict:
+    """split -> sha256 of what its collection depends on (config, episodes, checkpoints,
+    controller), so a planner trained on other data is never taken for a finished run. With
+    ``augment_paths`` also "train_aug<n>": the train collection's dependencies and the augmented
+    paths' config (the paths are made from the benchmark by that config, so this is known before
+    they are)."""
+    import hashlib
+    from dataclasses import asdict
+
+    from dgnav.io import dumps_json
+    from dgnav.train.offline import collection_meta
+
+    def sha(meta: dict) -> str:
+        return hashlib.sha256(dumps_json(meta).encode()).hexdigest()
+
+    configs = stage_a_configs(paths.profile, dataset, seed)
+    metas = {split: collection_meta(cfg, paths.benchmark, paths.predictor, paths.view_encoder)
+             for split, cfg in configs.items()}
+    out = {split: sha(meta) for split, meta in metas.items()}
+    if augment_paths:
+        augment = augment_paths_config(configs["train"], augment_paths)
+        out[f"train_aug{augment_paths}"] = sha(metas["train"] | {"augment_paths": asdict(augment)})
+    return out
+
+
+def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
+                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
+                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
+                    relabel_branch_share: float = 0.0, goal_distances: bool = False,
+                    goal_offsets: bool = False, start_poses: bool = False, augment_paths: int = 0):
+    """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
+    with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
+    path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
+    a val_seen rollout is paired with each of its path's instructions. ``mirror`` also encodes the
+    instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for mirror
+    augmentation and instruction-path matching. ``sub_instructions`` gives the train samples the targets of the
+    sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
+    its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
+    goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
+    recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
+    (``relabel_packs``, :func:`~dgnav.train.relabel_units.with_relabelled`); ``relabel_branch_share`` adds
+    that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too. ``goal_distances``
+    gives every train step its ghosts' distances to the goal, for soft targets
+    (:func:`~dgnav.train.goal_distances.attach_goal_distances`); ``goal_offsets`` gives every train and
+    val_seen step the goal's place in the agent's frame, for the goal head
+    (:func:`~dgnav.train.goal_distances.attach_goal_offsets`); ``start_poses`` gives every step the
+    episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`).
+    ``augment_paths`` adds that many augmented paths per train house (:mod:`dgnav.data.augment_paths`),
+    recorded as the train paths are, to the train rollouts."""
+    from dgnav.data.store import Benchmark
+    from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
+    from dgnav.train.step_samples import StepSamples
+
+    if sub_instructions and not paraphrases:
+        raise ConfigError("the sub-instruction pointer needs paraphrases > 0 (only generated instructions "
+                          "come with their sub-instructions)")
+    out = {}
+    configs = stage_a_configs(paths.profile, dataset, seed)
+    for split, cfg in configs.items():
+        shards = collect_rollouts(paths.benchmark, paths.rollouts(dataset, split, seed), paths.predictor,
+                                  paths.view_encoder, cfg, workers=workers, progress=progress)
+        out[split] = load_rollouts(shards)
+    out["val_seen"] = one_per_instruction(out["val_seen"])
+    bench = Benchmark(paths.benchmark)
+    train_episodes = bench.episodes(dataset, "train")
+    folder = paths.rollouts(dataset, "train", seed)
+    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, relabelled apart
+    if augment_paths:
+        extra, rollouts, aug_folder = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers,
+                                                         progress)
+        collections.append((rollouts, aug_folder))
+        out["train"] = out["train"] + rollouts
+        train_episodes += extra
+    generated = {}
+    if paraphrases:
+        from dgnav.data.augment import generated_paraphrases
+
+        wanted = {r["episode_id"] for r in out["train"]}
+        generated = generated_paraphrases(bench, dataset, [e for e in train_episodes if str(e.episode_id) in wanted],
+                                          paraphrases, seed)
+    alternatives = {eid: [g.text for g in gs] for eid, gs in generated.items()}
+    subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer, train_episodes) \
+        if sub_instructions else None
+    train, units = out["train"], None
+    if relabel_share > 0 or relabel_branch_share > 0:
+        from dgnav.train.relabel import RelabelConfig, relabel_goals
+        from dgnav.train.relabel_units import with_relabelled
+
+        steps, shares = [], []
+        for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
+            if share == 0:
+                continue
+            offset = 0  # each collection's steps point at its rollouts' place in the train list
+            for rollouts, where in collections:
+                made = relabel_goals(paths.benchmark, dataset, rollouts, where / f"{name}_g{relabel_goals_per_step}",
+                                     RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
+                                     where / "collection.json", workers, progress, train_episodes)
+                steps += [replace(s, rollout=s.rollout + offset) for s in made]
+                shares += [share] * len(made)
+                offset += len(rollouts)
+        train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
+        if sub_instructions:
+            encoder = instruction_encoder(text_layer)
+            subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}
+    if goal_distances:
+        from dgnav.train.goal_distances import attach_goal_distances
+
+        attach_goal_distances(bench, dataset, train, progress, train_episodes)
+    if start_poses:
+        from dgnav.train.offline import attach_start_poses
+
+        attach_start_poses(train)
+        attach_start_poses(out["val_seen"])
+    if goal_offsets:
+        from dgnav.train.goal_distances import attach_goal_offsets
+
+        attach_goal_offsets(bench, dataset, "train", train, progress, train_episodes)
+        attach_goal_offsets(bench, dataset, "val_seen", out["val_seen"], progress)
+    texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
+    texts |= {t for v in alternatives.values() for t in v}
+    if mirror:
+        from dgnav.data.augment import mirror_instruction
+
+        texts |= {mirror_instruction(t) for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
+        texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
+    texts = sorted(texts)
+    words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
+    return (StepSamples(train, words, alternatives, mirror, subs, units=units),
+            StepSamples(out["val_seen"], words, mirror=mirror))
+
+
+def augment_paths_config(train_config, per_scene: int):
+    """The augmented paths of a train collection: ``per_scene`` per train house, drawn with its seed."""
+    from dgnav.data.augment_paths import AugmentPathsConfig
+
+    return AugmentPathsConfig(paths_per_scene=per_scene, seed=train_config.seed)
+
+
+def augmented_rollouts(paths: RunPaths, dataset: str, train_config, per_scene: int, workers: int = 2,
+                       progress: bool = True):
+    """(episodes, rollouts, folder) of ``per_scene`` augmented paths per train house
+    (:mod:`dgnav.data.augment_paths`), collected as ``train_config`` collects the train split, in
+    ``rollouts/<dataset>/seed<k>/train_aug<per_scene>``."""
+    from dgnav.data.augment_paths import augmented_paths
+    from dgnav.train.offline import collect_rollouts, load_rollouts
+
+    folder = paths.rollouts(dataset, f"train_aug{per_scene}", train_config.seed)
+    episodes_file = folder / "episodes.json.gz"
+    episodes = augmented_paths(paths.benchmark, dataset, episodes_file, augment_paths_config(train_config, per_scene),
+                               workers, progress)
+    shards = collect_rollouts(paths.benchmark, folder, paths.predictor, paths.view_encoder,
+                              replace(train_config, episodes_file=str(episodes_file)), workers=workers,
+                              progress=progress)
+    return episodes, load_rollouts(shards), folder
+
+
+def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict], generated: dict,
+                             text_layer: int, episodes=None) -> dict[str, np.ndarray]:
+    """text -> (K, 3) [word-piece start, end, at_m] of each generated instruction's sub-instructions;
+    sets each train rollout's ``progress_m`` (per record, along its reference path; the episodes are
+    ``episodes``, default the benchmark's train split)."""
+    from dgnav.data.sub_instructions import along_path_m
+
+    episodes = bench.episodes(dataset, "train") if episodes is None else episodes
+    reference = {str(e.episode_id): e.reference_path_xy for e in episodes}
+    for r in train:
+        if any(rec.position_xy is None for rec in r["records"]):
+            raise DatasetError(f"{folder}: rollouts recorded without the agent's "
+                               f"positions (episode {r['episode_id']}); delete the folder to collect them again")
+        r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
+    encoder = instruction_encoder(text_layer)
+    return {g.text: sub_instruction_spans(encoder, g.text, [(s.start, s.end, s.at_m) for s in g.sub_instructions])
+            for gs in generated.values() for g in gs}
+
+
+def sub_instruction_spans(encoder, text: str, subs) -> np.ndarray:
+    """(K, 3) [word-piece start, end, at_m] of ``text``'s sub-instructions ``subs`` (char start, end, at_m)."""
+    spans = encoder.token_spans(text, [(a, b) for a, b, _ in subs])
+    return np.concatenate([spans, [[at] for _, _, at in subs]], axis=1)
