@@ -8,7 +8,7 @@ path, and prints each planner's agreement with the teacher there (all steps, fir
 that go back), true and shuffled words, next to its agreement on Stage A's val_seen rollouts
 (the train houses). For a planner with instruction-path matching it also prints how often a
 route's own instruction wins among its candidates there, and how often it beats its own left-right
-swap (:func:`~dgnav.train.planner.evaluate_matching`). Run from the folder holding runs/.
+swap (:func:`~dgnav.train.step_metrics.evaluate_matching`). Run from the folder holding runs/.
 """
 import sys
 from dataclasses import replace
@@ -17,8 +17,9 @@ from dgnav.data.augment import mirror_instruction
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
 from dgnav.train.pipeline import RunPaths, words_lookup
-from dgnav.train.planner import evaluate_matching, load_planner
+from dgnav.train.planner import load_planner
 from dgnav.train.stage_a import stage_a_configs, stage_a_samples
+from dgnav.train.step_metrics import evaluate_matching
 from dgnav.train.step_samples import StepSamples
 
 

@@ -14,7 +14,7 @@ from dgnav.eval.agreement import (
 )
 from dgnav.model.batch import StepRecord
 from dgnav.model.policy import DGNavPlanner
-from dgnav.train.planner import evaluate_steps
+from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from tests.train.test_planner_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
 

@@ -17,7 +17,8 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
 from dgnav.train.goal_distances import ghost_goal_distances, goal_offset_m
 from dgnav.train.offline import attach_start_poses
-from dgnav.train.planner import PlannerTrainConfig, evaluate_steps, load_planner, train_planner
+from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene

@@ -23,6 +23,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+MATCH_ROUTES, MATCH_OTHERS = 8, 2  # routes per training batch; other rollouts' instructions per route (C = 2 + 2)
+
 
 class PathMatchHead(nn.Module):
     def __init__(self, hidden: int):

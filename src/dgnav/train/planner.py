@@ -34,11 +34,9 @@ With ``PlannerConfig.goal_head`` (ours) the loss adds ``goal_weight`` x
 true place in the agent's frame; validation also reports the mean error of that prediction (m).
 
 With ``PlannerConfig.path_matching`` (ours) the loss adds ``match_weight`` x
-:func:`~dgnav.model.path_matching.match_loss`: each batch's routes (the last step of up to
-:data:`MATCH_ROUTES` of its rollouts) scored against their own instruction, its left-right swap and
-:data:`MATCH_OTHERS` other rollouts' (:meth:`~dgnav.train.step_samples.StepSamples.match_batch`);
-validation also reports how often the own instruction wins (``match_accuracy``) and how often it
-beats its own swap (``match_side_accuracy``).
+:func:`~dgnav.model.path_matching.match_loss` over each batch's routes and their candidate
+instructions (:meth:`~dgnav.train.step_samples.StepSamples.match_batch`); validation also reports
+how well the own instruction wins (:func:`~dgnav.train.step_metrics.evaluate_matching`).
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
@@ -49,23 +47,22 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 import torch
 import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
-from dgnav.model.goal_head import goal_error_m, goal_loss
+from dgnav.model.goal_head import goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.path_matching import match_accuracy, match_loss
+from dgnav.model.path_matching import MATCH_OTHERS, MATCH_ROUTES, match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
+from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.teacher_targets import return_weighted_loss, soft_target_loss, soft_teacher_targets
 
 KIND = "planner"
-MATCH_ROUTES, MATCH_OTHERS = 8, 2  # instruction-path matching: routes per batch, other rollouts' instructions each
 
 
 @dataclass(frozen=True)
@@ -166,58 +163,6 @@ class PlannerTrainConfig:
             if d[key] == default:
                 del d[key]
         return d
-
-
-@torch.no_grad()
-def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 128) -> dict[str, float]:
-    """Loss and teacher agreement (argmax == label) over all samples, in eval mode; with a goal
-    head and known goals, also the mean error of its predicted goal (m)."""
-    was = model.training
-    model.eval()
-    losses, correct, stop_correct, stops, goal_errors = [], 0, 0, 0, []
-    for i in range(0, len(samples), batch_size):
-        idx = range(i, min(i + batch_size, len(samples)))
-        inputs, labels = samples.batch(idx)
-        out = model(inputs)
-        logits = out["logits"]
-        if "goal_xy" in out:
-            goal_errors.append(goal_error_m(out["goal_xy"], samples.goal_offsets(idx)))
-        losses.append(float(F.cross_entropy(logits, labels, reduction="sum")))
-        pred = logits.argmax(-1)
-        correct += int((pred == labels).sum())
-        stops += int((labels == 0).sum())
-        stop_correct += int(((pred == 0) & (labels == 0)).sum())
-    model.train(was)
-    row = {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
-           "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
-    errors = torch.cat(goal_errors) if goal_errors else torch.zeros(0)
-    row |= {"goal_error_m": float(errors.mean())} if len(errors) else {}
-    if model.matcher is not None and samples.mirror_options is not None:
-        row |= evaluate_matching(model, samples)
-    return row
-
-
-@torch.no_grad()
-def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, float]:
-    """Instruction-path matching on held-out rollouts, in eval mode, in groups of
-    :data:`MATCH_ROUTES` rollouts in a fixed shuffled order (so a group seldom holds one path twice):
-    how often a route's own instruction scores highest among its candidates, and how often it
-    scores above its own left-right swap."""
-    was = model.training
-    model.eval()
-    order = np.random.default_rng(0).permutation(len(samples.rollouts))
-    wins = rows = side_wins = side_rows = 0
-    for a in range(0, len(order), MATCH_ROUTES):
-        inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]), MATCH_OTHERS,
-                                            MATCH_ROUTES)
-        logits = model(inputs)["match_logits"].view(valid.shape)  # (R, C)
-        w, n = match_accuracy(logits, valid)
-        wins, rows = wins + w, rows + n
-        sided = valid[:, 1]
-        side_wins += int((logits[sided, 0] > logits[sided, 1]).sum())
-        side_rows += int(sided.sum())
-    model.train(was)
-    return {"match_accuracy": wins / max(rows, 1), "match_side_accuracy": side_wins / max(side_rows, 1)}
 
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,

@@ -1,0 +1,67 @@
+"""A planner's metrics on recorded steps (Stage A's validation rollouts, or any
+:class:`~dgnav.train.step_samples.StepSamples`), in eval mode: the loss and agreement with the
+teacher's choices, and for a planner with instruction-path matching how well it tells a route's
+instruction from the others (:mod:`dgnav.model.path_matching`)."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from dgnav.model.goal_head import goal_error_m
+from dgnav.model.path_matching import MATCH_OTHERS, MATCH_ROUTES, match_accuracy
+from dgnav.model.policy import DGNavPlanner
+from dgnav.train.step_samples import StepSamples
+
+
+@torch.no_grad()
+def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 128) -> dict[str, float]:
+    """Loss and teacher agreement (argmax == label) over all samples, in eval mode; with a goal
+    head and known goals, also the mean error of its predicted goal (m)."""
+    was = model.training
+    model.eval()
+    losses, correct, stop_correct, stops, goal_errors = [], 0, 0, 0, []
+    for i in range(0, len(samples), batch_size):
+        idx = range(i, min(i + batch_size, len(samples)))
+        inputs, labels = samples.batch(idx)
+        out = model(inputs)
+        logits = out["logits"]
+        if "goal_xy" in out:
+            goal_errors.append(goal_error_m(out["goal_xy"], samples.goal_offsets(idx)))
+        losses.append(float(F.cross_entropy(logits, labels, reduction="sum")))
+        pred = logits.argmax(-1)
+        correct += int((pred == labels).sum())
+        stops += int((labels == 0).sum())
+        stop_correct += int(((pred == 0) & (labels == 0)).sum())
+    model.train(was)
+    row = {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
+           "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
+    errors = torch.cat(goal_errors) if goal_errors else torch.zeros(0)
+    row |= {"goal_error_m": float(errors.mean())} if len(errors) else {}
+    if model.matcher is not None and samples.mirror_options is not None:
+        row |= evaluate_matching(model, samples)
+    return row
+
+
+@torch.no_grad()
+def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, float]:
+    """Instruction-path matching on held-out rollouts, in eval mode, in groups of
+    :data:`MATCH_ROUTES` rollouts in a fixed shuffled order (so a group seldom holds one path twice):
+    how often a route's own instruction scores highest among its candidates, and how often it
+    scores above its own left-right swap."""
+    was = model.training
+    model.eval()
+    order = np.random.default_rng(0).permutation(len(samples.rollouts))
+    wins = rows = side_wins = side_rows = 0
+    for a in range(0, len(order), MATCH_ROUTES):
+        inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]), MATCH_OTHERS,
+                                            MATCH_ROUTES)
+        logits = model(inputs)["match_logits"].view(valid.shape)  # (R, C)
+        w, n = match_accuracy(logits, valid)
+        wins, rows = wins + w, rows + n
+        sided = valid[:, 1]
+        side_wins += int((logits[sided, 0] > logits[sided, 1]).sum())
+        side_rows += int(sided.sum())
+    model.train(was)
+    return {"match_accuracy": wins / max(rows, 1), "match_side_accuracy": side_wins / max(side_rows, 1)}
