@@ -53,7 +53,7 @@ import torch.nn.functional as F
 from dgnav.errors import ConfigError
 from dgnav.model.goal_head import goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.path_matching import MATCH_OTHERS, MATCH_ROUTES, match_loss
+from dgnav.model.path_matching import match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
@@ -202,7 +202,7 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         if "goal_xy" in out:
             loss = loss + cfg.goal_weight * goal_loss(out["goal_xy"], train.goal_offsets(idx))
         if model.matcher is not None:  # a second forward: routes x candidate instructions
-            match_inputs, valid = train.match_batch(idx, MATCH_OTHERS, MATCH_ROUTES)
+            match_inputs, valid = train.match_batch(idx)
             match_logits = model(match_inputs)["match_logits"].view(valid.shape)  # (R, C)
             loss = loss + cfg.match_weight * match_loss(match_logits, valid)
         return loss

@@ -10,7 +10,7 @@ import torch
 import torch.nn.functional as F
 
 from dgnav.model.goal_head import goal_error_m
-from dgnav.model.path_matching import MATCH_OTHERS, MATCH_ROUTES, match_accuracy
+from dgnav.model.path_matching import MATCH_ROUTES, match_accuracy
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.step_samples import StepSamples
 
@@ -55,8 +55,7 @@ def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, fl
     order = np.random.default_rng(0).permutation(len(samples.rollouts))
     wins = rows = side_wins = side_rows = 0
     for a in range(0, len(order), MATCH_ROUTES):
-        inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]), MATCH_OTHERS,
-                                            MATCH_ROUTES)
+        inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]))
         logits = model(inputs)["match_logits"].view(valid.shape)  # (R, C)
         w, n = match_accuracy(logits, valid)
         wins, rows = wins + w, rows + n

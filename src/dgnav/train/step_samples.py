@@ -16,6 +16,7 @@ from dgnav.data.augment import mirror_instruction
 from dgnav.data.sub_instructions import current_sub_instruction
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.batch import collate, mirror_record, mirror_views
+from dgnav.model.path_matching import MATCH_OTHERS, MATCH_ROUTES
 
 
 class StepSamples:
@@ -49,7 +50,7 @@ class StepSamples:
         self.drawn = [0] * len(rollouts)  # each rollout's option this epoch
         self.options = [[words_of[t] for t in ts] for ts in self.texts]
         self.mirror_options = [[words_of[mirror_instruction(t)] for t in ts] for ts in self.texts] if mirror else None
-        self.sided = [[mirror_instruction(t) != t for t in ts] for ts in self.texts]  # names a side
+        self.sided = [[mirror_instruction(t) != t for t in ts] for ts in self.texts] if mirror else None  # names a side
         self.words = [o[0] for o in self.options]
         self.mirrored = [False] * len(rollouts)
         self.index = [(i, j) for i, r in enumerate(rollouts) for j in range(len(r["records"]))
@@ -87,7 +88,7 @@ class StepSamples:
         keys = {i: (self.rollouts[i].get("views_of", i), self.mirrored[i]) for i in views}
         return collate(records, views, words, groups=[i for i, _ in pairs], view_keys=keys)
 
-    def match_batch(self, idx, others: int = 2, max_routes: int = 8):
+    def match_batch(self, idx, others: int = MATCH_OTHERS, max_routes: int = MATCH_ROUTES):
         """Routes and candidate instructions for instruction-path matching
         (:mod:`dgnav.model.path_matching`): the last of the steps ``idx`` of each of their first
         ``max_routes`` rollouts (in ``idx`` order), each repeated for C = 2 + ``others`` candidates:
