@@ -48,19 +48,21 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
 def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, float]:
     """Instruction-path matching on held-out rollouts, in eval mode, in groups of
     :data:`MATCH_ROUTES` rollouts in a fixed shuffled order (so a group seldom holds one path twice):
-    how often a route's own instruction scores highest among its candidates, and how often it
-    scores above its own left-right swap."""
+    how often a route's own instruction scores highest among all its candidates
+    (``match_accuracy``), above its own left-right swap (``match_side_accuracy``), and above the
+    other rollouts' instructions (``match_other_accuracy``)."""
     was = model.training
     model.eval()
     order = np.random.default_rng(0).permutation(len(samples.rollouts))
-    wins = rows = side_wins = side_rows = 0
+    counts = {"": [0, 0], "side": [0, 0], "other": [0, 0]}  # [wins, rows]
     for a in range(0, len(order), MATCH_ROUTES):
         inputs, valid = samples.match_batch(samples.rollout_steps(order[a:a + MATCH_ROUTES]))
         logits = model(inputs)["match_logits"].view(valid.shape)  # (R, C)
-        w, n = match_accuracy(logits, valid)
-        wins, rows = wins + w, rows + n
-        sided = valid[:, 1]
-        side_wins += int((logits[sided, 0] > logits[sided, 1]).sum())
-        side_rows += int(sided.sum())
+        side, other = valid.clone(), valid.clone()
+        side[:, 2:], other[:, 1] = False, False  # own + swap; own + others
+        for key, v in (("", valid), ("side", side), ("other", other)):
+            w, n = match_accuracy(logits, v)
+            counts[key][0] += w
+            counts[key][1] += n
     model.train(was)
-    return {"match_accuracy": wins / max(rows, 1), "match_side_accuracy": side_wins / max(side_rows, 1)}
+    return {f"match_{k + '_' if k else ''}accuracy": w / max(n, 1) for k, (w, n) in counts.items()}
