@@ -356,3 +356,33 @@ def test_a_matching_planner_trains_and_reports_how_often_its_own_instruction_win
     assert "match_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["match_weight"] == 0.5
     with pytest.raises(ConfigError, match="match_weight"):
         PlannerTrainConfig(match_weight=-1.0)
+
+
+def test_align_batch_takes_each_routes_last_step_and_marks_shared_paths(rollouts):
+    data, _ = rollouts
+    same = [data[0], {**data[1], "trajectory_id": "p"}, {**data[3], "trajectory_id": "p"},
+            {**data[2], "views_of": 0}]  # the last is a relabelled one-step rollout: no whole route
+    samples = StepSamples(same, words())
+    assert samples.route_rollouts() == [0, 1, 2]
+    inputs, shared = samples.align_batch([2, 0, 1])
+    assert [(inputs.node_type[k] != 3).sum().item() for k in range(3)] == \
+        [same[i]["records"][-1].num_tokens for i in (2, 0, 1)]
+    for k, i in enumerate((2, 0, 1)):  # each step reads its own rollout's words
+        text = same[i]["instructions"][0]
+        assert torch.equal(inputs.words[inputs.step_group[k]][:len(words()[text])], torch.from_numpy(words()[text]))
+    assert shared.tolist() == [[True, False, True], [False, True, False], [True, False, True]]
+
+
+def test_an_aligning_planner_trains_and_reports_how_often_its_own_instruction_wins(rollouts, tmp_path):
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=2, lr=1e-3, planner=replace(PLANNER, route_alignment=True))
+    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
+    row = history["epochs"][-1]
+    assert math.isfinite(row["train_loss"]) and 0 <= row["val_align_accuracy"] <= 1
+    assert load_planner(tmp_path / "planner.pt").aligner is not None
+    assert "align_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["align_weight"] == 0.25
+    again = train_planner(samples, samples, tmp_path / "again", cfg, progress=False)  # the routes drawn by the seed
+    assert again["epochs"][-1]["train_loss"] == row["train_loss"]
+    with pytest.raises(ConfigError, match="align_weight"):
+        PlannerTrainConfig(align_weight=-1.0)

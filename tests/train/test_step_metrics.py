@@ -2,7 +2,7 @@ import pytest
 import torch
 from torch import nn
 
-from dgnav.train.step_metrics import evaluate_matching
+from dgnav.train.step_metrics import evaluate_alignment, evaluate_matching
 from dgnav.train.step_samples import StepSamples
 from tests.train.test_planner_training import rollouts, words  # noqa: F401 (rollouts is a fixture)
 
@@ -28,3 +28,29 @@ def test_matching_accuracies_count_the_own_instruction_against_each_kind_of_cand
     model = FixedMatcher(scores).train()
     assert evaluate_matching(model, StepSamples(data, words(), mirror=True)) == want
     assert model.training  # left as it was
+
+
+class FixedAligner(nn.Module):
+    """Alignment logits = ``scores`` (R, R) for a batch of R routes."""
+
+    aligner = True
+
+    def __init__(self, scores):
+        super().__init__()
+        self.scores = torch.tensor(scores, dtype=torch.float32)
+
+    def alignment_logits(self, x):
+        return self.scores[:x.node_type.shape[0], :x.node_type.shape[0]]
+
+
+def test_alignment_accuracy_counts_routes_whose_own_instruction_wins(rollouts):  # noqa: F811
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    assert evaluate_alignment(FixedAligner(torch.eye(4).tolist()), samples) == {"align_accuracy": 1.0}
+    scores = [[1.0, 0.0, 0.0, 0.0], [2.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 3.0, 1.0]]
+    model = FixedAligner(scores).train()  # routes 1 and 3 score another instruction higher
+    assert evaluate_alignment(model, samples) == {"align_accuracy": 0.5}
+    assert model.training
+    # two rollouts of one path are not each other's negatives
+    shared = [{**r, "trajectory_id": "p"} for r in data]
+    assert evaluate_alignment(model, StepSamples(shared, words())) == {"align_accuracy": 1.0}

@@ -30,6 +30,8 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    names) (:mod:`dgnav.model.object_tags`).
    With ``path_matching`` (ours, off by default) the STOP token's final state also scores how well
    the instruction describes the route on the map (:mod:`dgnav.model.path_matching`), a training task.
+   With ``route_alignment`` (ours, off by default) the pooled words and the mean of a route's visited
+   input tokens are aligned dual-encoder style (:mod:`dgnav.model.route_alignment`), a training task.
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -50,13 +52,14 @@ from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.object_tags import ObjectTags
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
 from dgnav.model.path_matching import PathMatchHead
+from dgnav.model.route_alignment import RouteAlignment
 from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
 OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame",
-                  "object_tags", "path_matching")
+                  "object_tags", "path_matching", "route_alignment")
 
 
 @dataclass(frozen=True)
@@ -83,6 +86,7 @@ class PlannerConfig:
     start_frame: bool = False  # tokens also placed in the frame of the episode's first pose (module doc)
     object_tags: bool = False  # tokens also get the view encoder's object / colour tags, matched to the words
     path_matching: bool = False  # a head scoring instruction against route (dgnav.model.path_matching)
+    route_alignment: bool = False  # dual-encoder words-route alignment (dgnav.model.route_alignment)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -167,6 +171,7 @@ class DGNavPlanner(nn.Module):
                                   nn.Linear(c.hidden, 1))
         # made last, so the other weights start as a planner's without it (same seed)
         self.matcher = PathMatchHead(c.hidden) if c.path_matching else None
+        self.aligner = RouteAlignment(c.hidden) if c.route_alignment else None
 
     def encode_text(self, words: torch.Tensor, word_valid: torch.Tensor):
         w = self.text_proj(words)
@@ -174,10 +179,9 @@ class DGNavPlanner(nn.Module):
             w = self.text(w, src_key_padding_mask=~word_valid)
         return w, masked_mean(w, word_valid)  # (B, L, D), (B, D)
 
-    def forward(self, x: PlannerInputs, return_maps: bool = False, cache: dict | None = None) -> dict:
-        """Scores over [STOP, visited, ghosts]. ``cache`` (a dict kept by the caller across one
-        episode's steps, eval mode, one group whose panoramas are only ever appended) keeps the
-        encoded instruction and panoramas, so each is encoded once per episode, not per step."""
+    def input_tokens(self, x: PlannerInputs, cache: dict | None = None):
+        """The steps' words (B, L, D), their mask (B, L), pooled words W_L (B, D) and the graph
+        transformer's input tokens v0 (B, N, D) (steps 1-3 of the module doc; ``cache`` as :meth:`forward`)."""
         b = x.node_type.shape[0]
         if cache is not None and (self.training or x.words.shape[0] != 1
                                   or len(x.views) < len(cache.get("pano", ()))):
@@ -219,7 +223,13 @@ class DGNavPlanner(nn.Module):
         if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
             tokens = tokens + self.geo_text(self.geo_query(pos), words, words,
                                             key_padding_mask=~word_valid, need_weights=False)[0]
-        v0 = self.drop(self.token_norm(tokens))
+        return words, word_valid, pooled, self.drop(self.token_norm(tokens))
+
+    def forward(self, x: PlannerInputs, return_maps: bool = False, cache: dict | None = None) -> dict:
+        """Scores over [STOP, visited, ghosts]. ``cache`` (a dict kept by the caller across one
+        episode's steps, eval mode, one group whose panoramas are only ever appended) keeps the
+        encoded instruction and panoramas, so each is encoded once per episode, not per step."""
+        words, word_valid, pooled, v0 = self.input_tokens(x, cache)
         valid = x.node_type != NODE_PAD
         v, maps = self.graph(v0, valid, x.dist_m, words, word_valid, pooled, return_maps)
         logits = self.head(v).squeeze(-1)  # (B, N)
@@ -237,6 +247,14 @@ class DGNavPlanner(nn.Module):
         if return_maps:
             out["maps"] = maps
         return out
+
+    def alignment_logits(self, x: PlannerInputs) -> torch.Tensor:
+        """(B routes, B instructions) alignment logits of B steps, each a route's last
+        (:mod:`dgnav.model.route_alignment`): its pooled words against the mean of its visited tokens."""
+        if self.aligner is None:
+            raise ValueError("alignment_logits needs PlannerConfig.route_alignment")
+        _, _, pooled, v0 = self.input_tokens(x)
+        return self.aligner(pooled, masked_mean(v0, x.node_type == NODE_VISITED))  # (B, D), (B, D) -> (B, B)
 
     def param_groups(self, lr: float, omega_lr: float) -> list[dict]:
         """Optimizer groups: the omegas get their own learning rate (DESIGN.md 2.2)."""

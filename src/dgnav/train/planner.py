@@ -37,6 +37,10 @@ With ``PlannerConfig.path_matching`` (ours) the loss adds ``match_weight`` x
 :func:`~dgnav.model.path_matching.match_loss` over each batch's routes and their candidate
 instructions (:meth:`~dgnav.train.step_samples.StepSamples.match_batch`); validation also reports
 how well the own instruction wins (:func:`~dgnav.train.step_metrics.evaluate_matching`).
+With ``PlannerConfig.route_alignment`` (ours) it adds ``align_weight`` x
+:func:`~dgnav.model.route_alignment.alignment_loss` over :data:`~dgnav.model.route_alignment.ALIGN_ROUTES`
+whole train routes an update (:meth:`~dgnav.train.step_samples.StepSamples.align_batch`), and
+validation reports ``val_align_accuracy`` (:func:`~dgnav.train.step_metrics.evaluate_alignment`).
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
@@ -47,6 +51,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
@@ -55,6 +60,7 @@ from dgnav.model.goal_head import goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.path_matching import match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.route_alignment import ALIGN_ROUTES, alignment_loss
 from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
@@ -110,6 +116,10 @@ class PlannerTrainConfig:
     # the instruction-path matching loss (with planner.path_matching; dgnav.model.path_matching): 0.5 puts it
     # near half the cross-entropy at the start (log 4 against ~2; fixed before any run)
     match_weight: float = 0.5
+    # the instruction-route alignment loss (with planner.route_alignment; dgnav.model.route_alignment) over
+    # ALIGN_ROUTES whole routes an update: 0.25 puts it near half the cross-entropy at the start (log 32
+    # against ~2; fixed before any run)
+    align_weight: float = 0.25
     # augmented paths per train house (dgnav.data.augment_paths: the benchmark's sampler and instruction
     # generator in the train houses), recorded as the train paths and added to them; 0 = none (left out
     # of saved configs)
@@ -130,6 +140,8 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.goal_weight must be >= 0, got {self.goal_weight}")
         if self.match_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.match_weight must be >= 0, got {self.match_weight}")
+        if self.align_weight < 0:
+            raise ConfigError(f"PlannerTrainConfig.align_weight must be >= 0, got {self.align_weight}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
@@ -157,6 +169,8 @@ class PlannerTrainConfig:
             del d["goal_weight"]
         if not self.planner.path_matching:
             del d["match_weight"]
+        if not self.planner.route_alignment:
+            del d["align_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
                              ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0)):
@@ -181,7 +195,11 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                               "word features")
         model.tags.load(*tags_from)
 
+    routes = train.route_rollouts() if model.aligner is not None else []
+    now = {"epoch": 0}
+
     def start_epoch(epoch: int) -> None:
+        now["epoch"] = epoch
         train.draw_instructions(cfg.seed, epoch, cfg.mirror_p)
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
@@ -205,6 +223,11 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             match_inputs, valid = train.match_batch(idx)
             match_logits = model(match_inputs)["match_logits"].view(valid.shape)  # (R, C)
             loss = loss + cfg.match_weight * match_loss(match_logits, valid)
+        if model.aligner is not None:  # whole routes drawn from (seed, epoch, batch) alone, so resumable
+            rng = np.random.default_rng([cfg.seed, now["epoch"], int(unit_ids[0])])
+            pick = rng.choice(len(routes), min(ALIGN_ROUTES, len(routes)), replace=False)
+            align_inputs, same = train.align_batch([routes[k] for k in pick])
+            loss = loss + cfg.align_weight * alignment_loss(model.alignment_logits(align_inputs), same)
         return loss
 
     train_config = cfg.to_dict() | ({"data": data} if data else {})

@@ -1,7 +1,8 @@
 """A planner's metrics on recorded steps (Stage A's validation rollouts, or any
 :class:`~dgnav.train.step_samples.StepSamples`), in eval mode: the loss and agreement with the
-teacher's choices, and for a planner with instruction-path matching how well it tells a route's
-instruction from the others (:mod:`dgnav.model.path_matching`)."""
+teacher's choices, and for a planner with instruction-path matching or instruction-route alignment
+how well it tells a route's instruction from the others (:mod:`dgnav.model.path_matching`,
+:mod:`dgnav.model.route_alignment`)."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import torch.nn.functional as F
 from dgnav.model.goal_head import goal_error_m
 from dgnav.model.path_matching import MATCH_ROUTES, match_accuracy
 from dgnav.model.policy import DGNavPlanner
+from dgnav.model.route_alignment import alignment_accuracy
 from dgnav.train.step_samples import StepSamples
 
 
@@ -41,6 +43,8 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
     row |= {"goal_error_m": float(errors.mean())} if len(errors) else {}
     if model.matcher is not None and samples.mirror_options is not None:
         row |= evaluate_matching(model, samples)
+    if model.aligner is not None:
+        row |= evaluate_alignment(model, samples)
     return row
 
 
@@ -66,3 +70,26 @@ def evaluate_matching(model: DGNavPlanner, samples: StepSamples) -> dict[str, fl
             counts[key][1] += n
     model.train(was)
     return {f"match_{k + '_' if k else ''}accuracy": w / max(n, 1) for k, (w, n) in counts.items()}
+
+
+ALIGN_GROUP = 8  # held-out routes scored together: chance is 1 / 8 where their paths differ
+
+
+@torch.no_grad()
+def evaluate_alignment(model: DGNavPlanner, samples: StepSamples) -> dict[str, float]:
+    """Instruction-route alignment (:mod:`dgnav.model.route_alignment`) on held-out whole routes, in
+    eval mode, in groups of :data:`ALIGN_GROUP` in a fixed shuffled order: how often a route's own
+    instruction scores highest among the group's of other paths (``align_accuracy``)."""
+    was = model.training
+    model.eval()
+    routes = samples.route_rollouts()
+    order = [routes[k] for k in np.random.default_rng(0).permutation(len(routes))]
+    wins = rows = 0
+    for a in range(0, len(order), ALIGN_GROUP):
+        if len(order) - a < 2:  # a route alone cannot be told from others
+            break
+        inputs, same = samples.align_batch(order[a:a + ALIGN_GROUP])
+        w, n = alignment_accuracy(model.alignment_logits(inputs), same)
+        wins, rows = wins + w, rows + n
+    model.train(was)
+    return {"align_accuracy": wins / max(rows, 1)}

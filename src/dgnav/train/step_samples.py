@@ -37,7 +37,8 @@ class StepSamples:
     a pack of relabelled one-step rollouts (:func:`~dgnav.train.relabel_units.with_relabelled`).
 
     :meth:`match_batch` pairs routes with candidate instructions for instruction-path matching
-    (:mod:`dgnav.model.path_matching`; needs ``mirror``)."""
+    (:mod:`dgnav.model.path_matching`; needs ``mirror``); :meth:`align_batch` gives whole routes
+    for instruction-route alignment (:mod:`dgnav.model.route_alignment`)."""
 
     def __init__(self, rollouts: list[dict], words_of: dict[str, np.ndarray],
                  alternatives: dict[str, list[str]] | None = None, mirror: bool = False,
@@ -123,6 +124,19 @@ class StepSamples:
                 groups.append(a * c + n)
         inputs, _ = collate(records, views, words, groups=groups, view_keys=keys)
         return inputs, torch.from_numpy(valid)
+
+    def route_rollouts(self) -> list[int]:
+        """The rollouts that walk a whole route: all but the relabelled one-step ones."""
+        return [i for i, r in enumerate(self.rollouts) if "views_of" not in r]
+
+    def align_batch(self, rollout_ids):
+        """For instruction-route alignment (:mod:`dgnav.model.route_alignment`): the last step of
+        each rollout (distinct), in that order, as :meth:`batch`'s inputs, and same_path (R, R) bool:
+        which rollouts follow one path."""
+        inputs, _ = self.batch([self.steps_of[int(i)][-1] for i in rollout_ids])
+        path = np.array([self.rollouts[int(i)].get("trajectory_id", self.rollouts[int(i)]["episode_id"])
+                         for i in rollout_ids])
+        return inputs, torch.from_numpy(path[:, None] == path[None, :])
 
     def pointer_targets(self, idx) -> torch.Tensor:
         """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
