@@ -8,8 +8,10 @@ probe trains a fresh DGNav planner with instruction-route alignment
 (:mod:`dgnav.model.route_alignment`: the pooled words against the mean of the route's visited
 input tokens, no cross-attention) on that loss alone: each update takes 32 random Stage A train
 rollouts of the quick profile, each with one of its path's instructions or 20 paraphrases (drawn
-again every pass). With ``--frozen`` only the alignment head trains (the planner's encoders stay
-at their initialisation): how far the inputs align without training the encoders.
+again every pass; :func:`~dgnav.train.alignment_pretraining.pretrain_alignment`, the stage that
+``PlannerTrainConfig.align_pretrain_updates`` runs before Stage A). With ``--frozen`` only the
+alignment head trains (the planner's encoders stay at their initialisation): how far the inputs
+align without training the encoders.
 
 Every 250 updates it prints, on the val_seen rollouts in groups of 8, how often a route's own
 instruction scores highest (:func:`~dgnav.train.step_metrics.evaluate_alignment`; chance 12.5 %)
@@ -23,7 +25,8 @@ import numpy as np
 import torch
 
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
-from dgnav.model.route_alignment import ALIGN_ROUTES, alignment_loss
+from dgnav.model.route_alignment import ALIGN_ROUTES
+from dgnav.train.alignment_pretraining import pretrain_alignment
 from dgnav.train.pipeline import RunPaths
 from dgnav.train.stage_a import stage_a_samples
 from dgnav.train.step_metrics import evaluate_alignment
@@ -55,33 +58,21 @@ def main():
     train, val = stage_a_samples(RunPaths("quick"), "R2R_CE", progress=False, paraphrases=20, mirror=True)
     torch.manual_seed(0)
     model = DGNavPlanner(PlannerConfig.preset("dgnav", route_alignment=True))
-    params = list((model.aligner if frozen else model).parameters())
-    opt = torch.optim.AdamW(params, lr=3e-4, weight_decay=0.01)
-    rng = np.random.default_rng(0)
-    routes = train.route_rollouts()
+    if frozen:
+        for p in model.parameters():
+            p.requires_grad_(False)
+        for p in model.aligner.parameters():
+            p.requires_grad_(True)
 
-    def report(u, note=""):
-        print(f"update {u}{note}: val_seen: own wins {100 * evaluate_alignment(model, val)['align_accuracy']:.1f} % "
-              f"of 8, beats its swap {100 * beats_swap(model, val):.1f} %", flush=True)
+    def report(u, loss=None):
+        trained = "" if loss is None else f" (train loss {loss:.3f}, chance {np.log(ALIGN_ROUTES):.2f})"
+        print(f"update {u}{trained}: val_seen: own wins {100 * evaluate_alignment(model, val)['align_accuracy']:.1f} "
+              f"% of 8, beats its swap {100 * beats_swap(model, val):.1f} %", flush=True)
 
-    print(f"{len(routes)} train routes, {updates} updates of {ALIGN_ROUTES}"
+    print(f"{len(train.route_rollouts())} train routes, {updates} updates of {ALIGN_ROUTES}"
           f"{' (encoders frozen)' if frozen else ''}", flush=True)
     report(0)
-    passes, order, losses = 0, np.zeros(0, int), []
-    for u in range(1, updates + 1):
-        if len(order) < ALIGN_ROUTES:  # a new pass: new instructions drawn, a new order
-            train.draw_instructions(0, passes)
-            order, passes = rng.permutation(len(routes)), passes + 1
-        pick, order = order[:ALIGN_ROUTES], order[ALIGN_ROUTES:]
-        inputs, same = train.align_batch([routes[k] for k in pick])
-        loss = alignment_loss(model.alignment_logits(inputs), same)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(params, 1.0)
-        opt.step()
-        losses.append(loss.item())
-        if u % 250 == 0 or u == updates:
-            report(u, f" (pass {passes}; train loss {np.mean(losses[-250:]):.3f}, chance {np.log(ALIGN_ROUTES):.2f})")
+    pretrain_alignment(model, train, updates, lr=3e-4, progress=False, every=250, report=report)
 
 
 if __name__ == "__main__":

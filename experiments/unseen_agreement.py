@@ -8,7 +8,9 @@ path, and prints each planner's agreement with the teacher there (all steps, fir
 that go back), true and shuffled words, next to its agreement on Stage A's val_seen rollouts
 (the train houses). For a planner with instruction-path matching it also prints how often a
 route's own instruction wins among its candidates there, and how often it beats its own left-right
-swap (:func:`~dgnav.train.step_metrics.evaluate_matching`). Run from the folder holding runs/.
+swap (:func:`~dgnav.train.step_metrics.evaluate_matching`); for a planner with instruction-route
+alignment, how often a route's own instruction scores highest in groups of 8
+(:func:`~dgnav.train.step_metrics.evaluate_alignment`). Run from the folder holding runs/.
 """
 import sys
 from dataclasses import replace
@@ -19,7 +21,7 @@ from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruc
 from dgnav.train.pipeline import RunPaths, words_lookup
 from dgnav.train.planner import load_planner
 from dgnav.train.stage_a import stage_a_configs, stage_a_samples
-from dgnav.train.step_metrics import evaluate_matching
+from dgnav.train.step_metrics import evaluate_alignment, evaluate_matching
 from dgnav.train.step_samples import StepSamples
 
 
@@ -44,6 +46,8 @@ def main():
                 print(name, split, words_kind, row, flush=True)
             if planner.matcher is not None:
                 print(name, split, "matching", evaluate_matching(planner, s), flush=True)
+            if planner.aligner is not None:
+                print(name, split, "alignment", evaluate_alignment(planner, s), flush=True)
 
 
 if __name__ == "__main__":

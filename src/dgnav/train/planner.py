@@ -41,6 +41,8 @@ With ``PlannerConfig.route_alignment`` (ours) it adds ``align_weight`` x
 :func:`~dgnav.model.route_alignment.alignment_loss` over :data:`~dgnav.model.route_alignment.ALIGN_ROUTES`
 whole train routes an update (:meth:`~dgnav.train.step_samples.StepSamples.align_batch`), and
 validation reports ``val_align_accuracy`` (:func:`~dgnav.train.step_metrics.evaluate_alignment`).
+With ``align_pretrain_updates`` > 0 the alignment is first trained alone
+(:mod:`dgnav.train.alignment_pretraining`) and Stage A starts from its weights.
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
@@ -62,6 +64,7 @@ from dgnav.model.path_matching import match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.route_alignment import ALIGN_ROUTES, alignment_loss
 from dgnav.model.sub_instruction import pointer_loss
+from dgnav.train.alignment_pretraining import pretrain_alignment
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
 from dgnav.train.step_metrics import evaluate_steps
@@ -120,6 +123,9 @@ class PlannerTrainConfig:
     # ALIGN_ROUTES whole routes an update: 0.25 puts it near half the cross-entropy at the start (log 32
     # against ~2; fixed before any run)
     align_weight: float = 0.25
+    # updates of the alignment loss alone before Stage A (dgnav.train.alignment_pretraining; with
+    # planner.route_alignment); 0 = none (left out of saved configs)
+    align_pretrain_updates: int = 0
     # augmented paths per train house (dgnav.data.augment_paths: the benchmark's sampler and instruction
     # generator in the train houses), recorded as the train paths and added to them; 0 = none (left out
     # of saved configs)
@@ -142,6 +148,9 @@ class PlannerTrainConfig:
             raise ConfigError(f"PlannerTrainConfig.match_weight must be >= 0, got {self.match_weight}")
         if self.align_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.align_weight must be >= 0, got {self.align_weight}")
+        if self.align_pretrain_updates < 0 or (self.align_pretrain_updates and not self.planner.route_alignment):
+            raise ConfigError(f"PlannerTrainConfig.align_pretrain_updates must be >= 0 and needs "
+                              f"planner.route_alignment, got {self.align_pretrain_updates}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
@@ -173,7 +182,8 @@ class PlannerTrainConfig:
             del d["align_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
                              ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
-                             ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0)):
+                             ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0),
+                             ("align_pretrain_updates", 0)):
             if d[key] == default:
                 del d[key]
         return d
@@ -195,7 +205,10 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                               "word features")
         model.tags.load(*tags_from)
 
-    routes = train.route_rollouts() if model.aligner is not None else []
+    if cfg.align_pretrain_updates and not (Path(out_dir) / "last.pt").exists():  # a resumed run has its weights
+        pretrain_alignment(model, train, cfg.align_pretrain_updates, cfg.lr, cfg.seed, cfg.grad_clip,
+                           cfg.weight_decay, progress)
+    routes = train.route_rollouts() if model.aligner is not None and cfg.align_weight > 0 else []
     now = {"epoch": 0}
 
     def start_epoch(epoch: int) -> None:
@@ -223,7 +236,7 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             match_inputs, valid = train.match_batch(idx)
             match_logits = model(match_inputs)["match_logits"].view(valid.shape)  # (R, C)
             loss = loss + cfg.match_weight * match_loss(match_logits, valid)
-        if model.aligner is not None:  # whole routes drawn from (seed, epoch, batch) alone, so resumable
+        if routes:  # whole routes drawn from (seed, epoch, batch) alone, so resumable
             rng = np.random.default_rng([cfg.seed, now["epoch"], int(unit_ids[0])])
             pick = rng.choice(len(routes), min(ALIGN_ROUTES, len(routes)), replace=False)
             align_inputs, same = train.align_batch([routes[k] for k in pick])
