@@ -24,13 +24,13 @@ def test_alignment_loss_is_the_symmetric_infonce_without_same_path_negatives():
 
 def test_alignment_logits_are_scaled_cosines_and_chance_at_equal_embeddings():
     head = RouteAlignment(16, dim=8)
-    logits = head(torch.randn(5, 16), torch.randn(5, 16))
+    logits = head(torch.randn(5, 16), torch.randn(5, 16)).detach()
     assert logits.shape == (5, 5) and float(logits.abs().max()) <= 1 / 0.07 + 1e-4
     flat = torch.zeros(4, 4)
     assert float(alignment_loss(flat, torch.zeros(4, 4, dtype=torch.bool))) == pytest.approx(math.log(4))
     with torch.no_grad():
         head.log_scale.fill_(10.0)  # capped at a scale of 100
-    assert float(head(torch.randn(2, 16), torch.randn(2, 16)).abs().max()) <= 100 + 1e-3
+    assert float(head(torch.randn(2, 16), torch.randn(2, 16)).detach().abs().max()) <= 100 + 1e-3
 
 
 def test_an_aligning_planner_scores_as_one_without_it_and_pools_its_visited_tokens():
