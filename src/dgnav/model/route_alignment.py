@@ -41,18 +41,21 @@ class RouteAlignment(nn.Module):
         return self.log_scale.clamp(max=math.log(100)).exp() * r @ t.T
 
 
+def without_same_path(logits: torch.Tensor, same_path: torch.Tensor) -> torch.Tensor:
+    """logits (R, R) with the pairs of one path (``same_path``, bool) set to -inf, the diagonal kept."""
+    own = torch.eye(logits.shape[0], dtype=torch.bool, device=logits.device)
+    return logits.masked_fill(same_path & ~own, float("-inf"))
+
+
 def alignment_loss(logits: torch.Tensor, same_path: torch.Tensor) -> torch.Tensor:
     """Symmetric InfoNCE of logits (R, R) with route a's own instruction at a; ``same_path`` (R, R)
-    bool marks pairs of one path, which are left out as negatives (the diagonal is always kept)."""
-    r = logits.shape[0]
-    own = torch.eye(r, dtype=torch.bool, device=logits.device)
-    masked = logits.masked_fill(same_path & ~own, float("-inf"))
-    target = torch.arange(r, device=logits.device)
+    bool marks pairs of one path, which are left out as negatives."""
+    masked = without_same_path(logits, same_path)
+    target = torch.arange(logits.shape[0], device=logits.device)
     return (F.cross_entropy(masked, target) + F.cross_entropy(masked.T, target)) / 2
 
 
 def alignment_accuracy(logits: torch.Tensor, same_path: torch.Tensor) -> tuple[int, int]:
     """(routes whose own instruction scores highest among those of the other paths, routes)."""
-    own = torch.eye(logits.shape[0], dtype=torch.bool, device=logits.device)
-    masked = logits.masked_fill(same_path & ~own, float("-inf"))
+    masked = without_same_path(logits, same_path)
     return int((masked.argmax(-1) == torch.arange(len(masked), device=logits.device)).sum()), len(masked)

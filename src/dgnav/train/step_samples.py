@@ -104,7 +104,7 @@ class StepSamples:
             i, j = self.index[int(k)]
             last[i] = max(last.get(i, -1), j)
         routes = list(last)[:max_routes]
-        path = [self.rollouts[i].get("trajectory_id", self.rollouts[i]["episode_id"]) for i in routes]
+        path = [self.path_of(i) for i in routes]
         c = 2 + others
         records, views, words, keys, groups = [], {}, {}, {}, []
         valid = np.zeros((len(routes), c), bool)
@@ -125,6 +125,11 @@ class StepSamples:
         inputs, _ = collate(records, views, words, groups=groups, view_keys=keys)
         return inputs, torch.from_numpy(valid)
 
+    def path_of(self, i) -> str:
+        """The path rollout ``i`` follows (its trajectory id; else its episode id)."""
+        r = self.rollouts[int(i)]
+        return r.get("trajectory_id", r["episode_id"])
+
     def route_rollouts(self) -> list[int]:
         """The rollouts that walk a whole route: all but the relabelled one-step ones."""
         return [i for i, r in enumerate(self.rollouts) if "views_of" not in r]
@@ -134,8 +139,7 @@ class StepSamples:
         each rollout (distinct), in that order, as :meth:`batch`'s inputs, and same_path (R, R) bool:
         which rollouts follow one path."""
         inputs, _ = self.batch([self.steps_of[int(i)][-1] for i in rollout_ids])
-        path = np.array([self.rollouts[int(i)].get("trajectory_id", self.rollouts[int(i)]["episode_id"])
-                         for i in rollout_ids])
+        path = np.array([self.path_of(i) for i in rollout_ids])
         return inputs, torch.from_numpy(path[:, None] == path[None, :])
 
     def pointer_targets(self, idx) -> torch.Tensor:
