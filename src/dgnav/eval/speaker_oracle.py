@@ -16,9 +16,9 @@ and goes to the best candidate (the first on ties); a success is a candidate wit
 radius of the true goal (geodesic, :meth:`~dgnav.sim.navmesh.NavMesh.distance_to_goal`).
 
 It is a lower bound on what the words and a full map allow (the text match is crude). It bounds
-no exploring agent either way: such an agent knows less of the house, but may read the words better. ``without`` drops a class
-of words (:data:`WORD_CLASSES`) from both sides of the match: what the choice rests on.
-Environment side: no torch.
+no exploring agent either way: such an agent knows less of the house, but may read the words
+better. ``without`` drops a class of words (:data:`WORD_CLASSES`) from both sides of the match:
+what the choice rests on. Environment side: no torch.
 """
 
 from __future__ import annotations
