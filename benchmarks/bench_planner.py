@@ -19,7 +19,8 @@ from dataclasses import replace
 
 import torch
 
-from dgnav.model.policy import NODE_GHOST, NODE_STOP, NODE_VISITED, DGNavPlanner, PlannerConfig, PlannerInputs
+from dgnav.model.planner_inputs import NODE_GHOST, NODE_STOP, NODE_VISITED, PlannerInputs
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
 
 
 def make_inputs(n: int, batch: int, config: PlannerConfig, device) -> PlannerInputs:

@@ -17,7 +17,7 @@ import torch
 
 from dgnav.eval.agreement import with_shuffled_words
 from dgnav.model.object_tags import ObjectTags
-from dgnav.model.policy import NODE_GHOST
+from dgnav.model.planner_inputs import NODE_GHOST
 from dgnav.train.offline import load_rollouts, one_per_instruction
 from dgnav.train.pipeline import RunPaths, object_tag_sources, words_lookup
 from dgnav.train.step_samples import StepSamples

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from dgnav.model.batch import StepRecord, collate, mirror_record, mirror_views, token_to_action
-from dgnav.model.policy import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED
+from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED
 
 
 def record(p, ghosts, label):

@@ -5,7 +5,8 @@ import pytest
 import torch
 
 from dgnav.errors import ConfigError
-from dgnav.model.policy import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, DGNavPlanner, PlannerConfig, PlannerInputs
+from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, PlannerInputs
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
 
 SMALL = PlannerConfig(hidden=32, heads=4, graph_layers=2, text_layers=1, pano_layers=1, text_dim=12, view_dim=10,
                       dropout=0.0)
@@ -167,7 +168,7 @@ def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
 
 def test_ghost_step_ids_name_the_node_that_first_saw_each_ghost():
     from dgnav.model.batch import StepRecord, collate
-    from dgnav.model.policy import ghost_step_ids
+    from dgnav.model.planner_inputs import ghost_step_ids
 
     def record(v, sources):  # sources: per ghost, (node, view) pairs
         n = 1 + v + len(sources)

@@ -4,7 +4,8 @@ from dataclasses import replace
 import pytest
 import torch
 
-from dgnav.model.policy import NODE_VISITED, DGNavPlanner, masked_mean
+from dgnav.model.planner_inputs import NODE_VISITED, masked_mean
+from dgnav.model.policy import DGNavPlanner
 from dgnav.model.route_alignment import RouteAlignment, alignment_accuracy, alignment_loss
 from tests.model.test_policy import SMALL, make_inputs
 

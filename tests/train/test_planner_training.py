@@ -168,9 +168,9 @@ def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_
 def test_non_finite_losses_stop_the_run_naming_episodes(rollouts, tmp_path, monkeypatch):
     data, _ = rollouts
     samples = StepSamples(data, words())
-    import dgnav.train.planner as tp
+    import dgnav.train.stage_a_loss as objective
 
-    monkeypatch.setattr(tp.F, "cross_entropy", lambda *a, **k: torch.tensor(float("nan"), requires_grad=True))
+    monkeypatch.setattr(objective.F, "cross_entropy", lambda *a, **k: torch.tensor(float("nan"), requires_grad=True))
     with pytest.raises(DgnavError, match="non-finite losses in a row.*episodes e"):
         train_planner(samples, samples, tmp_path, PlannerTrainConfig(epochs=2, rollouts_per_batch=1, planner=PLANNER),
                       progress=False)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from dgnav.model.policy import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, POS_FEATURES, PlannerInputs
+from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, POS_FEATURES, PlannerInputs
 
 NUM_VIEWS = 12
 MIRROR_VIEW = (-np.arange(NUM_VIEWS)) % NUM_VIEWS  # view k (heading + 30k deg) <-> view -k

@@ -1,7 +1,7 @@
 """The DGNav planner: instruction + panoramas + topological map -> scores over STOP and ghosts.
 
-Token layout per sample (N = 1 + P + G): ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``,
-padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 padding).
+Tokens per sample: ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``
+(:mod:`dgnav.model.planner_inputs`).
 
 1. Text: frozen MiniLM word features (B, L, 384), taken from MiniLM's hidden state
    ``text_layer`` (0 = its embedding layer; see :mod:`dgnav.model.encoders`) -> Linear + LN -> ``text_layers``
@@ -10,28 +10,17 @@ padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 
    visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
 3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
    features p (DESIGN.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
-   path distance / 30, step id / 10 -- computed on the agent side. With ``geo_text_attention``
-   (ours, off by default) each token also reads the words with a query made from p alone:
-   g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's bearing can pick out the
-   turn words without going through its panorama features.
-   With ``ghost_step_id`` (ours, off by default) a ghost's step-id feature, 0 in DESIGN.md 2.5,
-   is the step id of the visited node that first saw it, read from its candidate views
-   (:func:`ghost_step_ids`): the map's history, so the planner can tell an old frontier from one
-   seen from here.
-   With ``sub_instruction_pointer`` (ours, off by default) the STOP token also points at the
-   sub-instruction to follow now and each token is matched against it
-   (:mod:`dgnav.model.sub_instruction`).
-   With ``goal_head`` (ours, off by default) the STOP token also predicts where the goal lies and
-   each token's score gains minus a learned scale times its distance from that prediction
-   (:mod:`dgnav.model.goal_head`). With ``start_frame`` (ours, off by default) each token also
-   gets Linear(its place seen from the episode's first pose) (:mod:`dgnav.model.start_frame`).
-   With ``object_tags`` (ours, off by default) each token also gets Linear(the object categories
-   and colours its views show, by the view encoder's heads, and which of them the instruction
-   names) (:mod:`dgnav.model.object_tags`).
-   With ``path_matching`` (ours, off by default) the STOP token's final state also scores how well
-   the instruction describes the route on the map (:mod:`dgnav.model.path_matching`), a training task.
-   With ``route_alignment`` (ours, off by default) the pooled words and the mean of a route's visited
-   input tokens are aligned dual-encoder style (:mod:`dgnav.model.route_alignment`), a training task.
+   path distance / 30, step id / 10 -- computed on the agent side.
+   Options of ours, all off by default (a sentence on each in :class:`PlannerConfig`):
+   - ``geo_text_attention``: g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's
+     bearing can pick out the turn words without going through its panorama features;
+   - ``ghost_step_id``: a ghost's step-id feature (0 in DESIGN.md 2.5) is that of the visited node
+     that first saw it (:func:`~dgnav.model.planner_inputs.ghost_step_ids`);
+   - ``sub_instruction_pointer`` (:mod:`dgnav.model.sub_instruction`), ``goal_head``
+     (:mod:`dgnav.model.goal_head`), ``start_frame`` (:mod:`dgnav.model.start_frame`),
+     ``object_tags`` (:mod:`dgnav.model.object_tags`) add to the tokens or their scores;
+   - ``path_matching`` (:mod:`dgnav.model.path_matching`) and ``route_alignment``
+     (:mod:`dgnav.model.route_alignment`) are training tasks on the same encoders.
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -52,12 +41,20 @@ from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.object_tags import ObjectTags
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
 from dgnav.model.path_matching import PathMatchHead
+from dgnav.model.planner_inputs import (
+    NODE_GHOST,
+    NODE_PAD,
+    NODE_STOP,
+    NODE_VISITED,
+    POS_FEATURES,
+    PlannerInputs,
+    ghost_step_ids,
+    masked_mean,
+)
 from dgnav.model.route_alignment import RouteAlignment
 from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
-NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
-POS_FEATURES = 7
 OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame",
                   "object_tags", "path_matching", "route_alignment")
 
@@ -111,38 +108,6 @@ class PlannerConfig:
         """The config as saved; the options of ours in :data:`OFF_BY_DEFAULT` are left out while off,
         so planners saved before they existed still match."""
         return {k: v for k, v in asdict(self).items() if v or k not in OFF_BY_DEFAULT}
-
-
-@dataclass
-class PlannerInputs:
-    """A batch of B steps from R groups (rollouts); each group's instruction and panoramas are
-    stored once (:func:`dgnav.model.batch.collate` builds this)."""
-
-    words: torch.Tensor  # (R, L, text_dim)
-    word_valid: torch.Tensor  # (R, L) bool
-    step_group: torch.Tensor  # (B,) long: each step's group
-    views: torch.Tensor  # (U, 12, view_dim): every panorama of the batch's groups
-    visited_index: torch.Tensor  # (B, P) long, into U (padding slots point anywhere)
-    ghost_sources: torch.Tensor  # (B, G, S) long, into the flattened U * 12 views
-    ghost_source_valid: torch.Tensor  # (B, G, S) bool
-    node_type: torch.Tensor  # (B, 1 + P + G) long
-    pos_features: torch.Tensor  # (B, 1 + P + G, 7)
-    dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
-    start_pose: torch.Tensor | None = None  # (B, 3) the first planning pose in each step's agent frame, if known
-
-
-def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
-    """(B, G) the step id (visiting order) of the visited node that first saw each ghost: the
-    earliest panorama among its candidate views, counted from its step's first panorama; 0 for
-    padding ghosts."""
-    first = x.ghost_sources.masked_fill(~x.ghost_source_valid, torch.iinfo(torch.long).max).amin(-1)  # (B, G)
-    node = torch.div(first, x.views.shape[1], rounding_mode="floor") - x.visited_index[:, :1]  # (B, G)
-    return node.masked_fill(~x.ghost_source_valid.any(-1), 0)
-
-
-def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    w = valid.float()[..., None]
-    return (x * w).sum(1) / w.sum(1).clamp(min=1.0)
 
 
 class DGNavPlanner(nn.Module):

@@ -14,35 +14,10 @@ Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement a
 ``select_best`` the planner kept is the epoch with the lowest val_seen loss (it overfits the
 quick profile's 12k steps within a few epochs); val_unseen is never used for selection.
 
-With ``PlannerConfig.sub_instruction_pointer`` the loss adds ``pointer_weight`` x
-:func:`~dgnav.model.sub_instruction.pointer_loss` at the steps whose instruction has known
-sub-instructions (the generated paraphrases) and whose agent position was recorded.
-
-With ``return_weight`` w != 1 a train step whose teacher label goes back to a frontier left at an
-earlier step (:attr:`~dgnav.model.batch.StepRecord.goes_back`) weighs w in the cross-entropy
-(:func:`~dgnav.train.teacher_targets.return_weighted_loss`); ours, not the paper's. Validation loss stays unweighted.
-
-With ``soft_target_m`` tau > 0 (ours, not the paper's) a train step's target is not only the
-teacher's ghost: every ghost g gets exp(-(d_g - d_min) / tau), normalised, where d_g is its
-geodesic distance to the goal (:mod:`dgnav.train.goal_distances`), so a ghost nearly as good as
-the teacher's earns part of the credit and the planner learns how far worse each other one is
-(:mod:`dgnav.train.teacher_targets`). STOP steps keep their one-hot target.
-The validation loss stays the cross-entropy with the teacher's choice.
-
-With ``PlannerConfig.goal_head`` (ours) the loss adds ``goal_weight`` x
-:func:`~dgnav.model.goal_head.goal_loss`, the Huber loss of the predicted goal against the goal's
-true place in the agent's frame; validation also reports the mean error of that prediction (m).
-
-With ``PlannerConfig.path_matching`` (ours) the loss adds ``match_weight`` x
-:func:`~dgnav.model.path_matching.match_loss` over each batch's routes and their candidate
-instructions (:meth:`~dgnav.train.step_samples.StepSamples.match_batch`); validation also reports
-how well the own instruction wins (:func:`~dgnav.train.step_metrics.evaluate_matching`).
-With ``PlannerConfig.route_alignment`` (ours) it adds ``align_weight`` x
-:func:`~dgnav.model.route_alignment.alignment_loss` over :data:`~dgnav.model.route_alignment.ALIGN_ROUTES`
-whole train routes an update (:meth:`~dgnav.train.step_samples.StepSamples.align_batch`), and
-validation reports ``val_align_accuracy`` (:func:`~dgnav.train.step_metrics.evaluate_alignment`).
-With ``align_pretrain_updates`` > 0 the alignment is first trained alone
-(:mod:`dgnav.train.alignment_pretraining`) and Stage A starts from its weights.
+The loss, the cross-entropy with the teacher plus the options' terms, is
+:class:`~dgnav.train.stage_a_loss.StageALoss`. With ``align_pretrain_updates`` > 0 the
+instruction-route alignment is first trained alone (:mod:`dgnav.train.alignment_pretraining`) and
+Stage A starts from its weights.
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
@@ -53,23 +28,17 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-import numpy as np
 import torch
-import torch.nn.functional as F
 
 from dgnav.errors import ConfigError
-from dgnav.model.goal_head import goal_loss
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.path_matching import match_loss
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
-from dgnav.model.route_alignment import ALIGN_ROUTES, alignment_loss
-from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.alignment_pretraining import pretrain_alignment
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.relabel_units import PACKS
+from dgnav.train.stage_a_loss import StageALoss
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
-from dgnav.train.teacher_targets import return_weighted_loss, soft_target_loss, soft_teacher_targets
 
 KIND = "planner"
 
@@ -208,7 +177,6 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     if cfg.align_pretrain_updates and not (Path(out_dir) / "last.pt").exists():  # a resumed run has its weights
         pretrain_alignment(model, train, cfg.align_pretrain_updates, cfg.lr, cfg.seed, cfg.grad_clip,
                            cfg.weight_decay, progress)
-    routes = train.route_rollouts() if model.aligner is not None and cfg.align_weight > 0 else []
     now = {"epoch": 0}
 
     def start_epoch(epoch: int) -> None:
@@ -217,31 +185,10 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
+    objective = StageALoss(model, train, cfg)
+
     def batch_loss(unit_ids):
-        idx = train.unit_steps(unit_ids)
-        inputs, labels = train.batch(idx)
-        out = model(inputs)
-        if cfg.soft_target_m > 0:
-            targets = soft_teacher_targets(inputs.node_type, labels, train.ghost_goal_m(idx), cfg.soft_target_m)
-            loss = soft_target_loss(out["logits"], targets)
-        elif cfg.return_weight == 1.0:
-            loss = F.cross_entropy(out["logits"], labels)
-        else:  # only then are the steps that go back looked up
-            loss = return_weighted_loss(out["logits"], labels, train.goes_back(idx), cfg.return_weight)
-        if "pointer_logits" in out:
-            loss = loss + cfg.pointer_weight * pointer_loss(out["pointer_logits"], train.pointer_targets(idx))
-        if "goal_xy" in out:
-            loss = loss + cfg.goal_weight * goal_loss(out["goal_xy"], train.goal_offsets(idx))
-        if model.matcher is not None:  # a second forward: routes x candidate instructions
-            match_inputs, valid = train.match_batch(idx)
-            match_logits = model(match_inputs)["match_logits"].view(valid.shape)  # (R, C)
-            loss = loss + cfg.match_weight * match_loss(match_logits, valid)
-        if routes:  # whole routes drawn from (seed, epoch, batch) alone, so resumable
-            rng = np.random.default_rng([cfg.seed, now["epoch"], int(unit_ids[0])])
-            pick = rng.choice(len(routes), min(ALIGN_ROUTES, len(routes)), replace=False)
-            align_inputs, same = train.align_batch([routes[k] for k in pick])
-            loss = loss + cfg.align_weight * alignment_loss(model.alignment_logits(align_inputs), same)
-        return loss
+        return objective(unit_ids, now["epoch"])
 
     train_config = cfg.to_dict() | ({"data": data} if data else {})
     spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,

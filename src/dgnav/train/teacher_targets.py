@@ -19,7 +19,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from dgnav.model.policy import NODE_GHOST
+from dgnav.model.planner_inputs import NODE_GHOST
 
 
 def return_weighted_loss(logits: torch.Tensor, labels: torch.Tensor, goes_back: torch.Tensor,

@@ -1,0 +1,48 @@
+"""What the planner reads: the token layout and a batch of planning steps.
+
+Token layout per sample (N = 1 + P + G): ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``,
+padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 padding). Each
+token has :data:`POS_FEATURES` position features (DESIGN.md 2.5; :mod:`dgnav.model.policy`).
+:func:`dgnav.model.batch.collate` builds :class:`PlannerInputs` from step records.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
+POS_FEATURES = 7
+
+
+@dataclass
+class PlannerInputs:
+    """A batch of B steps from R groups (rollouts); each group's instruction and panoramas are
+    stored once (:func:`dgnav.model.batch.collate` builds this)."""
+
+    words: torch.Tensor  # (R, L, text_dim)
+    word_valid: torch.Tensor  # (R, L) bool
+    step_group: torch.Tensor  # (B,) long: each step's group
+    views: torch.Tensor  # (U, 12, view_dim): every panorama of the batch's groups
+    visited_index: torch.Tensor  # (B, P) long, into U (padding slots point anywhere)
+    ghost_sources: torch.Tensor  # (B, G, S) long, into the flattened U * 12 views
+    ghost_source_valid: torch.Tensor  # (B, G, S) bool
+    node_type: torch.Tensor  # (B, 1 + P + G) long
+    pos_features: torch.Tensor  # (B, 1 + P + G, 7)
+    dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
+    start_pose: torch.Tensor | None = None  # (B, 3) the first planning pose in each step's agent frame, if known
+
+
+def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
+    """(B, G) the step id (visiting order) of the visited node that first saw each ghost: the
+    earliest panorama among its candidate views, counted from its step's first panorama; 0 for
+    padding ghosts."""
+    first = x.ghost_sources.masked_fill(~x.ghost_source_valid, torch.iinfo(torch.long).max).amin(-1)  # (B, G)
+    node = torch.div(first, x.views.shape[1], rounding_mode="floor") - x.visited_index[:, :1]  # (B, G)
+    return node.masked_fill(~x.ghost_source_valid.any(-1), 0)
+
+
+def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+    w = valid.float()[..., None]
+    return (x * w).sum(1) / w.sum(1).clamp(min=1.0)
