@@ -16,14 +16,14 @@ def test_shipped_configs_load(path):
     assert run.name == path.stem and run.train.planner == run.planner
 
 
-def test_there_are_the_seven_models_of_the_ablations_and_the_relabel_recipes():
+def test_there_are_the_seven_models_of_the_ablations_and_the_relabel_recipe():
     assert {p.stem for p in CONFIGS} == {"baseline", "dgnav", "esem", "einst", "gating", "gating_dropout",
-                                         "gating_anneal", "dgnav_relabel", "dgnav_relabel_aug20"}
+                                         "gating_anneal", "dgnav_relabel"}
     relabel = load_run_config(CONFIG_DIR / "dgnav_relabel.yaml")
     assert relabel.train.relabel_share == 1.0 and relabel.planner.sub_instruction_pointer
     assert relabel.train.warmup_updates == 100 and relabel.train.lr_schedule == "update"
-    # the same recipe on twice the training paths, nothing else changed
-    aug = load_run_config(CONFIG_DIR / "dgnav_relabel_aug20.yaml")
+    # the same recipe on twice the training paths, nothing else changed (a recipe the notebooks do not train)
+    aug = load_run_config(CONFIG_DIR.parent / "experiments" / "configs" / "dgnav_relabel_aug20.yaml")
     assert aug.planner == relabel.planner and aug.train.augment_paths == 20
     assert aug.train == replace(relabel.train, augment_paths=20)
 
