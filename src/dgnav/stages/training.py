@@ -16,6 +16,16 @@ from dgnav.train.pipeline import SIZES, RunPaths, object_tag_sources
 from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
 
 
+def stage_a_options(train_cfg) -> tuple:
+    """The arguments of :func:`~dgnav.train.stage_a.stage_a_samples` after (paths, dataset, workers,
+    seed, progress) that a :class:`~dgnav.train.planner.PlannerTrainConfig` asks for."""
+    return (train_cfg.planner.text_layer, train_cfg.paraphrases,
+            train_cfg.mirror_p > 0 or train_cfg.planner.path_matching,
+            train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
+            train_cfg.relabel_packs, train_cfg.relabel_branch_share, train_cfg.soft_target_m > 0,
+            train_cfg.planner.goal_head, train_cfg.planner.start_frame, train_cfg.augment_paths)
+
+
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
               progress: bool = True, seed: int | None = None) -> dict:
     """Stage A (and DAgger when the config asks) for one run config; returns its last epoch row.
@@ -45,11 +55,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     from dgnav.train import distributed
 
     distributed.setup()  # a no-op outside torchrun
-    options = (train_cfg.planner.text_layer, train_cfg.paraphrases,
-               train_cfg.mirror_p > 0 or train_cfg.planner.path_matching,
-               train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
-               train_cfg.relabel_packs, train_cfg.relabel_branch_share, train_cfg.soft_target_m > 0,
-               train_cfg.planner.goal_head, train_cfg.planner.start_frame, train_cfg.augment_paths)
+    options = stage_a_options(train_cfg)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
         out.mkdir(parents=True, exist_ok=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
