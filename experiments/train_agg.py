@@ -22,11 +22,13 @@ from dgnav.data.sub_instructions import along_path_m
 from dgnav.stages import train_run
 from dgnav.train.pipeline import RunPaths
 
+LOAD_ROLLOUTS = offline.load_rollouts  # Stage A's loader, before main() wraps it
+
 
 def load_extra(folders: list[Path]) -> list[dict]:
     out = []
     for folder in folders:
-        more = offline.load_rollouts(sorted(folder.glob("shard_*.pt")))
+        more = LOAD_ROLLOUTS(sorted(folder.glob("shard_*.pt")))
         print(f"+ {len(more)} rollouts from {folder}", flush=True)
         out += more
     return out
@@ -57,11 +59,9 @@ def main():
 
         relabel_units.with_relabelled = with_extra  # stage_a_samples imports it at call time
     else:
-        load = offline.load_rollouts
-
         def load_with_extra(paths):
             paths = list(paths)
-            out = load(paths)
+            out = LOAD_ROLLOUTS(paths)
             if paths and Path(paths[0]).parent.name == "train":
                 out += load_extra(extra)
             return out
