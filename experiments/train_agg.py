@@ -18,9 +18,9 @@ import dgnav.train.offline as offline
 import dgnav.train.relabel_units as relabel_units
 from dgnav.config import load_run_config
 from dgnav.data.store import Benchmark
-from dgnav.data.sub_instructions import along_path_m
 from dgnav.stages import train_run
 from dgnav.train.pipeline import RunPaths
+from dgnav.train.stage_a import attach_progress
 
 LOAD_ROLLOUTS = offline.load_rollouts  # Stage A's loader, before main() wraps it
 
@@ -35,11 +35,8 @@ def load_extra(folders: list[Path]) -> list[dict]:
 
 
 def with_progress(rollouts: list[dict], dataset: str) -> list[dict]:
-    """Each record's metres along its episode's reference path (as Stage A sets them)."""
-    reference = {str(e.episode_id): e.reference_path_xy
-                 for e in Benchmark(RunPaths("quick").benchmark).episodes(dataset, "train")}
-    for r in rollouts:
-        r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
+    """Each record's metres along its episode's reference path, as Stage A sets them."""
+    attach_progress(rollouts, Benchmark(RunPaths("quick").benchmark).episodes(dataset, "train"))
     return rollouts
 
 

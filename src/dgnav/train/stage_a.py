@@ -187,18 +187,24 @@ def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict]
     """text -> (K, 3) [word-piece start, end, at_m] of each generated instruction's sub-instructions;
     sets each train rollout's ``progress_m`` (per record, along its reference path; the episodes are
     ``episodes``, default the benchmark's train split)."""
-    from dgnav.data.sub_instructions import along_path_m
-
-    episodes = bench.episodes(dataset, "train") if episodes is None else episodes
-    reference = {str(e.episode_id): e.reference_path_xy for e in episodes}
     for r in train:
         if any(rec.position_xy is None for rec in r["records"]):
             raise DatasetError(f"{folder}: rollouts recorded without the agent's "
                                f"positions (episode {r['episode_id']}); delete the folder to collect them again")
-        r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
+    attach_progress(train, bench.episodes(dataset, "train") if episodes is None else episodes)
     encoder = instruction_encoder(text_layer)
     return {g.text: sub_instruction_spans(encoder, g.text, [(s.start, s.end, s.at_m) for s in g.sub_instructions])
             for gs in generated.values() for g in gs}
+
+
+def attach_progress(rollouts: list[dict], episodes) -> None:
+    """Sets each rollout's ``progress_m``: per record, metres along its episode's reference path
+    (``episodes`` hold the rollouts' episodes; records need ``position_xy``)."""
+    from dgnav.data.sub_instructions import along_path_m
+
+    reference = {str(e.episode_id): e.reference_path_xy for e in episodes}
+    for r in rollouts:
+        r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
 
 
 def sub_instruction_spans(encoder, text: str, subs) -> np.ndarray:
