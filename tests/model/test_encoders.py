@@ -56,6 +56,10 @@ def test_layer_picks_the_hidden_state_and_keys_the_cache(encoder, tmp_path):
         states = model(**batch, output_hidden_states=True).hidden_states  # embeddings + 6 layers
     first = InstructionEncoder(InstructionEncoderConfig(layer=0))
     assert np.allclose(first.encode(TEXTS[:1])[0].words, states[0][0].numpy(), atol=1e-5)
+    assert len(first.model.encoder.layer) == 0  # the layers above the one asked for are not run
+    third = InstructionEncoder(InstructionEncoderConfig(layer=3))
+    assert len(third.model.encoder.layer) == 3
+    assert np.allclose(third.encode(TEXTS[:1])[0].words, states[3][0].numpy(), atol=1e-5)
     assert np.allclose(InstructionEncoder(InstructionEncoderConfig(layer=6)).encode(TEXTS[:1])[0].words,
                        encoder.encode(TEXTS[:1])[0].words, atol=1e-6)  # 6 is the last layer, as -1
     assert first.cache_key(TEXTS[0]) != encoder.cache_key(TEXTS[0])
