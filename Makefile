@@ -45,6 +45,7 @@ bench: setup
 	$(PY) benchmarks/bench_sim.py
 	$(PY) benchmarks/bench_mapping.py
 	$(PY) benchmarks/bench_planner.py
+	$(PY) benchmarks/bench_text_encoder.py
 	$(PY) benchmarks/bench_eval.py --profile quick
 
 house: setup
