@@ -1,7 +1,7 @@
-# experiments/configs/dgnav_relabel_aug20.yaml cut to one epoch (1539 updates with the same per-update
-# cosine decay): the reading recipe at about the notebooks' budget of 20 minutes a training run on 2 CPU
-# cores, once the recording and relabelling it shares with dgnav_relabel_aug20 are done (docs/findings.md,
-# "Relabelled goals on twice the paths").
+# experiments/configs/dgnav_relabel_aug20.yaml cut to one epoch (1535-1539 updates, by the draw of
+# the data, with the same per-update cosine decay): the reading recipe at about the notebooks'
+# budget of 20 minutes a training run on 2 CPU cores, once the recording and relabelling it shares
+# with dgnav_relabel_aug20 are done (docs/findings.md, "Relabelled goals on twice the paths").
 #   dgnav train --profile quick --config experiments/configs/dgnav_relabel_aug20_e1.yaml --workers 2 [--seed S]
 name: dgnav_relabel_aug20_e1
 planner: {preset: dgnav, sub_instruction_pointer: true}
