@@ -1,10 +1,10 @@
 """Relabelled-goal training batches: random packs vs packs by source rollout.
 
 Run: .venv/bin/python benchmarks/bench_relabel_packs.py [--profile quick] [--batches 20]
-     [--config configs/dgnav_relabel.yaml]
+     [--config experiments/configs/dgnav_relabel.yaml]
 
 Builds the config's Stage A train samples (relabels included; the rollouts and relabels must
-exist, e.g. from ``dgnav train --config configs/dgnav_relabel.yaml``) once with each
+exist, e.g. from ``dgnav train --config experiments/configs/dgnav_relabel.yaml``) once with each
 ``relabel_packs`` and times training batches (forward, backward) of ``rollouts_per_batch``
 relabel packs, the two packings in interleaved rounds so machine noise hits them alike. Prints
 steps and panoramas per batch, seconds per batch and per 1000 relabelled steps, and the
@@ -48,7 +48,7 @@ def step_time(model, samples, idx) -> tuple[float, int]:
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profile", default="quick")
-    parser.add_argument("--config", default="configs/dgnav_relabel.yaml")
+    parser.add_argument("--config", default="experiments/configs/dgnav_relabel.yaml")
     parser.add_argument("--batches", type=int, default=20)
     args = parser.parse_args()
     run = load_run_config(args.config)

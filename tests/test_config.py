@@ -16,16 +16,24 @@ def test_shipped_configs_load(path):
     assert run.name == path.stem and run.train.planner == run.planner
 
 
-def test_there_are_the_seven_models_of_the_ablations_and_the_relabel_recipe():
+def test_there_are_the_seven_models_of_the_ablations_and_the_reading_recipe():
     assert {p.stem for p in CONFIGS} == {"baseline", "dgnav", "esem", "einst", "gating", "gating_dropout",
-                                         "gating_anneal", "dgnav_relabel"}
-    relabel = load_run_config(CONFIG_DIR / "dgnav_relabel.yaml")
+                                         "gating_anneal", "dgnav_reading"}
+    experiments = CONFIG_DIR.parent / "experiments" / "configs"
+    relabel = load_run_config(experiments / "dgnav_relabel.yaml")
     assert relabel.train.relabel_share == 1.0 and relabel.planner.sub_instruction_pointer
     assert relabel.train.warmup_updates == 100 and relabel.train.lr_schedule == "update"
-    # the same recipe on twice the training paths, nothing else changed (a recipe the notebooks do not train)
-    aug = load_run_config(CONFIG_DIR.parent / "experiments" / "configs" / "dgnav_relabel_aug20.yaml")
-    assert aug.planner == relabel.planner and aug.train.augment_paths == 20
-    assert aug.train == replace(relabel.train, augment_paths=20)
+    # the same recipe on twice the training paths, nothing else changed
+    aug = load_run_config(experiments / "dgnav_relabel_aug20.yaml")
+    assert aug.planner == relabel.planner and aug.train == replace(relabel.train, augment_paths=20)
+    # the notebooks' reading recipe: that on a planner a quarter the size, nothing else changed
+    reading = load_run_config(CONFIG_DIR / "dgnav_reading.yaml")
+    small = dict(hidden=128, graph_layers=2, text_layers=1, pano_layers=1)
+    assert reading.planner == replace(aug.planner, **small)
+    assert reading.train == replace(aug.train, planner=reading.planner)
+    # and the plain recipe on that planner
+    assert load_run_config(experiments / "dgnav_small.yaml").planner == replace(
+        load_run_config(CONFIG_DIR / "dgnav.yaml").planner, **small)
 
 
 def test_presets_and_overrides():

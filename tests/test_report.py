@@ -25,11 +25,11 @@ def test_language_check_reads_notebook_05s_evaluations_and_states_a_verdict(tmp_
     (base / tag / "records.jsonl").write_text((base / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True)
                                                / "records.jsonl").read_text())
     assert "no evidence" in language_check("smoke")
-    relabel = tmp_path / "runs" / "smoke" / "eval" / "dgnav_relabel"
-    write_records(relabel / tag, [1] * 20 + [0] * 20)
-    write_records(relabel / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [0] * 40)
-    text = language_check("smoke", "dgnav_relabel", "the relabel recipe")
-    assert text.startswith("the relabel recipe with") and "SR +50.00" in text
+    reading = tmp_path / "runs" / "smoke" / "eval" / "dgnav_reading"
+    write_records(reading / tag, [1] * 20 + [0] * 20)
+    write_records(reading / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [0] * 40)
+    text = language_check("smoke", "dgnav_reading", "the reading recipe")
+    assert text.startswith("the reading recipe with") and "SR +50.00" in text
 
 
 def test_training_commits_name_only_the_pages_planners(tmp_path):

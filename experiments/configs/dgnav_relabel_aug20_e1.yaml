@@ -1,5 +1,5 @@
 # experiments/configs/dgnav_relabel_aug20.yaml cut to one epoch (1535-1539 updates, by the draw of
-# the data, with the same per-update cosine decay): the reading recipe at about the notebooks'
+# the data, with the same per-update cosine decay): the full-size recipe at about the notebooks'
 # budget of 20 minutes a training run on 2 CPU cores, once the recording and relabelling it shares
 # with dgnav_relabel_aug20 are done (docs/findings.md, "Relabelled goals on twice the paths").
 #   dgnav train --profile quick --config experiments/configs/dgnav_relabel_aug20_e1.yaml --workers 2 [--seed S]

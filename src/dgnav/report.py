@@ -41,10 +41,10 @@ def _need(path: Path, notebook: str, profile: str) -> Path:
 
 
 #: the runs whose planners the page reports: those of ``configs/`` that notebooks 03, 05, 07 and 08 train
-PAGE_RUNS = ("baseline", "dgnav", "dgnav_relabel", "einst", "esem", "gating", "gating_anneal", "gating_dropout")
+PAGE_RUNS = ("baseline", "dgnav", "dgnav_reading", "einst", "esem", "gating", "gating_anneal", "gating_dropout")
 
 #: (planner, how the page names it) of the language checks notebook 05 evaluates
-LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_relabel", "DGNav + relabelled goals (configs/dgnav_relabel.yaml)"))
+LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_reading", "DGNav, reading recipe (configs/dgnav_reading.yaml)"))
 
 
 def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
