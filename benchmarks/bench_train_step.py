@@ -1,7 +1,7 @@
 """Stage A training-step benchmark: where a planner update's time goes.
 
 Run: .venv/bin/python benchmarks/bench_train_step.py [--config configs/dgnav.yaml] [--profile quick]
-     [--batches 20] [--threads 2] [--ops]
+     [--batches 20] [--threads 2] [--ops] [--nondeterministic]
 
 Builds the config's Stage A train samples exactly as ``dgnav train`` does (from the run folder's
 recorded rollouts; a run folder without them records them first, which takes long), then times
@@ -9,12 +9,14 @@ recorded rollouts; a run folder without them records them first, which takes lon
 batch (``StepSamples.batch``), the forward pass with the loss (``StageALoss`` less its collate),
 the backward pass, and clipping with the AdamW step. Prints the median of each in ms, the steps a
 batch, and the epoch time those medians imply. ``--ops`` adds torch.profiler's top operators by
-self CPU time over five more updates.
+self CPU time over five more updates. The updates run with deterministic kernels, as training does
+(``dgnav.train.loop.deterministic_algorithms``); ``--nondeterministic`` times PyTorch's defaults.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import statistics
 import time
 
@@ -24,6 +26,7 @@ import torch
 from dgnav.config import load_run_config
 from dgnav.model.policy import DGNavPlanner
 from dgnav.stages.training import stage_a_options
+from dgnav.train.loop import deterministic_algorithms
 from dgnav.train.pipeline import RunPaths
 from dgnav.train.stage_a import stage_a_samples
 from dgnav.train.stage_a_loss import StageALoss
@@ -57,6 +60,7 @@ def main():
     ap.add_argument("--batches", type=int, default=20)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--ops", action="store_true")
+    ap.add_argument("--nondeterministic", action="store_true", help="PyTorch's default kernels")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     run = load_run_config(args.config)
@@ -74,13 +78,16 @@ def main():
     need = 2 + args.batches + (5 if args.ops else 0)
     if len(batches) < need:
         raise SystemExit(f"{args.config}: only {len(batches)} batches of {k} units; ask for fewer")
-    for units in batches[:2]:  # warm-up
-        update(objective, opt, params, train, units, cfg.grad_clip)
-    rows = [update(objective, opt, params, train, units, cfg.grad_clip) for units in batches[2:2 + args.batches]]
+    kernels = contextlib.nullcontext if args.nondeterministic else deterministic_algorithms
+    with kernels():
+        for units in batches[:2]:  # warm-up
+            update(objective, opt, params, train, units, cfg.grad_clip)
+        rows = [update(objective, opt, params, train, units, cfg.grad_clip) for units in batches[2:2 + args.batches]]
     med = {p: statistics.median(r[p] for r in rows) for p in PARTS}
     total = sum(med.values())
     print(f"{run.name}: {len(train.units)} units, {k} a batch, median {statistics.median(r['steps'] for r in rows)} "
-          f"steps a batch; torch threads {torch.get_num_threads()}")
+          f"steps a batch; torch threads {torch.get_num_threads()}; "
+          f"{'default' if args.nondeterministic else 'deterministic'} kernels")
     for p in PARTS:
         print(f"  {p:>13}: {1000 * med[p]:8.1f} ms  ({100 * med[p] / total:4.1f} %)")
     print(f"  {'total':>13}: {1000 * total:8.1f} ms a batch -> {total * len(batches) / 60:.1f} min an epoch "
@@ -88,7 +95,7 @@ def main():
     if args.ops:
         from torch.profiler import ProfilerActivity, profile
 
-        with profile(activities=[ProfilerActivity.CPU]) as prof:
+        with kernels(), profile(activities=[ProfilerActivity.CPU]) as prof:
             for units in batches[2 + args.batches:need]:
                 update(objective, opt, params, train, units, cfg.grad_clip)
         print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=15))

@@ -1,4 +1,5 @@
-"""The epoch loop's learning-rate schedules: per-epoch cosine, and per-update warm-up + cosine."""
+"""The epoch loop's learning-rate schedules (per-epoch cosine, per-update warm-up + cosine) and its
+deterministic kernels."""
 
 import math
 
@@ -6,7 +7,7 @@ import pytest
 import torch
 
 from dgnav.errors import ConfigError
-from dgnav.train.loop import FitSpec, fit, update_lr_factor
+from dgnav.train.loop import FitSpec, deterministic_algorithms, fit, update_lr_factor
 from dgnav.train.planner import PlannerTrainConfig
 
 
@@ -29,6 +30,7 @@ def _toy_fit(out, schedule, warmup=0, stop_at_epoch=None):
     lrs = []
 
     def batch_loss(idx):
+        assert torch.are_deterministic_algorithms_enabled()
         lrs.append(groups[0]["lr"])
         return torch.nn.functional.mse_loss(model(x[idx]), y[idx])
 
@@ -70,3 +72,18 @@ def test_schedule_options_are_checked_and_left_out_of_saved_configs_at_their_def
     assert "lr_schedule" not in PlannerTrainConfig().to_dict()
     saved = PlannerTrainConfig(lr_schedule="update", warmup_updates=100).to_dict()
     assert (saved["lr_schedule"], saved["warmup_updates"]) == ("update", 100)
+
+
+def test_fit_trains_with_deterministic_kernels_and_restores_the_setting(tmp_path):
+    # _toy_fit's batch_loss asserts they are on; the caller's setting is back afterwards
+    assert not torch.are_deterministic_algorithms_enabled()
+    _toy_fit(tmp_path, "epoch")
+    assert not torch.are_deterministic_algorithms_enabled()
+    torch.use_deterministic_algorithms(True)
+    try:
+        with deterministic_algorithms():
+            assert torch.is_deterministic_algorithms_warn_only_enabled()
+        assert torch.are_deterministic_algorithms_enabled()
+        assert not torch.is_deterministic_algorithms_warn_only_enabled()
+    finally:
+        torch.use_deterministic_algorithms(False)

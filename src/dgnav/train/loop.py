@@ -14,11 +14,17 @@ the last epoch's, or with ``select_min`` the epoch with the lowest validation va
 
 Under ``torchrun`` (:mod:`dgnav.train.distributed`) each global batch of ``batch_size`` per
 rank is split by rank, gradients are averaged across ranks, and rank 0 alone writes.
+
+Training runs with PyTorch's deterministic algorithms (:func:`deterministic_algorithms`): with
+more than one thread, the CPU backward of indexing with index tensors otherwise adds its terms in
+whatever order the threads reach them, so two runs of the same config on the same data differed
+from the first update on whenever another process shared the cores.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,6 +77,19 @@ def update_lr_factor(update: int, total: int, warmup: int) -> float:
     return 0.5 * (1.0 + float(np.cos(np.pi * (update - warmup) / max(total - warmup, 1))))
 
 
+@contextmanager
+def deterministic_algorithms() -> Iterator[None]:
+    """PyTorch's deterministic kernels inside the block, the caller's setting restored after.
+    ``warn_only``: an op with no deterministic kernel (some CUDA ones) warns instead of failing."""
+    before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
+    torch.use_deterministic_algorithms(True, warn_only=True)
+    try:
+        yield
+    finally:
+        torch.use_deterministic_algorithms(before[0], warn_only=before[1])
+
+
+@deterministic_algorithms()
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
         evaluate: Callable[[], dict], out_dir: str | Path, spec: FitSpec, progress: bool = True,
         summary: Callable[[dict], str] | None = None, param_groups: list[dict] | None = None,
