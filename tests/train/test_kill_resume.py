@@ -1,5 +1,7 @@
-"""A real training process killed with SIGKILL mid-run resumes to bit-identical losses and weights."""
+"""A real training process killed with SIGKILL mid-run resumes from its checkpointed epoch to bit-identical
+losses and weights."""
 
+import json
 import os
 import signal
 import subprocess
@@ -14,6 +16,7 @@ from dgnav.data.scene_jobs import save_npz
 from dgnav.mapping.waypoints import WaypointPredictorConfig
 from dgnav.train.checkpoint import load_checkpoint
 from dgnav.train.waypoints import WaypointTrainConfig, train_waypoint_predictor
+from tests.train.test_waypoint_training import count_updates
 
 SCRIPT = """
 import sys, torch
@@ -38,7 +41,7 @@ def synthetic_pairs(path, n=96):
 
 
 @pytest.mark.slow
-def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path):
+def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path, monkeypatch):
     pairs = synthetic_pairs(tmp_path / "pairs.npz")
     killed, straight = tmp_path / "killed", tmp_path / "straight"
     env = {**os.environ, "PYTHONHASHSEED": "0"}
@@ -55,10 +58,18 @@ def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path):
     assert 2 <= step < 6, "the process should have been killed mid-run"
     assert not (killed / "predictor.pt").exists()
 
+    logged = [json.loads(x)["step"] for x in (killed / "metrics.jsonl").read_text().splitlines()]
+
     torch.set_num_threads(1)
     cfg = WaypointTrainConfig(epochs=6, batch_size=4, model=WaypointPredictorConfig(hidden=16, heads=2, input_px=8,
                                                                                     layers=1))
+    counts = count_updates(monkeypatch)
     resumed = train_waypoint_predictor(pairs, pairs, killed, cfg, progress=False)
+    # the resumed process started at the checkpointed epoch: it trained only the epochs left (96 pairs,
+    # 24 batches an epoch), where a run that ignored last.pt would train all 6 to the same weights
+    assert counts == {"updates": (6 - step) * 24, "epochs": 6 - step}
+    after = [json.loads(x)["step"] for x in (killed / "metrics.jsonl").read_text().splitlines()]
+    assert after == logged + list(range(step + 1, 7))  # it logged only the epochs it trained
     subprocess.run([sys.executable, "-c", SCRIPT, str(pairs), str(straight)], env=env, check=True)
     uninterrupted = load_checkpoint(straight / "predictor.pt")
     assert [r["train_loss"] for r in resumed["epochs"]] == [r["train_loss"] for r in uninterrupted["history"]["epochs"]]

@@ -15,6 +15,28 @@ TINY = WaypointDataConfig(poses_per_scene=6, input_px=8, world=WorldConfig(resol
 MODEL = WaypointPredictorConfig(hidden=16, heads=2, input_px=8, layers=1)
 
 
+def count_updates(monkeypatch) -> dict:
+    """Counts of the mini-batch losses ("updates") and epoch reports ("epochs") that
+    train_waypoint_predictor's calls make from now on."""
+    import dgnav.train.waypoints as tw
+
+    real, counts = tw.fit, {"updates": 0, "epochs": 0}
+
+    def counting_fit(model, n_samples, batch_loss, evaluate, *args, **kwargs):
+        def loss(idx):
+            counts["updates"] += 1
+            return batch_loss(idx)
+
+        def report():
+            counts["epochs"] += 1
+            return evaluate()
+
+        return real(model, n_samples, loss, report, *args, **kwargs)
+
+    monkeypatch.setattr(tw, "fit", counting_fit)
+    return counts
+
+
 @pytest.fixture(scope="module")
 def pairs(smoke_benchmark, tmp_path_factory):
     root, _ = smoke_benchmark
@@ -86,7 +108,10 @@ def test_train_checkpoints_resume_and_reload(pairs, tmp_path):
 def test_a_killed_run_resumes_to_the_same_model(pairs, tmp_path, monkeypatch):
     _, train_path, val_path = pairs
     cfg = WaypointTrainConfig(epochs=3, batch_size=4, model=MODEL)
+    counts = count_updates(monkeypatch)
     straight = train_waypoint_predictor(train_path, val_path, tmp_path / "a", cfg, progress=False)
+    per_epoch = -(-len(load_pairs(train_path)["depth"]) // 4)
+    assert counts == {"updates": 3 * per_epoch, "epochs": 3}
 
     import dgnav.train.checkpoint as tw
 
@@ -103,8 +128,16 @@ def test_a_killed_run_resumes_to_the_same_model(pairs, tmp_path, monkeypatch):
         train_waypoint_predictor(train_path, val_path, tmp_path / "b", cfg, progress=False)
     monkeypatch.setattr(tw, "save_checkpoint", real)
     assert load_checkpoint(tmp_path / "b" / "last.pt")["step"] == 2
+    counts.update(updates=0, epochs=0)
     resumed = train_waypoint_predictor(train_path, val_path, tmp_path / "b", cfg, progress=False)
+    # it started from epoch 2's checkpoint: one epoch trained (a run that ignored last.pt and trained
+    # all three would end at the same weights, training being deterministic)
+    assert counts == {"updates": per_epoch, "epochs": 1}
     assert [r["epoch"] for r in resumed["epochs"]] == [1, 2, 3]
+    import json
+
+    logged = [json.loads(x)["step"] for x in (tmp_path / "b" / "metrics.jsonl").read_text().splitlines()]
+    assert logged == [1, 2, 3]  # the killed run logged epochs 1-2, the resumed one epoch 3 alone
     assert resumed["epochs"][-1]["train_loss"] == pytest.approx(straight["epochs"][-1]["train_loss"])
     a = load_checkpoint(tmp_path / "a" / "predictor.pt")["model"]
     b = load_checkpoint(tmp_path / "b" / "predictor.pt")["model"]
