@@ -41,13 +41,52 @@ def test_omegas_zero_removes_esem_and_einst():
     assert torch.allclose(e, e_geo) and set(terms) == {"E_geo", "E_sem", "E_inst", "E"}
 
 
+def inst_relevance_by_hand(edge, v, t):
+    """w_i = tanh(MLP([v_i ; W_L])) for one example, from the MLP's weights (eq. 6)."""
+    lin1, lin2 = edge.mlp[0], edge.mlp[2]
+    return torch.stack([torch.tanh(torch.relu(torch.cat([vi, t]) @ lin1.weight.T + lin1.bias) @ lin2.weight.T
+                                   + lin2.bias).squeeze() for vi in v])
+
+
+def sem_by_hand(edge, v):
+    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) for one example, the first layer as one 2D -> D map (eq. 5)."""
+    w_full = torch.cat([edge.semantic.left.weight, edge.semantic.right.weight], dim=1)
+    return torch.stack([torch.stack([torch.tanh(edge.semantic.rest(torch.cat([vi, vj]) @ w_full.T
+                                                                   + edge.semantic.left.bias)).squeeze()
+                                     for vj in v]) for vi in v])
+
+
 def test_e_inst_is_the_outer_product_of_w():
     torch.manual_seed(2)
     edge = InstructionEdge(hidden=8)
     v, t = torch.randn(2, 5, 8), torch.randn(2, 8)
-    w = edge.relevance(v, t)
-    assert torch.allclose(edge(v, t), torch.einsum("bi,bj->bij", w, w))
-    assert torch.all(w.abs() <= 1)
+    got = edge(v, t)
+    for b in range(2):
+        w = inst_relevance_by_hand(edge, v[b], t[b])
+        assert torch.allclose(got[b], torch.outer(w, w), atol=1e-6)
+        assert torch.all(w.abs() <= 1) and w.std() > 0.01  # the nodes' relevances differ
+
+
+def test_e_dynamic_is_e_geo_plus_omega_weighted_terms_by_hand_on_three_nodes():
+    """Eq. 7 with omega_1 != omega_2, both nonzero: swapping the omegas or the terms fails."""
+    torch.manual_seed(6)
+    fusion = DynamicEdgeFusion(hidden=6)
+    with torch.no_grad():
+        fusion.omega.copy_(torch.tensor([0.7, -1.3]))
+    v, t = torch.randn(1, 3, 6), torch.randn(1, 6)
+    e_geo = torch.tensor([[[0.0, -0.4, 0.9], [-0.4, 0.0, 0.2], [0.9, 0.2, 0.0]]])
+    e, terms = fusion(v, t, e_geo)
+    e_sem = sem_by_hand(fusion, v[0])
+    w = inst_relevance_by_hand(fusion.instruction, v[0], t[0])
+    e_inst = torch.outer(w, w)
+    assert (e_sem - e_inst).abs().max() > 0.1  # the terms differ, so swapping them would show
+    expected = e_geo[0] + 0.7 * e_sem - 1.3 * e_inst
+    assert torch.allclose(e[0], expected, atol=1e-6)
+    assert torch.allclose(terms["E_sem"][0], e_sem, atol=1e-6) and torch.allclose(terms["E_inst"][0], e_inst,
+                                                                                   atol=1e-6)
+    assert torch.equal(terms["E"], e) and torch.equal(terms["E_geo"], e_geo)
+    swapped = e_geo[0] - 1.3 * e_sem + 0.7 * e_inst  # omega_1 and omega_2 swapped
+    assert not torch.allclose(e[0], swapped, atol=1e-2)
 
 
 def test_e_sem_matches_the_mlp_on_concatenated_pairs():
