@@ -85,12 +85,15 @@ def test_omegas_have_their_own_parameter_group():
 
 
 def test_gradients_reach_every_trainable_part():
+    torch.manual_seed(0)
     model = DGNavPlanner(SMALL)
     out = model(make_inputs())["logits"]
     torch.log_softmax(out, -1)[:, 4].sum().neg().backward()
-    for name in ("text_proj.0.weight", "panorama.view_proj.weight", "graph.geo.affine.weight", "head.3.weight"):
-        assert model.get_parameter(name).grad is not None, name
-    assert model.graph.omegas()[0].grad is not None
+    trainable = [(name, p) for name, p in model.named_parameters() if p.requires_grad]
+    assert sum(p.numel() for _, p in trainable) == model.num_parameters()  # nothing frozen in this preset
+    no_grad = [name for name, p in trainable if p.grad is None or not torch.any(p.grad != 0)]
+    assert no_grad == []  # e.g. a detached input part, an unused layer, the omegas, the STOP token
+    assert all(torch.isfinite(p.grad).all() for _, p in trainable)
 
 
 def test_presets_and_validation():
