@@ -1,7 +1,9 @@
 from collections import Counter
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from scipy.sparse.csgraph import dijkstra
 
 from dgnav.data.instructions import generate_instruction
 from dgnav.data.path_facts import analyse_path
@@ -40,17 +42,65 @@ def test_choose_takes_the_closest_text_of_any_route():
     assert choose(routes, "stop by the sofa")[0] == 0
 
 
-def test_a_routes_own_speaker_text_scores_one():
+def test_a_routes_own_words_rank_it_far_above_chance():
+    """A fresh instruction of each candidate's route (not one of the oracle's samples) ranks its own
+    route near the top of the 27 candidates: median 2 here. Routes described from the goal back give
+    median 6; texts paired with the wrong goals, 14 (chance)."""
     spec, _, graph = built_house(3)
     start = next(k for k, kind in enumerate(graph.kinds) if kind in ("free", "junction"))
     routes = candidate_routes(spec, graph, graph.nodes[start], 0.4, (5.0, 20.0), samples=2)
-    assert routes, "the house has goals 5-20 m from its first free node"
-    goal_xy = routes[len(routes) // 2][0]
-    g = graph.nearest_node(goal_xy)
-    facts = analyse_path(spec, graph.nodes[graph.shortest_node_path(start, g)], 0.4)
-    text = generate_instruction(facts, np.random.default_rng([start, g])).text  # the oracle's first sample
-    best, scores = choose(routes, text)
-    assert scores[len(routes) // 2] == 1.0 and scores[best] == 1.0
+    assert len(routes) >= 20, "the house has goals 5-20 m from its first free node"
+    ranks = []
+    for i, (goal_xy, _) in enumerate(routes):
+        g = graph.nearest_node(goal_xy)
+        facts = analyse_path(spec, graph.nodes[graph.shortest_node_path(start, g)], 0.4)
+        text = generate_instruction(facts, np.random.default_rng([99, g])).text  # another draw than the oracle's
+        _, scores = choose(routes, text)
+        ranks.append(int((scores > scores[i]).sum()) + 1)
+    assert np.median(ranks) <= len(routes) / 8
+    assert np.mean(np.array(ranks) == 1) >= 0.2  # chance: 1 / 27
+
+
+def no_speaker(monkeypatch):
+    """candidate_routes without writing instructions: only its goal set is tested (much faster)."""
+    import dgnav.eval.speaker_oracle as so
+
+    monkeypatch.setattr(so, "analyse_path", lambda spec, path, heading: None)
+    monkeypatch.setattr(so, "generate_instruction", lambda facts, rng: SimpleNamespace(text=""))
+
+
+def test_every_smoke_episodes_goal_is_a_candidate_of_its_start(smoke_benchmark, monkeypatch):
+    """The sampler's own draws, in every split: goals up to 1.3 x the range's top by graph distance,
+    junction nodes too. Were the true goal no candidate, "rank" would rank the nearest other one."""
+    no_speaker(monkeypatch)
+    bench = Benchmark(smoke_benchmark[0])
+    range_m = tuple(bench.manifest["config"]["r2r_geodesic_m"])
+    checked = 0
+    for split in ("train", "val_seen", "val_unseen", "test"):
+        for ep in bench.episodes("R2R_CE", split):
+            routes = candidate_routes(bench.scene(ep.scene_id), bench.navgraph(ep.scene_id), ep.start_xy,
+                                      ep.start_heading_rad, range_m, samples=1)
+            assert min(np.linalg.norm(xy - np.asarray(ep.goal_xy)) for xy, _ in routes) < 1e-3, ep.episode_id
+            checked += 1
+    assert checked >= 30
+
+
+def test_the_candidates_hold_the_path_samplers_support_on_a_smoke_house(smoke_benchmark, monkeypatch):
+    """Every goal the path sampler of dgnav.data.benchmark could draw from a start: a free or
+    junction node with graph distance in [lo, 1.3 hi] and geodesic distance in [lo, hi]."""
+    no_speaker(monkeypatch)
+    bench = Benchmark(smoke_benchmark[0])
+    lo, hi = bench.manifest["config"]["r2r_geodesic_m"]
+    ep = bench.episodes("R2R_CE", "val_unseen")[0]
+    graph, nav = bench.navgraph(ep.scene_id), bench.navmesh(ep.scene_id)
+    start = graph.nearest_node(ep.start_xy)
+    graph_m = dijkstra(graph.adjacency(), indices=start)
+    support = [g for g, kind in enumerate(graph.kinds) if kind in ("free", "junction")
+               and lo <= graph_m[g] <= 1.3 * hi and lo <= nav.distance_to_goal(graph.nodes[g], ep.start_xy) <= hi]
+    assert sum(graph_m[g] > hi for g in support) >= 2  # goals past hi by graph distance, not by geodesic
+    routes = candidate_routes(bench.scene(ep.scene_id), graph, ep.start_xy, ep.start_heading_rad, (lo, hi), 1)
+    candidates = {graph.nearest_node(xy) for xy, _ in routes}
+    assert set(support) <= candidates and len(support) >= 50
 
 
 def test_a_start_off_the_graph_is_refused():
