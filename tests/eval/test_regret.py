@@ -110,12 +110,20 @@ def test_teacher_first_needs_the_shadow_and_is_claimed_only_when_on():
 
 def test_mix_executes_the_teachers_choice_at_the_drawn_share_of_decisions():
     teacher = _Teacher()
+    n = 4000
     shadow = TeacherShadow(_Always(), teacher, mix_p=0.3, rng=np.random.default_rng(5))
-    executed = [shadow.decide(None, 0, (0, 0), 0.0)[0] for _ in range(2000)]
-    draws = np.random.default_rng(5).random(2000) < 0.3  # one draw per decision, in order
-    assert executed == [3 if d else 7 for d in draws]
-    assert abs(np.mean(draws) - 0.3) < 0.03
+    executed = np.array([shadow.decide(None, 0, (0, 0), 0.0)[0] for _ in range(n)])
+    assert set(executed) == {3, 7}
+    teachers = executed == 3
+    # binomial sd sqrt(0.3 * 0.7 / 4000) = 0.0072: +-0.03 is 4 sd, and a probability of 0.25, 0.35 or
+    # 1 - 0.3 falls outside it
+    assert abs(teachers.mean() - 0.3) < 0.03
+    # drawn at every decision, not once a run: each quarter of the decisions holds its share (sd 0.0145)
+    assert all(abs(q.mean() - 0.3) < 0.06 for q in np.split(teachers, 4))
     assert all(s["choice"] == 7 for s in shadow.steps)  # the notes keep the policy's own choice
+    late = TeacherShadow(_Always(), teacher, take_over=100, mix_p=0.3, rng=np.random.default_rng(6))
+    executed = np.array([late.decide(None, 0, (0, 0), 0.0)[0] for _ in range(100 + n)])
+    assert np.all(executed[:100] == 3) and abs(np.mean(executed[100:] == 3) - 0.3) < 0.03  # mixed after it
     always = TeacherShadow(_Always(), teacher, take_over=1, mix_p=1.0, rng=np.random.default_rng(0))
     assert [always.decide(None, 0, (0, 0), 0.0)[0] for _ in range(3)] == [3, 3, 3]
     with pytest.raises(ValueError, match="rng"):
