@@ -5,8 +5,10 @@ Splits follow R2R-CE: ``train``, ``val_seen`` (train scenes, new paths), ``val_u
 several paths leave each hub for different goals, so the goal cannot be guessed without the
 instruction. A path is the shortest node path on the navigation graph; it is kept if its
 start-goal geodesic distance falls in the style's range and the ground-truth follower
-(:mod:`dgnav.data.follower`) reaches its goal. R2R-style paths get several instructions each
-(episodes sharing a ``trajectory_id``), RxR-style paths one longer instruction.
+(:mod:`dgnav.data.follower`) reaches its goal. R2R-style train and val_seen paths get several instructions each
+(episodes sharing a ``trajectory_id``); in the quick profile val_unseen and test paths get one
+(so episodes are independent draws of a path; the full profile keeps R2R-CE's three, and the
+statistics resample whole paths either way); RxR-style paths one longer instruction.
 
 Output (under ``out_dir``)::
 
@@ -44,6 +46,10 @@ from dgnav.sim.navgraph import build_navgraph
 from dgnav.sim.navmesh import NavMesh
 
 SPLITS = ("train", "val_seen", "val_unseen", "test")
+# Bumped whenever a build of the same profile gives other episodes; the manifest records it and
+# every results page names it. 2: quick val_unseen / test in 16 houses with one instruction per
+# R2R path (4 houses x 20 paths x 3 instructions before), RxR-CE val_unseen 12 paths a house (8 before).
+BENCHMARK_VERSION = 2
 SPLIT_SEED_OFFSET = {"train": 0, "val_unseen": 10_000, "test": 20_000}
 
 
@@ -54,15 +60,16 @@ class BenchmarkConfig:
     profile: str = "quick"
     seed: int = 0
     train_scenes: int = 36
-    val_unseen_scenes: int = 4
-    test_scenes: int = 4
+    val_unseen_scenes: int = 16  # unseen houses are the unit a result generalises over
+    test_scenes: int = 16
     r2r_train_paths: int = 20  # quick: 720 paths in 36 houses (12 x 60 read the instruction far less)
     r2r_val_seen_paths: int = 2
-    r2r_unseen_paths: int = 20
-    r2r_instructions_per_path: int = 3
+    r2r_unseen_paths: int = 15  # quick: 240 val_unseen paths in 16 houses
+    r2r_instructions_per_path: int = 3  # train and val_seen
+    r2r_unseen_instructions_per_path: int = 1  # val_unseen and test: one episode per path
     rxr_train_paths: int = 8
     rxr_val_seen_paths: int = 1
-    rxr_unseen_paths: int = 8
+    rxr_unseen_paths: int = 12  # quick: RxR-CE val_unseen >= 150 episodes (some houses hold fewer)
     r2r_geodesic_m: tuple[float, float] = (5.0, 20.0)
     rxr_geodesic_m: tuple[float, float] = (12.0, 35.0)
     paths_per_hub: int = 4
@@ -79,20 +86,21 @@ class BenchmarkConfig:
             lo, hi = getattr(self, name)
             if not 0 < lo < hi:
                 raise ConfigError(f"BenchmarkConfig.{name} must be (lo, hi) with 0 < lo < hi, got {(lo, hi)}")
-        if self.r2r_instructions_per_path < 1 or self.paths_per_hub < 1:
-            raise ConfigError("BenchmarkConfig.r2r_instructions_per_path and paths_per_hub must be >= 1")
+        for name in ("r2r_instructions_per_path", "r2r_unseen_instructions_per_path", "paths_per_hub"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"BenchmarkConfig.{name} must be >= 1, got {getattr(self, name)}")
 
     @classmethod
     def for_profile(cls, profile: str, **overrides) -> BenchmarkConfig:
         sizes = {
             "smoke": dict(train_scenes=2, val_unseen_scenes=1, test_scenes=1, r2r_train_paths=4,
                           r2r_val_seen_paths=1, r2r_unseen_paths=4, rxr_train_paths=2, rxr_val_seen_paths=1,
-                          rxr_unseen_paths=2),
+                          rxr_unseen_paths=2, r2r_unseen_instructions_per_path=3),
             "quick": {},
             # R2R-CE: 61 / 11 / 18 scenes, ~10.8k train, 778 val_seen, 1839 val_unseen episodes.
             "full": dict(train_scenes=61, val_unseen_scenes=11, test_scenes=18, r2r_train_paths=59,
-                         r2r_val_seen_paths=4, r2r_unseen_paths=56, rxr_train_paths=30, rxr_val_seen_paths=2,
-                         rxr_unseen_paths=30),
+                         r2r_val_seen_paths=4, r2r_unseen_paths=56, r2r_unseen_instructions_per_path=3,
+                         rxr_train_paths=30, rxr_val_seen_paths=2, rxr_unseen_paths=30),
         }
         if profile not in sizes:
             raise ConfigError(f"unknown benchmark profile {profile!r}; choose from {sorted(sizes)}")
@@ -187,7 +195,8 @@ def _build_scene(args) -> tuple[dict, list[_PathRecord]]:
     records, used = [], {"r2r": set(), "rxr": set()}
     for split, style, n in plan:
         rng = np.random.default_rng([cfg.seed, seed, SPLITS.index(split), 0 if style == "r2r" else 1])
-        n_instr = cfg.r2r_instructions_per_path if style == "r2r" else 1
+        n_instr = 1 if style == "rxr" else (cfg.r2r_instructions_per_path if split in ("train", "val_seen")
+                                            else cfg.r2r_unseen_instructions_per_path)
         records += path_records(spec, nav, graph, rng, split, style, n, n_instr, cfg, used[style])
     return {"spec": spec.to_json(), "graph": graph.to_json(), "scene_id": spec.scene_id}, records
 
@@ -247,7 +256,7 @@ def build_benchmark(config: BenchmarkConfig, out_dir: str | Path, workers: int =
     manifest_path = out_dir / "manifest.json"
     if manifest_path.exists() and not force:
         manifest = json.loads(manifest_path.read_text())
-        if manifest.get("config") == _config_dict(config):
+        if manifest.get("config") == _config_dict(config) and manifest.get("version") == BENCHMARK_VERSION:
             return manifest
     if manifest_path.exists():
         manifest_path.unlink()  # the old build is being replaced: it is no longer complete
@@ -267,7 +276,7 @@ def build_benchmark(config: BenchmarkConfig, out_dir: str | Path, workers: int =
             counts[f"{dataset}/{split}"] = len(episodes)
     shutil.rmtree(out_dir / ".staging", ignore_errors=True)
     files = sorted(p for p in out_dir.rglob("*") if p.is_file() and p.name != "manifest.json")
-    manifest = {"config": _config_dict(config), "counts": counts,
+    manifest = {"version": BENCHMARK_VERSION, "config": _config_dict(config), "counts": counts,
                 "scenes": {split: [f"house_{s:06d}" for s in config.scene_seeds(split)]
                            for split in ("train", "val_unseen", "test")},
                 "files": {str(p.relative_to(out_dir)): sha256_file(p) for p in files}}

@@ -6,9 +6,10 @@ from dgnav.io import json_safe, write_json
 from dgnav.train.pipeline import RunPaths
 
 # poses per scene (train, val_unseen); quick: 36 train houses x 70 (~2.5k pairs, as many as the
-# 12 x 200 it had before it had more houses), 4 val_unseen houses x 50
-WAYPOINT_POSES = {"smoke": (16, 8), "quick": (70, 50), "full": (300, 75)}
-VIEW_POSES = {"smoke": (4, 2), "quick": (14, 10), "full": (60, 15)}  # panoramas of 12 views
+# 12 x 200 it had before it had more houses), 16 val_unseen houses x 13 (about the 4 x 50 of
+# benchmark version 1: validation only reports, it selects nothing)
+WAYPOINT_POSES = {"smoke": (16, 8), "quick": (70, 13), "full": (300, 75)}
+VIEW_POSES = {"smoke": (4, 2), "quick": (14, 3), "full": (60, 15)}  # panoramas of 12 views
 
 
 def pretrain_waypoints(profile: str, seed: int = 0, poses: int | None = None, epochs: int | None = None,
