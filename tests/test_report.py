@@ -8,8 +8,8 @@ from dgnav.stages import eval_tag
 
 def write_records(folder, srs):
     folder.mkdir(parents=True)
-    lines = [json.dumps({"episode_id": str(i), "metrics": {"SR": s, "SPL": s / 2, "nDTW": 0.5, "NE": 3 - s}})
-             for i, s in enumerate(srs)]
+    lines = [json.dumps({"episode_id": str(i), "trajectory_id": str(i), "scene_id": f"h{i % 4}",
+                         "metrics": {"SR": s, "SPL": s / 2, "nDTW": 0.5, "NE": 3 - s}}) for i, s in enumerate(srs)]
     (folder / "records.jsonl").write_text("\n".join(lines) + "\n")
 
 
@@ -20,7 +20,8 @@ def test_language_check_reads_notebook_05s_evaluations_and_states_a_verdict(tmp_
     write_records(base / tag, [1] * 30 + [0] * 10)
     write_records(base / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [1] * 5 + [0] * 35)
     text = language_check("smoke")
-    assert "40 val_unseen episodes: SR +62.50" in text and "the planner uses the instruction" in text
+    assert "val_unseen (40 episodes, 40 paths, 4 houses): SR +62.50" in text
+    assert "the planner uses the instruction" in text and "detectable at 80 % power" in text
     write_records(base / "other", [0])  # an unrelated folder changes nothing
     (base / tag / "records.jsonl").write_text((base / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True)
                                                / "records.jsonl").read_text())

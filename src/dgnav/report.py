@@ -50,7 +50,7 @@ LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_reading", "DGNav, reading recipe 
 def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
     """The paired comparison of planner ``name`` (true instructions) vs the same checkpoint with shuffled ones."""
     from dgnav.eval.records import read_records
-    from dgnav.eval.summary import compare_runs
+    from dgnav.eval.summary import compare_runs, counted
     from dgnav.mapping.adaptive import GammaConfig
     from dgnav.stages import eval_tag
     from dgnav.train.pipeline import RunPaths
@@ -64,8 +64,9 @@ def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> s
     verdict = ("the planner uses the instruction" if sr["low"] > 0 else
                "no evidence that the planner uses the instruction (the interval includes 0)")
     return (f"{label} with its true instructions minus the same checkpoint with instructions shuffled across "
-            f"paths, on the same {c['episodes']} val_unseen episodes: SR {sr['diff']:+.2f} points "
-            f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 %), sign-flip p = {sr['p_value']:.4f}; "
+            f"paths, on the same val_unseen ({counted(c)}): SR {sr['diff']:+.2f} points "
+            f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 % over paths), sign-flip p = "
+            f"{sr['p_value']:.4f} (smallest difference detectable at 80 % power: {sr['detectable']:.1f}); "
             f"SPL {c['SPL']['diff']:+.2f} [{c['SPL']['low']:+.2f}, {c['SPL']['high']:+.2f}]. So: {verdict}.")
 
 
@@ -95,10 +96,10 @@ def _spread_note(profile: str) -> str:
 
     seeds = training_seeds(profile)
     if len(seeds) == 1:
-        return f"Intervals are bootstrap 95 % over episodes (one training seed, {seeds[0]})."
+        return f"Intervals are bootstrap 95 % over paths (one training seed, {seeds[0]})."
     return (f"Trained models are run with {len(seeds)} training seeds ({', '.join(map(str, seeds))}): their cells "
             "give the mean ± std across seeds; other cells and the language check (first seed) give bootstrap "
-            "95 % intervals over episodes.")
+            "95 % intervals over paths.")
 
 
 def write_results(profile: str = "quick", out: str | Path = "docs/results.md", runs_root: str | Path = "runs") -> Path:
@@ -120,7 +121,9 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
         "CPU-sized models; the paper's numbers, measured on Matterport3D with a BERT-sized planner, are shown "
         "beside them for reference only. " + _spread_note(profile), "",
         "## The benchmark and the pretrained parts", "",
-        "Episodes per set and split: " + ", ".join(f"{k} {v}" for k, v in manifest["counts"].items()) + ".", "",
+        f"Benchmark version {manifest.get('version', 1)}. Episodes per set and split: "
+        + ", ".join(f"{k} {v}" for k, v in manifest["counts"].items()) + "; unseen houses: "
+        + ", ".join(f"{split} {len(manifest['scenes'][split])}" for split in ("val_unseen", "test")) + ".", "",
         f"- Waypoint predictor on val_unseen: matched (of min(true, 5)) {wp['learned']['matched_frac_top5']:.3f} "
         f"(oracle NMS on the ground truth {wp['oracle']['matched_frac_top5']:.3f}), matched error "
         f"{wp['learned']['error_m']:.3f} m.",

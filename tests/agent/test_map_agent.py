@@ -25,7 +25,7 @@ class FanWaypoints:
 class Episode:
     """The fields run_episode and episode_metrics use."""
 
-    episode_id, scene_id = "e1", "test_room"
+    episode_id, trajectory_id, scene_id = "e1", "t1", "test_room"
     start_xy, start_heading_rad = (1.0, 2.0), 0.0
     goal_xy = (5.0, 2.0)
     reference_path_xy = np.array([[1.0, 2.0], [5.0, 2.0]])

@@ -1,7 +1,10 @@
+import math
+
 import numpy as np
 import pytest
 
-from dgnav.eval.stats import across_seeds, bootstrap_ci, paired_comparison
+from dgnav.eval.stats import (across_seeds, bootstrap_ci, cluster_index, detectable_difference, house_spread,
+                              mean_standard_error, paired_comparison)
 
 
 def test_bootstrap_ci_brackets_the_mean_and_shrinks_with_n():
@@ -15,6 +18,44 @@ def test_bootstrap_ci_brackets_the_mean_and_shrinks_with_n():
     assert bootstrap_ci(small) == bootstrap_ci(small)  # seeded
 
 
+def test_bootstrap_interval_covers_a_known_mean_about_95_percent_of_the_time():
+    # 1000 seeded samples of 60 uniform(0, 1) values: a 95 % interval covers the mean 0.5 in about
+    # 950 of them (binomial sd of the count ~6.9; the percentile bootstrap runs a little short at
+    # n = 60). [925, 965] holds a correct interval and fails a 90 % one (~900 expected) by 3.5 sd.
+    rng = np.random.default_rng(7)
+    covered = sum(lo <= 0.5 <= hi for lo, hi in
+                  (bootstrap_ci(rng.random(60), n_boot=1000, seed=k)[1:] for k in range(1000)))
+    assert 925 <= covered <= 965
+    # its width is the normal approximation's 2 * 1.96 * sqrt(p (1 - p) / n) within 15 %
+    v = (np.arange(400) % 10 < 3).astype(float)  # exactly 30 % successes
+    _, lo, hi = bootstrap_ci(v, n_boot=4000)
+    assert hi - lo == pytest.approx(2 * 1.96 * math.sqrt(0.3 * 0.7 / 400), rel=0.15)
+
+
+def test_the_clustered_interval_is_wider_when_paths_repeat_their_outcome():
+    # 40 paths, each evaluated with 3 instructions that all succeed or all fail: really 40 draws, not 120
+    path_ok = (np.arange(40) % 5 < 2).astype(float)
+    values, paths = np.repeat(path_ok, 3), np.repeat(np.arange(40), 3)
+    m, lo, hi = bootstrap_ci(values, n_boot=4000)
+    mc, loc, hic = bootstrap_ci(values, paths, n_boot=4000)
+    assert m == mc == pytest.approx(0.4)
+    assert (hic - loc) == pytest.approx((hi - lo) * math.sqrt(3), rel=0.15)  # design effect 3
+    assert mean_standard_error(values, paths) == pytest.approx(math.sqrt(3) * mean_standard_error(values), rel=0.02)
+    # singleton clusters are the naive statistics exactly
+    assert bootstrap_ci(values, np.arange(120)) == bootstrap_ci(values)
+
+
+def test_cluster_standard_error_by_hand():
+    # clusters {1, 0} and {1, 1, 1, 0}: N = 6, mean 2/3; residuals s_c - m n_c = 1 - 4/3, 3 - 8/3
+    values, clusters = [1, 0, 1, 1, 1, 0], ["a", "a", "b", "b", "b", "b"]
+    resid = np.array([1 - 4 / 3, 3 - 8 / 3])
+    assert mean_standard_error(values, clusters) == pytest.approx(math.sqrt(2 * np.sum(resid**2)) / 6)
+    assert mean_standard_error([1.0, 0.0], ["a", "a"]) == 0.0  # one cluster
+    assert cluster_index(["x", "y", "x"], 3).tolist() == [0, 1, 0]
+    with pytest.raises(ValueError):
+        cluster_index(["x"], 2)
+
+
 def test_paired_comparison():
     rng = np.random.default_rng(1)
     a = rng.integers(0, 2, 200).astype(float)
@@ -25,6 +66,35 @@ def test_paired_comparison():
     assert better["diff"] > 0 and better["low"] > 0 and better["p_value"] < 0.001
     with pytest.raises(ValueError):
         paired_comparison([1.0], [1.0, 2.0])
+
+
+def test_the_sign_flip_test_flips_whole_paths():
+    # b beats a on 8 of 40 paths and loses on 2, each path seen 3 times with the same outcome:
+    # per episode that looks like 24 wins against 6 (p ~ 0.001), per path it is 8 against 2
+    wins = np.zeros(40)
+    wins[:8], wins[8:10] = 1, -1
+    d = np.repeat(wins, 3)
+    a, b = np.where(d < 0, 1.0, 0.0), np.where(d > 0, 1.0, 0.0)
+    paths = np.repeat(np.arange(40), 3)
+    naive, clustered = paired_comparison(a, b), paired_comparison(a, b, paths)
+    assert naive["p_value"] < 0.005
+    # exact two-sided sign test on 10 discordant paths with 8 wins: 2 * P(X >= 8) = 0.109
+    assert clustered["p_value"] == pytest.approx(0.109, abs=0.015)
+    assert clustered["clusters"] == 40 and naive["clusters"] == 120
+    assert clustered["high"] - clustered["low"] > 1.4 * (naive["high"] - naive["low"])
+    assert clustered["detectable"] == pytest.approx(2.8016 * clustered["se"], rel=1e-3)
+
+
+def test_detectable_difference_is_z_sum_times_se():
+    assert detectable_difference(1.0) == pytest.approx(1.959964 + 0.841621, rel=1e-5)
+    assert detectable_difference(2.0, alpha=0.05, power=0.5) == pytest.approx(2 * 1.959964, rel=1e-5)
+
+
+def test_house_spread():
+    s = house_spread([1, 0, 1, 1, 0, 0], ["h1", "h1", "h2", "h2", "h3", "h3"])
+    assert s["houses"] == 3 and s["mean"] == pytest.approx(0.5) and s["min"] == 0 and s["max"] == 1
+    assert s["std"] == pytest.approx(np.std([0.5, 1, 0], ddof=1))
+    assert house_spread([], [])["houses"] == 0
 
 
 def test_across_seeds():

@@ -4,23 +4,58 @@ import json
 
 import pytest
 
-from dgnav.eval.summary import compare_runs, summarise_records
+from dgnav.eval.summary import compare_runs, path_clusters, power_note, summarise_records, summarise_seeds
+
+KEYS = ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")
+
+
+def record(episode, path, house, v):
+    return {"episode_id": episode, "trajectory_id": path, "scene_id": house, "metrics": {k: v for k in KEYS},
+            "num_nodes": 3, "steps": 10, "collisions": 0}
 
 
 def test_summary_of_records_is_a_mean_in_percent():
-    recs = [{"metrics": {k: v for k in ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")}, "num_nodes": 3,
-             "steps": 10, "collisions": 0} for v in (0.0, 1.0)]
+    recs = [record(str(k), "1", "h", v) for k, v in enumerate((0.0, 1.0))]
     s = summarise_records(recs)
     assert s["SR"]["mean"] == 50.0 and s["TL"]["mean"] == 0.5 and s["episodes"] == 2
     assert json.dumps(s)
 
 
+def test_the_summary_counts_paths_and_houses_and_resamples_paths():
+    # 12 paths in 3 houses, 3 instructions each, every instruction of a path with the same outcome
+    recs = [record(f"{p}_{i}", str(p), f"h{p % 3}", float(p < 4)) for p in range(12) for i in range(3)]
+    s = summarise_records(recs)
+    assert (s["episodes"], s["paths"], s["houses"]) == (36, 12, 3)
+    assert s["SR_by_house"]["houses"] == 3 and s["SR_by_house"]["max"] == 50.0  # h0 holds paths 0 and 3 of 4
+    naive = summarise_records([{**r, "trajectory_id": r["episode_id"]} for r in recs])
+    assert naive["paths"] == 36
+    assert s["SR"]["high"] - s["SR"]["low"] > 1.4 * (naive["SR"]["high"] - naive["SR"]["low"])
+    seeds = summarise_seeds([s, s])
+    assert (seeds["episodes"], seeds["paths"], seeds["houses"], seeds["seeds"]) == (36, 12, 3, 2)
+    assert "SR_by_house" not in seeds
+    # records of benchmark version 1 carry no path: each is its own cluster
+    assert path_clusters([{"episode_id": "7", "scene_id": "h"}]) == ["episode/7"]
+
+
 def test_compare_runs_pairs_shared_episodes():
     def recs(srs, ids):
-        return [{"episode_id": i, "metrics": {"SR": s, "SPL": s, "nDTW": s, "NE": 1 - s}} for i, s in zip(ids, srs)]
+        return [{"episode_id": i, "trajectory_id": i, "scene_id": "h", "metrics": {"SR": s, "SPL": s, "nDTW": s,
+                                                                                   "NE": 1 - s}} for i, s in zip(ids, srs)]
 
     a = recs([0, 0, 1, 0], ["1", "2", "3", "4"])
     b = recs([1, 1, 1], ["1", "2", "3"])
     out = compare_runs(a, b)
     assert out["episodes"] == 3 and out["only_a"] == 1 and out["only_b"] == 0
     assert out["SR"]["diff"] == pytest.approx(200 / 3) and out["NE"]["diff"] == pytest.approx(-2 / 3)
+    assert (out["paths"], out["houses"]) == (3, 1)
+
+
+def test_the_power_note_gives_the_detectable_difference_of_the_comparisons():
+    a = [record(str(k), str(k), f"h{k % 4}", float(k % 2)) for k in range(40)]
+    b = [record(str(k), str(k), f"h{k % 4}", float(k % 4 < 2)) for k in range(40)]
+    c = compare_runs(a, b)
+    mde = c["SR"]["detectable"]
+    assert mde == pytest.approx(2.8016 * c["SR"]["se"], rel=1e-3) and mde > 0
+    note = power_note([c, None])
+    assert f"about {mde:.1f} points" in note and "40 episodes, 40 paths, 4 houses" in note
+    assert power_note([]) == ""

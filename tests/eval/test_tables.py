@@ -14,7 +14,7 @@ def test_markdown_and_latex_have_one_row_per_entry_with_cis(tmp_path):
                                                      ColumnGroup("RxR", ("SR",))))
     t.add(("DGNav", "0.25"), summary(40.0), None).add(("paper", "0.25"), {"SR": 56.39}, {"SR": 53.07})
     md = t.markdown()
-    assert "(mean [bootstrap 95 % CI])" in md  # no row says how many episodes it holds
+    assert "(mean [95 % CI, bootstrap over paths])" in md  # no row says how many episodes it holds
     assert "| DGNav | 0.25 | 23.50 [22.00, 25.00] | 40.00 [35.00, 45.00] | 20.00 [0.00, 40.00] | - |" in md
     assert "| paper | 0.25 | - | 56.39 | - | 53.07 |" in md
     tex = t.latex()
@@ -26,12 +26,17 @@ def test_markdown_and_latex_have_one_row_per_entry_with_cis(tmp_path):
 
 def test_the_subtitle_names_each_column_groups_episode_count():
     t = ResultTable("Table IV", ("Model",), (ColumnGroup("R2R", ("SR",)), ColumnGroup("RxR", ("SR",))))
-    t.add(("DGNav",), {**summary(40.0), "episodes": 120}, {**summary(3.0), "episodes": 32})
+    t.add(("DGNav",), {**summary(40.0), "episodes": 120, "paths": 40, "houses": 4},
+          {**summary(3.0), "episodes": 32, "paths": 32, "houses": 4})
     t.add(("paper",), {"SR": 56.39}, {"SR": 53.07})
-    assert "(R2R: 120 episodes; RxR: 32 episodes; mean [bootstrap 95 % CI])" in t.markdown()
+    assert ("(R2R: 120 episodes, 40 paths, 4 houses; RxR: 32 episodes, 32 paths, 4 houses; "
+            "mean [95 % CI, bootstrap over paths])") in t.markdown()
     one = ResultTable("Table V", ("Model",), (ColumnGroup("val_unseen", ("SR",)),))
     one.add(("a",), {**summary(1.0), "episodes": 7})
-    assert "(val_unseen, 7 episodes; mean [bootstrap 95 % CI])" in one.markdown()
+    one.note("").note("Power: 9 points.")
+    md = one.markdown()
+    assert "(val_unseen, 7 episodes; mean [95 % CI, bootstrap over paths])" in md
+    assert md.endswith("| a | 1.00 [-4.00, 6.00] |\n\nPower: 9 points.\n")
 
 
 def test_rows_and_columns_are_checked():

@@ -60,6 +60,7 @@ class MapAgentConfig:
 @dataclass
 class EpisodeRecord:
     episode_id: str
+    trajectory_id: str  # the path: episodes of one path are one cluster in the statistics
     scene_id: str
     metrics: dict  # TL, NE, OSR, SR, SPL, nDTW, SDTW
     num_nodes: int  # N_node: visited + ghosts at the end
@@ -203,7 +204,8 @@ def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig
     metrics = episode_metrics(np.array(env.trajectory), called_stop, episode, nav.geodesic_distance,
                               reference_xy=reference_xy, oracle_geodesic_fn=nav.distance_to_goal)
     return EpisodeRecord(
-        episode_id=str(episode.episode_id), scene_id=episode.scene_id, metrics=metrics,
+        episode_id=str(episode.episode_id), trajectory_id=str(episode.trajectory_id), scene_id=episode.scene_id,
+        metrics=metrics,
         num_nodes=graph.num_nodes, num_visited=graph.num_visited, num_ghosts=graph.num_ghosts,
         steps=env.steps, collisions=env.collisions, planning_steps=t, called_stop=called_stop,
         end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas, node_counts=node_counts,

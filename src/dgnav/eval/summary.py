@@ -1,7 +1,10 @@
 """Summaries of evaluation records: VLN-CE means with bootstrap CIs, seeds, paired comparisons.
 
 * :func:`summarise_records`: per-metric mean and bootstrap 95 % CI (success-type metrics in %),
-  plus N_node, steps, collisions and the mean gamma_t, from ``records.jsonl`` lines only.
+  plus N_node, steps, collisions and the mean gamma_t, from ``records.jsonl`` lines only; the
+  episodes, paths and houses it rests on, and SR's spread across houses.
+* :func:`path_clusters`: the path of each record, the unit every interval and test resamples
+  (:mod:`dgnav.eval.stats`).
 * :func:`summarise_seeds`: several training seeds' summaries -> mean +- std across seeds.
 * :func:`compare_runs`: paired difference of two evaluations on the episodes both hold.
 * :func:`format_summary` (one line) and :func:`leaderboard` (VLN-CE leaderboard format).
@@ -13,25 +16,37 @@ import numpy as np
 
 from dgnav.agent.map_agent import SUMMARY_KEYS
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.eval.stats import across_seeds, bootstrap_ci
+from dgnav.eval.stats import across_seeds, bootstrap_ci, house_spread
 
 PERCENT = ("OSR", "SR", "SPL", "nDTW", "SDTW")
 COUNT_KEYS = ("num_nodes", "steps", "collisions")  # per-episode counts, summarised like the metrics
 
 
+def path_clusters(records: list[dict]) -> list[str]:
+    """One cluster label per record: its path (scene and ``trajectory_id``); a record written
+    before records carried the path (benchmark version 1) is its own cluster."""
+    return [f"{r['scene_id']}/{r['trajectory_id']}" if "trajectory_id" in r else f"episode/{r['episode_id']}"
+            for r in records]
+
+
 def summarise_records(records: list[dict], n_boot: int = 2000) -> dict:
-    """Means with bootstrap 95 % CIs of the metrics (success-type in %) and of N_node, steps and
-    collisions, plus the mean gamma_t over all steps; computed from the records only."""
+    """Means with path-cluster bootstrap 95 % CIs of the metrics (success-type in %) and of N_node,
+    steps and collisions, plus the mean gamma_t over all steps; ``episodes``, ``paths`` and
+    ``houses`` counted, and ``SR_by_house`` (:func:`~dgnav.eval.stats.house_spread`); computed from
+    the records only."""
     if not records:
         return {"episodes": 0}
-    out = {"episodes": len(records)}
+    clusters = path_clusters(records)
+    out = {"episodes": len(records), "paths": len(set(clusters)), "houses": len({r["scene_id"] for r in records})}
     for k in SUMMARY_KEYS:
         scale = 100.0 if k in PERCENT else 1.0
-        mean, lo, hi = bootstrap_ci([scale * r["metrics"][k] for r in records], n_boot)
+        mean, lo, hi = bootstrap_ci([scale * r["metrics"][k] for r in records], clusters, n_boot)
         out[k] = {"mean": mean, "low": lo, "high": hi}
     for k in COUNT_KEYS:
-        mean, lo, hi = bootstrap_ci([float(r[k]) for r in records], n_boot)
+        mean, lo, hi = bootstrap_ci([float(r[k]) for r in records], clusters, n_boot)
         out[k] = {"mean": mean, "low": lo, "high": hi}
+    out["SR_by_house"] = house_spread([100.0 * r["metrics"]["SR"] for r in records],
+                                      [r["scene_id"] for r in records])
     gammas = [g for r in records for g in r.get("gammas", ()) if g is not None]
     out["gamma_mean"] = float(np.mean(gammas)) if gammas else float("nan")
     return out
@@ -45,9 +60,10 @@ def summarise_seeds(summaries: list[dict]) -> dict:
         raise ConfigError("summarise_seeds needs at least one summary")
     if len(summaries) == 1:
         return summaries[0]
-    out = {"episodes": min(s["episodes"] for s in summaries), "seeds": len(summaries)}
+    out = {key: min(s.get(key, 0) for s in summaries) for key in ("episodes", "paths", "houses")}
+    out["seeds"] = len(summaries)
     for k, v in summaries[0].items():
-        if isinstance(v, dict) and "mean" in v:
+        if isinstance(v, dict) and "mean" in v and k != "SR_by_house":
             mean, std = across_seeds([s[k]["mean"] for s in summaries])
             out[k] = {"mean": mean, "std": std, "seeds": len(summaries)}
         elif k == "gamma_mean":
@@ -66,7 +82,7 @@ def leaderboard(records: list[dict]) -> dict:
 
 
 def format_summary(summary: dict) -> str:
-    parts = [f"{summary['episodes']} episodes" + (f" x {summary['seeds']} seeds" if "seeds" in summary else "")]
+    parts = [counted(summary) + (f" x {summary['seeds']} seeds" if "seeds" in summary else "")]
     for k in SUMMARY_KEYS:
         if k in summary:
             s = summary[k]
@@ -77,8 +93,30 @@ def format_summary(summary: dict) -> str:
     return "; ".join(parts)
 
 
+def counted(summary: dict) -> str:
+    """"240 episodes, 240 paths, 16 houses" (what a summary or comparison rests on)."""
+    keys = [k for k in ("episodes", "paths", "houses") if k in summary]
+    return ", ".join(f"{summary[k]} {k}" for k in keys)
+
+
+def power_note(comparisons: list[dict], metric: str = "SR") -> str:
+    """A table's power note from its paired comparisons (:func:`compare_runs` of rows against a
+    reference row): the smallest ``metric`` difference detectable at 80 % power and the 5 % level
+    (two-sided, paired, paths as clusters), as the range over the comparisons."""
+    found = [c for c in comparisons if c and metric in c]
+    if not found:
+        return ""
+    mde = sorted(c[metric]["detectable"] for c in found)
+    span = f"{mde[0]:.1f}" if mde[-1] - mde[0] < 0.05 else f"{mde[0]:.1f}-{mde[-1]:.1f}"
+    return (f"Power: on these {counted(found[0])}, a paired {metric} difference smaller than about {span} points "
+            f"would be missed more than 20 % of the time (80 % power, 5 % level, two-sided; from the discordance "
+            f"observed between the rows compared, paths resampled whole).")
+
+
 def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE")) -> dict:
-    """Paired comparison (b - a) on the episodes both runs hold, per metric (success-type in %)."""
+    """Paired comparison (b - a) on the episodes both runs hold, per metric (success-type in %),
+    resampling and sign-flipping whole paths; each metric's entry also gives the smallest
+    difference detectable at 80 % power (``detectable``, :func:`~dgnav.eval.stats.paired_comparison`)."""
     from dgnav.eval.stats import paired_comparison
 
     a = {r["episode_id"]: r for r in records_a}
@@ -86,9 +124,11 @@ def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "S
     common = sorted(set(a) & set(b))
     if not common:
         raise DatasetError("compare_runs: the two runs share no episode")
-    out = {"episodes": len(common), "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
+    clusters = path_clusters([a[e] for e in common])
+    out = {"episodes": len(common), "paths": len(set(clusters)), "houses": len({a[e]["scene_id"] for e in common}),
+           "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
     for k in metrics:
         scale = 100.0 if k in PERCENT else 1.0
         out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
-                                   [scale * b[e]["metrics"][k] for e in common])
+                                   [scale * b[e]["metrics"][k] for e in common], clusters)
     return out

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from dgnav.errors import ConfigError
+from dgnav.eval.summary import counted
 from dgnav.io import atomic_write_bytes
 
 #: metric key in a summary -> (markdown header, LaTeX header)
@@ -66,6 +67,13 @@ class ResultTable:
     groups: tuple[ColumnGroup, ...]
     rows: list = field(default_factory=list)
     decimals: int = 2
+    notes: list = field(default_factory=list)  # lines printed under the table (e.g. its power note)
+
+    def note(self, text: str) -> ResultTable:
+        """Add a line under the table (empty text is ignored)."""
+        if text:
+            self.notes.append(str(text))
+        return self
 
     def add(self, labels, *summaries) -> ResultTable:
         labels = tuple(str(x) for x in labels)
@@ -97,7 +105,7 @@ class ResultTable:
         for labels, summaries in self.rows:
             cells = list(labels) + [self._cell(s, c, False) for g, s in zip(self.groups, summaries) for c in g.columns]
             lines.append("| " + " | ".join(cells) + " |")
-        spread = "mean [bootstrap 95 % CI]" + ("; mean ± std across training seeds where a row has several"
+        spread = "mean [95 % CI, bootstrap over paths]" + ("; mean ± std across training seeds where a row has several"
                                                 if self._has_seeds() else "")
         counts = [self._episodes(i) for i in range(len(self.groups))]
         if len(self.groups) == 1:
@@ -105,14 +113,16 @@ class ResultTable:
         else:
             sets = "; ".join(f"{g.title}: {n}" for g, n in zip(self.groups, counts) if n)
             lines.insert(1, f"({sets + '; ' if sets else ''}{spread})")
+        if self.notes:
+            lines += [""] + self.notes
         return "\n".join(lines) + "\n"
 
     def _episodes(self, group: int) -> str:
-        """How many episodes our rows of one column group were measured on ("120 episodes"); the
-        paper's rows carry no count."""
-        counts = sorted({s["episodes"] for _, summaries in self.rows
+        """What our rows of one column group were measured on ("240 episodes, 240 paths, 16
+        houses"; several such when rows differ); the paper's rows carry no count."""
+        counts = sorted({counted(s) for _, summaries in self.rows
                          if isinstance(s := summaries[group], dict) and "episodes" in s})
-        return " / ".join(map(str, counts)) + " episodes" if counts else ""
+        return " / ".join(counts)
 
     def _has_seeds(self) -> bool:
         return any(isinstance(s, dict) and "seeds" in s for _, summaries in self.rows for s in summaries)

@@ -25,6 +25,17 @@ def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict,
     return summarise_seeds([summary for summary, _ in runs]), [folder for _, folder in runs]
 
 
+def power_note_of(reference: Path, others, metric: str = "SR") -> str:
+    """A table's power note (:func:`~dgnav.eval.summary.power_note`) from evaluation folders: each
+    of ``others`` compared, paired on its episodes, with the ``reference`` row's folder."""
+    from dgnav.eval.records import read_records
+    from dgnav.eval.summary import compare_runs, power_note
+
+    base = read_records(Path(reference) / "records.jsonl")
+    return power_note([compare_runs(base, read_records(Path(f) / "records.jsonl"), metrics=(metric,))
+                       for f in others if Path(f) != Path(reference)], metric)
+
+
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
              max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False,
              teacher_first: int = 0, teacher_mix: float = 0.0, frontier_memory: float = 0.0) -> str:

@@ -25,7 +25,7 @@ SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train
     # notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
     "smoke": {"rollouts_per_path": 1, "max_paths": None, "epochs": 1, "val_paths": 2, "ablation_episodes": 4,
               "training_seeds": (0,)},
-    "quick": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": 120,
+    "quick": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": None,
               "training_seeds": (0,)},
     "full": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": None,
              "training_seeds": (0, 1, 2), "max_paraphrases": 4},
