@@ -3,8 +3,15 @@ import math
 import numpy as np
 import pytest
 
-from dgnav.eval.stats import (across_seeds, bootstrap_ci, cluster_index, detectable_difference, house_spread,
-                              mean_standard_error, paired_comparison)
+from dgnav.eval.stats import (
+    across_seeds,
+    bootstrap_ci,
+    cluster_index,
+    detectable_difference,
+    house_spread,
+    mean_standard_error,
+    paired_comparison,
+)
 
 
 def test_bootstrap_ci_brackets_the_mean_and_shrinks_with_n():

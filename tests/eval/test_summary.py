@@ -39,8 +39,8 @@ def test_the_summary_counts_paths_and_houses_and_resamples_paths():
 
 def test_compare_runs_pairs_shared_episodes():
     def recs(srs, ids):
-        return [{"episode_id": i, "trajectory_id": i, "scene_id": "h", "metrics": {"SR": s, "SPL": s, "nDTW": s,
-                                                                                   "NE": 1 - s}} for i, s in zip(ids, srs)]
+        return [{"episode_id": i, "trajectory_id": i, "scene_id": "h",
+                 "metrics": {"SR": s, "SPL": s, "nDTW": s, "NE": 1 - s}} for i, s in zip(ids, srs)]
 
     a = recs([0, 0, 1, 0], ["1", "2", "3", "4"])
     b = recs([1, 1, 1], ["1", "2", "3"])
