@@ -4,7 +4,15 @@ import numpy as np
 import pytest
 
 from dgnav.data.instructions import ORDINALS, generate_instruction
-from dgnav.data.path_facts import LANDMARK_REACH_M, STOP_REACH_M, analyse_path
+from dgnav.data.path_facts import (
+    LANDMARK_REACH_M,
+    STOP_REACH_M,
+    LandmarkPass,
+    PathFacts,
+    RoomVisit,
+    Turn,
+    analyse_path,
+)
 from dgnav.sim.occupancy import object_aabb
 from tests.conftest import built_house
 
@@ -46,6 +54,33 @@ def recount_door(spec, nav, door, pts):
     own = np.abs(probes - c[axis]) <= door.width_m / 2 + nav.cell_m
     free = ~occupied & ~own
     return len(np.flatnonzero(free[1:] & ~free[:-1])) + 1
+
+
+BANDS = {"r2r": (20, 40), "rxr": (60, 120)}  # clause words (the module doc)
+NEVER_DROPPED = {"door", "exit", "enter", "stop_object", "stop_room"}
+
+
+def clause_words(instr) -> int:
+    return sum(len(instr.text[s.start:s.end].split()) for s in instr.sub_instructions)
+
+
+def check_length(instr, facts):
+    """The module doc's bands: the words are the clause words plus one per two-clause sentence;
+    clause words pass the top only when nothing the cap drops is left, and fall short of the
+    bottom only when every landmark and the last filler ("walk forward") are in."""
+    lo, hi = BANDS[instr.style]
+    subs, words = instr.sub_instructions, clause_words(instr)
+    glue = [instr.text[a.end:b.start] for a, b in zip(subs, subs[1:])]
+    assert instr.num_words == words + sum(g in (", then ", " and ") for g in glue)
+    if words > hi:
+        assert {f[0] for f in instr.facts} <= NEVER_DROPPED, instr.text
+        assert "doorway into the next" not in instr.text  # that room change is dropped, others are not
+    if words < lo:
+        stop_id = facts.stop_object.object_id if facts.stop_object else None
+        assert {f[1] for f in instr.facts if f[0] == "landmark"} == {lm.object_id for lm in facts.landmarks
+                                                                     if lm.object_id != stop_id}, instr.text
+        assert any(s.at_m == -0.5 for s in subs), instr.text  # the fillers are used up
+    return words
 
 
 @pytest.mark.parametrize("seed", [3, 7, 12, 21])
@@ -94,10 +129,9 @@ def test_instruction_facts_hold_on_the_path(seed):
                     assert f"{obj.color} {obj.category}" in text
                     assert aabb_distance(object_aabb(obj), path[-1:])[0] <= STOP_REACH_M + 0.05
                     checked[kind] += 1
-            if style == "r2r" and 5 <= facts.length_m <= 25:
-                assert 15 <= instr.num_words <= 60
-            if style == "rxr" and facts.length_m >= 12:
-                assert 40 <= instr.num_words <= 150
+            words = check_length(instr, facts)
+            if style == "r2r" and 5 <= facts.length_m <= 20:  # the benchmark's R2R range
+                assert 20 <= words <= 40
     assert checked["landmark"] > 10 and checked["turn"] > 5 and checked["stop_object"] > 3
 
 
@@ -142,3 +176,44 @@ def test_sub_instructions_cover_the_text_in_path_order(style):
             glue.append(g.text[end:s.start])
             end = s.end
         assert set(glue[1:]) <= {". ", ", then ", " and "} and glue[0] == "" and g.text[end:] == "."
+
+
+def many_turns(n_turns: int, n_landmarks: int, spacing_m: float = 2.0) -> PathFacts:
+    """A path in one room: a 90-degree initial turn, then turns left and right every ``spacing_m``
+    with a landmark just after each of the first ``n_landmarks``, ending at a stop object."""
+    length = spacing_m * (n_turns + 2)
+    turns = tuple(Turn(spacing_m * (k + 1), k + 1, 90.0 if k % 2 == 0 else -90.0) for k in range(n_turns))
+    landmarks = tuple(LandmarkPass(100 + k, "sofa", "red", "left", spacing_m * (k + 1) + 0.5, 1.0, "living room")
+                      for k in range(n_landmarks))
+    stop = LandmarkPass(99, "bed", "blue", "right", length, 1.0, "living room")
+    return PathFacts(length, 90.0, (RoomVisit("living room", 0, 0.0, length),), (), turns, landmarks, stop,
+                     "living room")
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_word_cap_drops_the_lowest_priority_and_the_latest_first(seed):
+    def kept(instr, kind):
+        return [f for f in instr.facts if f[0] == kind]
+
+    # R2R: 16 turns are more than 40 words: the landmarks go first, then the latest turns
+    g = generate_instruction(many_turns(16, 4), np.random.default_rng(seed), "r2r")
+    turns = [f[1] for f in kept(g, "turn")]
+    assert 37 <= clause_words(g) <= 40 < g.num_words  # down to the cap a turn (<= 4 words) at a time; glue uncounted
+    assert kept(g, "landmark") == [] and 0 < len(turns) < 16
+    assert turns == list(range(1, len(turns) + 1))  # the earliest kept
+    assert kept(g, "initial") and kept(g, "stop_object")
+    # 8 turns fit: all kept, with a landmark
+    g = generate_instruction(many_turns(8, 4), np.random.default_rng(seed), "r2r")
+    assert [f[1] for f in kept(g, "turn")] == list(range(1, 9)) and len(kept(g, "landmark")) >= 1
+    # RxR, 20 turns: "arrive" and the landmarks go, then some distances; every turn stays
+    g = generate_instruction(many_turns(20, 8), np.random.default_rng(seed), "rxr")
+    assert clause_words(g) <= 120 and kept(g, "arrive") == [] and kept(g, "landmark") == []
+    assert kept(g, "move") and [f[1] for f in kept(g, "turn")] == list(range(1, 21))
+    # RxR, 60 turns: the distances go too, then the latest turns; the initial turn stays
+    g = generate_instruction(many_turns(60, 8), np.random.default_rng(seed), "rxr")
+    turns = [f[1] for f in kept(g, "turn")]
+    assert kept(g, "move") == [] and kept(g, "landmark") == [] and 0 < len(turns) < 60
+    assert turns == list(range(1, len(turns) + 1)) and kept(g, "initial")
+    for n_turns, n_landmarks, style in ((16, 4, "r2r"), (60, 8, "rxr")):
+        facts = many_turns(n_turns, n_landmarks)
+        check_length(generate_instruction(facts, np.random.default_rng(seed), style), facts)

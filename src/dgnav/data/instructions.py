@@ -1,9 +1,20 @@
 """Instructions generated from a reference path and the scene's semantics.
 
-R2R style (about 20-40 words): an initial turn, the doors taken (counted in corridors: "take
-the second door on the left"), rooms entered and left, turns at decision points, one or two
-landmarks passed (colour + category), and a stop landmark or stop room. RxR style (about
-60-120 words, longer paths): step by step, with distances, turn sizes and more landmarks.
+R2R style (20-40 clause words, below): an initial turn, the doors taken (counted in corridors:
+"take the second door on the left"), rooms entered and left, turns at decision points, one or two
+landmarks passed (colour + category), and a stop landmark or stop room. RxR style (60-120 clause
+words, longer paths): step by step, with distances, turn sizes and more landmarks.
+
+The bands count the words of the clauses. Joining two clauses into one sentence ("x, then y." /
+"x and y.") adds a word ("then" / "and") the bands leave out, so a text's words are its clause
+words plus up to one per two clauses: an R2R-style text at the cap can run a few words past 40.
+Above the band's top, clauses are dropped, the lowest priority first and of equals the latest on
+the path: RxR's closing clause ("you have arrived"), landmarks, distances, turns, the initial
+turn, a doorway into the next room of the same type. Doors, other room changes and the stop are
+never dropped, so a path through many of them keeps more clause words than the top. Below the
+band's bottom, landmarks not yet chosen are added, then fillers (the path's length, the start
+room, "walk forward") while they last, so a path with few facts (an RxR-style text of a short
+path) keeps fewer.
 
 Every clause comes from a :class:`~dgnav.data.path_facts.PathFacts` entry, and the facts each
 instruction states are returned with it so tests can check them against the scene. Several
@@ -202,7 +213,7 @@ def generate_instruction(facts: PathFacts, rng, style: str = "r2r") -> Generated
     clauses.append(_stop_clause(w, facts))
     if fine:
         clauses.append(_Clause(facts.length_m + 1e-3, 1, w.say("arrive"), ("arrive",)))
-    lo, hi = (60, 120) if fine else (20, 40)
+    lo, hi = (60, 120) if fine else (20, 40)  # clause words (module doc): the joining words are not counted
     while _count(clauses) > hi and any(c.priority < 8 for c in clauses):
         drop = min((c for c in clauses if c.priority < 8), key=lambda c: (c.priority, -c.at_m))
         clauses.remove(drop)
