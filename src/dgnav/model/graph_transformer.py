@@ -89,8 +89,12 @@ class NodeGate(nn.Module):
         nn.init.zeros_(self.mlp[-1].weight)
         nn.init.constant_(self.mlp[-1].bias, init_bias)
 
+    def value(self, v: torch.Tensor) -> torch.Tensor:
+        """The gate sigmoid(MLP(V)) (B, N, D) of tokens V (B, N, D)."""
+        return torch.sigmoid(self.mlp(v))
+
     def forward(self, v: torch.Tensor) -> torch.Tensor:
-        return v * (1 + torch.sigmoid(self.mlp(v)))
+        return v * (1 + self.value(v))
 
 
 class DynamicGraphTransformer(nn.Module):

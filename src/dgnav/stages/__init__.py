@@ -21,6 +21,8 @@ from dgnav.stages.evaluation import (
     evaluate_run,
     evaluate_seeds,
     load_sigma_stats,
+    node_gate_means,
+    node_gate_note,
     power_note_of,
     sigma_stats_path,
     trace_episode,
@@ -29,5 +31,6 @@ from dgnav.stages.pretrain import VIEW_POSES, WAYPOINT_POSES, pretrain_view_enco
 from dgnav.stages.training import train_run, train_seeds, training_seeds
 
 __all__ = ["VIEW_POSES", "WAYPOINT_POSES", "agreement_run", "calibrate_sigma", "eval_tag", "evaluate_many",
-           "evaluate_run", "evaluate_seeds", "load_sigma_stats", "power_note_of", "pretrain_view_encoder",
+           "evaluate_run", "evaluate_seeds", "load_sigma_stats", "node_gate_means",
+           "node_gate_note", "power_note_of", "pretrain_view_encoder",
            "pretrain_waypoints", "sigma_stats_path", "trace_episode", "train_run", "train_seeds", "training_seeds"]

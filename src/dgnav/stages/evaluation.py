@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from pathlib import Path
 
 from dgnav.io import json_safe, write_json
@@ -174,3 +175,44 @@ def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE
     stats = calibrate(sigmas, max_quantile=max_quantile, dispersion_mode=dispersion_mode)
     atomic_write_bytes(sigma_stats_path(profile, dispersion_mode), stats.to_json().encode())
     return stats, sigmas
+
+
+def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64) -> dict[str, float]:
+    """Planner name -> the mean of its node gate sigmoid(MLP(V)) (:class:`~dgnav.model.graph_transformer.NodeGate`)
+    over the graph tokens of the first ``rollouts`` Stage A val_seen rollouts, in eval mode; planners
+    without a gate are left out. Every gate starts at sigmoid(-8) ~ 3.4e-4."""
+    import torch
+
+    from dgnav.config import seed_run_name
+    from dgnav.model.planner_inputs import NODE_PAD
+    from dgnav.train.planner import load_planner
+
+    paths = RunPaths(profile)
+    _, val = stage_a_samples(paths, "R2R_CE", progress=False)
+    out = {}
+    for name in names:
+        planner = load_planner(paths.planner(seed_run_name(name, seed))).eval()
+        if planner.graph.gate is None:
+            continue
+        total, count = 0.0, 0
+        with torch.no_grad():
+            for start in range(0, min(rollouts, len(val.rollouts)), 16):
+                x, _ = val.rollout_batch(range(start, min(start + 16, rollouts, len(val.rollouts))))
+                gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
+                real = x.node_type != NODE_PAD  # (B, N)
+                total, count = total + float(gate[real].sum()), count + int(real.sum()) * gate.shape[-1]
+        out[name] = total / max(count, 1)
+    return out
+
+
+def node_gate_note(means: dict[str, float], start: float = 1 / (1 + math.exp(8))) -> str:
+    """Table VI's note on the node gate (:func:`node_gate_means`): each gated planner's mean gate, and
+    whether it moved from its start (by more than a factor of 2 either way); a gate that did not move
+    leaves V as it was, so its row measures training noise, not gating."""
+    if not means:
+        return ""
+    moved = {n: m > 2 * start or m < start / 2 for n, m in means.items()}
+    parts = [f"{n} {m:.2e}" + ("" if moved[n] else " (not moved: the row measures nothing of gating)")
+             for n, m in means.items()]
+    return (f"Node gate after training, mean sigmoid(MLP(V)) over the graph tokens of 64 val_seen rollouts "
+            f"(it starts at {start:.2e}): " + "; ".join(parts) + ".")
