@@ -113,7 +113,7 @@ def test_episode_subset_spreads_over_the_split():
 
 
 def test_episode_pickers_for_figures():
-    from dgnav.eval.trace import contrasting_episode, most_dispersed_start
+    from dgnav.eval.trace import contrasting_episode, dispersed_starts, maps_differ
 
     def rec(i, sr, ne, sigma):
         return {"episode_id": i, "metrics": {"SR": sr, "NE": ne}, "sigmas": [sigma]}
@@ -122,4 +122,12 @@ def test_episode_pickers_for_figures():
     b = [rec("1", 1, 2.0, 1.0), rec("2", 1, 0.5, 2.5), rec("3", 1, 0.2, 0.1)]
     assert contrasting_episode(a, b) == "2"  # b succeeds where a fails, with the larger NE gain
     assert contrasting_episode(b, a) == "3"  # no win: the episode with no SR loss and the least NE lost
-    assert most_dispersed_start(a) == "2"
+    assert dispersed_starts(a) == ["2", "1"]  # NaN sigmas are left out
+
+    def trace(ghosts, visited=1):
+        return {"step_snapshots": [{"visited": [[0, 0]] * visited, "ghosts": [{"position": p} for p in ghosts]}]}
+
+    assert not maps_differ(trace([[1, 1], [2, 2]]), trace([[1, 1], [2, 2.005]]))  # within 1 cm
+    assert maps_differ(trace([[1, 1], [2, 2]]), trace([[1, 1], [2, 2.5]]))  # a ghost merged elsewhere
+    assert maps_differ(trace([[1, 1], [2, 2]]), trace([[1, 1]]))  # one ghost fewer
+    assert maps_differ(trace([[1, 1]]), trace([[1, 1]], visited=2))

@@ -58,10 +58,22 @@ def contrasting_episode(records_a: list[dict], records_b: list[dict]) -> str:
     return max(common, key=gap)["episode_id"]
 
 
-def most_dispersed_start(records: list[dict]) -> str:
-    """The episode whose first planning step has the largest sigma_t (where a dynamic gamma
-    departs most from a fixed one at the start)."""
+def dispersed_starts(records: list[dict]) -> list[str]:
+    """Episode ids by their first planning step's sigma_t, largest first (finite sigmas only): where
+    a dynamic gamma departs most from a fixed one at the start."""
     finite = [r for r in records if r["sigmas"] and np.isfinite(r["sigmas"][0])]
     if not finite:
-        raise DatasetError("most_dispersed_start: no record has a finite first sigma_t")
-    return max(finite, key=lambda r: r["sigmas"][0])["episode_id"]
+        raise DatasetError("dispersed_starts: no record has a finite first sigma_t")
+    return [r["episode_id"] for r in sorted(finite, key=lambda r: -r["sigmas"][0])]
+
+
+def maps_differ(a: dict, b: dict, steps: int = 3) -> bool:
+    """Whether two traces of one episode built different maps within their first ``steps``
+    snapshots: another number of visited nodes or ghosts, or ghosts elsewhere (by 1 cm)."""
+    for sa, sb in zip(a["step_snapshots"][:steps], b["step_snapshots"][:steps]):
+        ga, gb = ([g["position"] for g in s["ghosts"]] for s in (sa, sb))
+        if len(sa["visited"]) != len(sb["visited"]) or len(ga) != len(gb):
+            return True
+        if len(ga) and np.abs(np.asarray(ga, float) - np.asarray(gb, float)).max() > 0.01:
+            return True
+    return len(a["step_snapshots"][:steps]) != len(b["step_snapshots"][:steps])

@@ -177,6 +177,23 @@ def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE
     return stats, sigmas
 
 
+def differing_traces(profile: str, name: str, episode_ids, gammas: dict, tries: int = 12, **kwargs):
+    """(episode id, label -> trace): the first of ``episode_ids`` (at most ``tries``) whose traces
+    under the gamma configs ``gammas`` (label -> GammaConfig) build different maps in their first
+    three steps (:func:`~dgnav.eval.trace.maps_differ`), e.g. Fig. 8's fixed vs dynamic gamma; the
+    last one tried if none differ (say so beside the figure: the rules then agree)."""
+    from dgnav.eval.trace import maps_differ
+
+    tried = None
+    for episode_id in list(episode_ids)[:tries]:
+        traces = {label: trace_episode(profile, name, episode_id, gamma, **kwargs) for label, gamma in gammas.items()}
+        tried = episode_id, traces
+        first, *rest = traces.values()
+        if any(maps_differ(first, t) for t in rest):
+            break
+    return tried
+
+
 def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64) -> dict[str, float]:
     """Planner name -> the mean of its node gate sigmoid(MLP(V)) (:class:`~dgnav.model.graph_transformer.NodeGate`)
     over the graph tokens of the first ``rollouts`` Stage A val_seen rollouts, in eval mode; planners

@@ -130,12 +130,13 @@ def render_top_view(meshes: list, view: TopView) -> np.ndarray:
 
 
 def draw_graph_on_house(ax, spec: SceneSpec, snapshot: dict | None, view: TopView, *, trajectory=None,
-                        reference=None, edge_bias=None, title: str = ""):
+                        reference=None, edge_bias=None, title: str = "", legend: bool = True):
     """Render ``spec`` (and the snapshot's nodes) with Open3D onto ``ax`` in metres, then draw the
     visited-graph edges, ghost links, the agent's ``trajectory`` and the ``reference`` path.
 
     ``edge_bias``: the planner's fused bias E over [visited..., ghosts...] of the snapshot; the
-    edges from the current node to every ghost are then drawn with width and colour by E."""
+    edges from the current node to every ghost are then drawn with width and colour by E. With
+    ``legend`` the key goes right of the axes; either way the legend handles are returned."""
     import open3d as o3d
 
     meshes = house_meshes(o3d, spec) + (node_meshes(o3d, snapshot) if snapshot else [])
@@ -184,46 +185,87 @@ def draw_graph_on_house(ax, spec: SceneSpec, snapshot: dict | None, view: TopVie
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title, fontsize=9)
-    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6, framealpha=0.85)
-    return ax
+    if legend:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, framealpha=0.85)
+    return handles
 
 
-def draw_steps_figure(spec: SceneSpec, rows: dict[str, dict], steps: int = 3, size_px: int = 520) -> Figure:
+def house_window(spec: SceneSpec, lo_xy, hi_xy, margin_m: float = 0.3) -> tuple[tuple, tuple]:
+    """(xlim, ylim): the box [lo_xy, hi_xy] (m) shifted, not cut, to lie within the house (with
+    ``margin_m``), so a zoomed panel shows house and no empty band; the house itself where it is smaller."""
+    lims = []
+    for lo, hi, size in ((lo_xy[0], hi_xy[0], spec.width_m), (lo_xy[1], hi_xy[1], spec.depth_m)):
+        edge_lo, edge_hi, span = -margin_m, size + margin_m, hi - lo
+        if span >= edge_hi - edge_lo:
+            lims.append((edge_lo, edge_hi))
+            continue
+        start = min(max(lo, edge_lo), edge_hi - span)
+        lims.append((start, start + span))
+    return lims[0], lims[1]
+
+
+def _figure_legend(fig: Figure, handles: list, columns: int) -> None:
+    """One key for the whole figure, under the panels, readable at page size."""
+    fig.legend(handles=handles, loc="lower center", ncol=columns, fontsize=9, frameon=False)
+
+
+def draw_steps_figure(spec: SceneSpec, rows: dict[str, dict], steps: int = 3, size_px: int = 520,
+                      half_m: float = 4.0) -> Figure:
     """Fig. 8: one row per traced run (e.g. fixed vs dynamic gamma), the graph after each of the
-    first ``steps`` steps; ``rows`` maps a label to :func:`dgnav.stages.trace_episode` output."""
+    first ``steps`` steps, each panel a square of 2 ``half_m`` around the agent kept inside the
+    house; ``rows`` maps a label to :func:`dgnav.stages.trace_episode` output."""
     view = TopView.of(spec, size_px)
-    fig = Figure(figsize=(4.2 * steps, 4.0 * len(rows) * spec.depth_m / spec.width_m + 0.8))
+    fig = Figure(figsize=(3.6 * steps, 3.9 * len(rows) + 0.7))
     axes = np.asarray(fig.subplots(len(rows), steps, squeeze=False))
+    handles = []
     for r, (label, trace) in enumerate(rows.items()):
         for k in range(steps):
             snap = trace["step_snapshots"][k] if k < len(trace["step_snapshots"]) else None
             title = f"{label}, step {k}\n" + (f"gamma {snap['gamma']:.2f} m, sigma {snap['sigma']:.2f} rad, "
                                                f"{len(snap['ghosts'])} ghosts" if snap else "(the episode had ended)")
-            draw_graph_on_house(axes[r, k], spec, snap, view, title=title)
+            handles = draw_graph_on_house(axes[r, k], spec, snap, view, title=title, legend=False) or handles
             if snap:  # zoom on the agent's neighbourhood
                 x, y = snap["position"]
-                axes[r, k].set_xlim(x - 5, x + 5)
-                axes[r, k].set_ylim(y - 5, y + 5)
-    fig.tight_layout()
+                xlim, ylim = house_window(spec, (x - half_m, y - half_m), (x + half_m, y + half_m))
+                axes[r, k].set_xlim(*xlim)
+                axes[r, k].set_ylim(*ylim)
+    _figure_legend(fig, [h for h in handles if not h.get_label().startswith(("visited (", "ghost ("))]
+                   + _node_keys(), 3)
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return fig
+
+
+def _node_keys() -> list:
+    return [Line2D([], [], marker="o", color=VISITED_RGB, ls="-", label="visited node"),
+            Line2D([], [], marker="o", color=GHOST_RGB, ls=":", label="ghost (unvisited waypoint)")]
 
 
 def draw_trajectories_figure(spec: SceneSpec, rows: dict[str, dict], size_px: int = 720) -> Figure:
     """Fig. 9: one panel per traced run (e.g. geometry-only vs DGNav): the final graph, the
-    trajectory, the reference path and the planner's fused edge bias at its last decision."""
+    trajectory, the reference path and the planner's fused edge bias at its last decision. All
+    panels show the same part of the house: the box around every trajectory and the reference
+    path (2 m margin), and the figure takes that box's shape."""
     view = TopView.of(spec, size_px)
-    fig = Figure(figsize=(6.0 * len(rows), 6.0 * spec.depth_m / spec.width_m + 1.0))
+    pts = np.concatenate([np.asarray(p, float) for t in rows.values() for p in (t["trajectory"], t["reference_path"])])
+    xlim, ylim = house_window(spec, pts.min(0) - 2.0, pts.max(0) + 2.0)
+    aspect = (ylim[1] - ylim[0]) / (xlim[1] - xlim[0])
+    panel_w = 6.0
+    fig = Figure(figsize=(panel_w * len(rows), min(panel_w * aspect, 9.0) + 1.6))
     axes = np.atleast_1d(fig.subplots(1, len(rows)))
+    handles = []
     for ax, (label, trace) in zip(axes, rows.items()):
         last = trace["step_snapshots"][-1] if trace["step_snapshots"] else None
         m = trace["metrics"]
-        draw_graph_on_house(ax, spec, last, view, trajectory=trace["trajectory"], reference=trace["reference_path"],
-                            edge_bias=last.get("edge_bias") if last else None,
-                            title=f"{label}\nSR {m['SR']:.0f}, NE {m['NE']:.2f} m, TL {m['TL']:.1f} m, "
-                                  f"{trace['planning_steps']} planning steps")
-        pts = np.concatenate([np.asarray(trace["trajectory"], float), np.asarray(trace["reference_path"], float)])
-        (x0, y0), (x1, y1) = pts.min(0) - 2.0, pts.max(0) + 2.0  # the part of the house the episode uses
-        ax.set_xlim(max(x0, -0.3), min(x1, spec.width_m + 0.3))
-        ax.set_ylim(max(y0, -0.3), min(y1, spec.depth_m + 0.3))
-    fig.tight_layout()
+        got = draw_graph_on_house(ax, spec, last, view, trajectory=trace["trajectory"],
+                                  reference=trace["reference_path"], edge_bias=last.get("edge_bias") if last else None,
+                                  title=f"{label}\nSR {m['SR']:.0f}, NE {m['NE']:.2f} m, TL {m['TL']:.1f} m, "
+                                        f"{trace['planning_steps']} planning steps, "
+                                        f"{len(last['visited']) if last else 0} visited, "
+                                        f"{len(last['ghosts']) if last else 0} ghosts", legend=False)
+        handles = handles if len(handles) >= len(got) else got
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+    _figure_legend(fig, [h for h in handles if not h.get_label().startswith(("visited (", "ghost ("))]
+                   + _node_keys(), 4)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
     return fig

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import textwrap
+
 import matplotlib.patches as mpatches
 import numpy as np
 from matplotlib.figure import Figure
@@ -11,11 +13,12 @@ from dgnav.sim.scene_spec import SceneSpec
 
 
 def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bool = True,
-               route: np.ndarray | None = None):
+               route: np.ndarray | None = None, instruction: str | None = None):
     """Draw ``spec`` from above on ``ax`` (a new figure if None) and return the axes.
 
     ``navgraph`` (a :class:`dgnav.sim.navgraph.NavGraph`) adds nodes and edges; ``navmesh``
-    shades non-navigable space; ``route`` (K, 2) draws a path from start to goal.
+    shades non-navigable space; ``route`` (K, 2) draws a path from start to goal, and
+    ``instruction`` (its episode's words) is printed under the title.
     """
     if ax is None:
         scale = 10.0 / max(spec.width_m, spec.depth_m)
@@ -68,7 +71,10 @@ def draw_house(spec: SceneSpec, ax=None, navgraph=None, navmesh=None, labels: bo
     ax.set_xlim(-0.3, spec.width_m + 0.3)
     ax.set_ylim(-0.3, spec.depth_m + 0.3)
     ax.set_aspect("equal")
-    ax.set_title(f"{spec.scene_id}  ({spec.width_m:.1f} x {spec.depth_m:.1f} m)", fontsize=9)
+    title = f"{spec.scene_id}  ({spec.width_m:.1f} x {spec.depth_m:.1f} m)"
+    if instruction:
+        title += "\n" + textwrap.fill(f'"{instruction}"', 110)
+    ax.set_title(title, fontsize=9)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     return ax
