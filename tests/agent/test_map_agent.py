@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from dgnav.agent.map_agent import MapAgentConfig, run_episode, summarise
+from dgnav.agent.map_agent import EpisodeRecord, MapAgentConfig, run_episode, summarise
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import ConfigError
 from dgnav.mapping.adaptive import GammaConfig
@@ -71,10 +71,31 @@ def test_budget_exhausted_goes_to_the_best_visited_node():
     assert np.allclose(rec.trajectory[-1], [2.25, 2.0])
 
 
+def hand_record(metrics, num_nodes, steps, collisions, sigmas, gammas) -> EpisodeRecord:
+    return EpisodeRecord(
+        episode_id="e", trajectory_id="t", scene_id="s", metrics=metrics, num_nodes=num_nodes, num_visited=1,
+        num_ghosts=num_nodes - 1, steps=steps, collisions=collisions, planning_steps=len(gammas), called_stop=True,
+        end_reason="stop", sigmas=sigmas, gammas=gammas, node_counts=[num_nodes] * len(gammas),
+        actions=[-1] * len(gammas), stop_probs=[0.5] * len(gammas), trajectory=[[0.0, 0.0]])
+
+
 def test_summary_reports_percentages_and_nodes():
-    s = summarise([run(), run(steps=1)])
-    assert s["episodes"] == 2 and 0 <= s["SR"] <= 100
-    assert s["N_node"] > 0 and s["steps"] > 0
+    a = hand_record({"TL": 3.75, "NE": 0.5, "OSR": 1.0, "SR": 1.0, "SPL": 0.8, "nDTW": 0.9, "SDTW": 0.72},
+                    num_nodes=9, steps=16, collisions=0, sigmas=[0.2, math.nan, 0.4], gammas=[0.5, 0.5, 0.5])
+    b = hand_record({"TL": 1.25, "NE": 3.5, "OSR": 1.0, "SR": 0.0, "SPL": 0.0, "nDTW": 0.4, "SDTW": 0.0},
+                    num_nodes=4, steps=6, collisions=3, sigmas=[0.9], gammas=[0.25])
+    s = summarise([a, b])
+    # rates in %, lengths in metres, counts as means over episodes; sigma and gamma pooled over all
+    # planning steps (not a mean of per-episode means: 0.6 and 0.375), undefined sigmas left out
+    assert s == pytest.approx({"TL": 2.5, "NE": 2.0, "OSR": 100.0, "SR": 50.0, "SPL": 40.0, "nDTW": 65.0,
+                               "SDTW": 36.0, "N_node": 6.5, "steps": 11.0, "collisions": 1.5, "sigma_mean": 0.5,
+                               "gamma_mean": 0.4375, "episodes": 2})
+    assert math.isnan(summarise([hand_record(a.metrics, 3, 4, 0, [math.nan], [0.5])])["sigma_mean"])
+    assert summarise([]) == {}
+    # a real episode's record summarises to its own metrics
+    rec = run()
+    one = summarise([rec])
+    assert one["SR"] == 100.0 and one["TL"] == pytest.approx(rec.metrics["TL"]) and one["N_node"] == rec.num_nodes
 
 
 def test_config_validation():
