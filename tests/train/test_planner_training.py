@@ -62,23 +62,59 @@ def test_recorded_labels_are_the_teachers_choices(rollouts):
     assert labels[-1] == 0 and all(lab > 0 for lab in labels[:-1])  # ghosts, then STOP at the goal
 
 
+@torch.no_grad()
+def steps_one_at_a_time(model, data) -> list[list[torch.Tensor]]:
+    """The planner's logits on every recorded step of each rollout, each step alone (no padding,
+    no StepSamples): what evaluate_steps should agree with."""
+    model.eval()
+    return [[model(collate([r], [ro["views"]], [words()[ro["instructions"][0]]])[0])["logits"][0]
+             for r in ro["records"]] for ro in data]
+
+
 def test_train_planner_offline_and_act_with_it(rollouts, tmp_path):
     data, encoder = rollouts
     samples = StepSamples(data, words())
-    cfg = PlannerTrainConfig(epochs=3, rollouts_per_batch=2, lr=1e-3, planner=PLANNER)
+    cfg = PlannerTrainConfig(epochs=3, rollouts_per_batch=2, lr=1e-2, planner=PLANNER)
     history = train_planner(samples, samples, tmp_path, cfg, progress=False)
     assert len(history["epochs"]) == 3 and all(math.isfinite(r["train_loss"]) for r in history["epochs"])
+    assert history["epochs"][-1]["train_loss"] < history["epochs"][0]["train_loss"]
     model = load_planner(tmp_path / "planner.pt")
-    assert evaluate_steps(model, samples)["accuracy"] == pytest.approx(history["epochs"][-1]["val_accuracy"])
-    # the trained planner drives the map agent
-    scene = make_scene()
-    env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
-    policy = PlannerPolicy(model, encoder, words()["right"])
-    rec = run_episode(env, Episode(), FanWaypoints(), policy,
-                      MapAgentConfig(max_planning_steps=4), np.random.default_rng(0))
-    env.close()
-    assert rec.called_stop and 0.0 <= min(rec.stop_probs) <= max(rec.stop_probs) <= 1.0
-    assert len(policy.views) == rec.num_visited
+    logits = steps_one_at_a_time(model, data)
+    chosen = [[int(x.argmax()) for x in ro] for ro in logits]
+    pairs = [(x, r.label) for ro, lo in zip(data, logits) for r, x in zip(ro["records"], lo)]
+    loss = np.mean([-float(torch.log_softmax(x, -1)[label]) for x, label in pairs])
+    accuracy = np.mean([int(x.argmax()) == label for x, label in pairs])
+    stop_recall = np.mean([int(x.argmax()) == 0 for x, label in pairs if label == 0])
+    assert any(c > 0 for cs in chosen for c in cs)  # it picks ghosts too: their token indices are checked
+    last = history["epochs"][-1]
+    assert (last["val_loss"], last["val_accuracy"], last["val_stop_recall"]) == pytest.approx(
+        (loss, accuracy, stop_recall), abs=1e-5)
+    again = evaluate_steps(model, samples)
+    assert (again["loss"], again["accuracy"], again["stop_recall"]) == pytest.approx((loss, accuracy, stop_recall),
+                                                                                     abs=1e-5)
+    # the trained planner drives the map agent: from the rollouts' start with a rollout's words, its
+    # moves are the planner's choices on that rollout's recorded steps while they follow the teacher's
+    ends = []
+    for k in (0, 1):  # "right", "left"
+        scene = make_scene()
+        env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
+        policy = PlannerPolicy(model, encoder, words()[data[k]["instructions"][0]])
+        rec = run_episode(env, Episode(), FanWaypoints(), policy,
+                          MapAgentConfig(max_planning_steps=2), np.random.default_rng(0))
+        env.close()
+        for t, (r, token) in enumerate(zip(data[k]["records"], chosen[k])):
+            own = -1 if token == 0 else r.ghost_ids[token - 1 - r.num_visited]
+            assert rec.actions[t] == own, f"rollout {k}, step {t + 1}"
+            if token != r.label or t + 1 == len(rec.actions):
+                break  # off the recorded route from here, or the episode is over
+        # called_stop is the STOP action, the planner's own or forced when the budget runs out: the
+        # end reason tells them apart
+        assert rec.called_stop and rec.planning_steps == len(rec.actions)
+        assert rec.end_reason == ("stop" if rec.actions[-1] == -1 else "budget")
+        assert rec.end_reason == "stop" or rec.planning_steps == 2
+        assert 0.0 <= min(rec.stop_probs) <= max(rec.stop_probs) <= 1.0 and len(policy.views) == rec.num_visited
+        ends.append(rec.end_reason)
+    assert ends == ["budget", "stop"]  # "right": on to a ghost at the last step; "left": STOP at once
 
 
 def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):

@@ -69,7 +69,7 @@ class EpisodeRecord:
     steps: int  # low-level actions
     collisions: int
     planning_steps: int
-    called_stop: bool
+    called_stop: bool  # STOP was called (False only when the step cap came first); the policy's or forced: end_reason
     end_reason: str  # "stop", "budget", "no_ghost", "step_cap"
     sigmas: list[float]  # per planning step
     gammas: list[float]
