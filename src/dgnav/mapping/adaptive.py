@@ -9,7 +9,7 @@ the agent's heading, wrapped to (-pi, pi]), sigma_t is their population standard
 length, which does not jump at +-pi. ``mode="reference"`` reproduces the reference code's
 np.std of angles in [0, 2 pi): two candidates at +5 and -5 deg then look maximally dispersed
 (the flaw DESIGN.md 2.3 asks us to expose, not hide). Fewer than two candidates: NaN, and
-every mapping returns gamma_fix.
+every mapping returns gamma_fix except "random", which still draws from U[gamma_min, gamma_max].
 
 Mappings (DESIGN.md 2.3, paper eqs. 2-3), gamma in metres:
 

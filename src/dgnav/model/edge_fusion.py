@@ -4,10 +4,10 @@ For graph tokens v (B, N, D), the instruction's pooled feature W_L (B, D) and pa
 distances dist (B, N, N) in metres:
 
 * E_geo(i, j)  = a * dist(i, j) / 30 + b, one learned scalar affine map shared by all
-  layers (ETPNav's ``Linear(1, 1)``; the sign is learned)                               (eq. 4)
-* E_sem(i, j)  = tanh(MLP([v_i ; v_j])), MLP 2D -> D -> D/2 -> 1 with ReLU               (eq. 5)
+  layers (ETPNav's ``Linear(1, 1)``; the sign is learned; the paper gives it no number)
+* E_sem(i, j)  = tanh(MLP([v_i ; v_j])), MLP 2D -> D -> D/2 -> 1 with ReLU               (eq. 4)
   (the MLP width is configurable: the CPU preset uses 64 instead of D, see PlannerConfig)
-* w_i          = tanh(MLP([v_i ; W_L])),  E_inst(i, j) = w_i * w_j                      (eq. 6)
+* w_i          = tanh(MLP([v_i ; W_L])),  E_inst(i, j) = w_i * w_j               (eqs. 5, 6)
 * E_dynamic    = E_geo + omega_1 * E_sem + omega_2 * E_inst, omega learnable per layer  (eq. 7)
 
 The first layer of the E_sem MLP acts on a concatenation, so it is split into two D -> D maps
@@ -24,7 +24,7 @@ DIST_SCALE_M = 30.0
 
 
 class GeometricEdge(nn.Module):
-    """E_geo = Linear(1, 1)(dist / 30), elementwise (eq. 4)."""
+    """E_geo = Linear(1, 1)(dist / 30), elementwise (the geometric stream before eq. 4)."""
 
     def __init__(self):
         super().__init__()
@@ -35,7 +35,7 @@ class GeometricEdge(nn.Module):
 
 
 class SemanticEdge(nn.Module):
-    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) (eq. 5), MLP 2D -> H -> H/2 -> 1 with H = D in the
+    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) (eq. 4), MLP 2D -> H -> H/2 -> 1 with H = D in the
     paper; ``mlp_hidden`` < D makes the N^2 pairwise part cheaper (its cost is N^2 H^2 / 2)."""
 
     def __init__(self, hidden: int, mlp_hidden: int | None = None):
@@ -51,7 +51,7 @@ class SemanticEdge(nn.Module):
 
 
 class InstructionEdge(nn.Module):
-    """E_inst(i, j) = w_i w_j with w_i = tanh(MLP([v_i ; W_L])) (eq. 6)."""
+    """E_inst(i, j) = w_i w_j (eq. 6) with w_i = tanh(MLP([v_i ; W_L])) (eq. 5)."""
 
     def __init__(self, hidden: int):
         super().__init__()

@@ -4,8 +4,12 @@ Each layer l updates graph tokens V (B, N, D) with instruction words W (B, L, D)
 
     E  = E_geo + omega_1^l E_sem(V) + omega_2^l E_inst(V, W_L)              (eqs. 4-7)
     V <- LN(V + CrossAttn(V, W))                                            (text grounding)
-    V <- LN(V + GASA(V, E)),  GASA = softmax(Q K^T / sqrt(d_k) + E + M) V    (eqs. 8-9)
-    V <- LN(V + FFN(V))                                                     (eq. 10)
+    V <- LN(V + GASA(V, E)),  GASA = softmax(Q K^T / sqrt(d_k) + E + M) V    (eqs. 8, 10)
+    V <- LN(V + FFN(V))                                                     (eq. 9)
+
+The residual updates are post-norm, as ETPNav's layers are (the paper's eq. 9 writes the FFN's
+LN before it), and a cross-attention to the words precedes GASA in each layer (the paper's
+equations leave it out; ETPNav's cross-modal encoder has it).
 
 E is computed from the layer's input tokens (as the reference code does) and shared by all
 heads. M is 0 for real tokens and -inf for padding keys, so padding never receives attention.
@@ -16,7 +20,8 @@ layers; E_sem / E_inst have their own MLPs and omegas per layer
 Training strategies (Table VI): node gating V <- V * (1 + sigmoid(MLP(V))) on the input
 tokens, with the MLP's last layer initialised so the gate starts near 0 (identity); geometric
 dropout zeroes E_geo with probability ``geo_dropout_p`` per training forward; annealing raises
-that probability over training (:func:`annealed_geo_dropout`). Neither acts in eval mode.
+that probability over training (:func:`annealed_geo_dropout`). The gate acts in eval mode too;
+dropout and annealing do not.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ def annealed_geo_dropout(step: int, total_steps: int, p_max: float) -> float:
 
 
 class GraphAwareSelfAttention(nn.Module):
-    """Multi-head self-attention with an additive pairwise bias (eq. 8)."""
+    """Multi-head self-attention with an additive pairwise bias (eq. 10)."""
 
     def __init__(self, hidden: int, heads: int, dropout: float = 0.1):
         super().__init__()
