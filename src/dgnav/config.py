@@ -6,11 +6,16 @@
     train: {epochs: 8, lr: 0.0003, geo_anneal: false}
     dagger: {iterations: 0}     # 0: Stage A only
     seed: 0
+    device: auto                # auto (CUDA when present), cpu, cuda or cuda:N (dgnav.devices)
+    precision: fp32             # or bf16: autocast on CUDA only
 
 ``planner.preset`` picks :meth:`PlannerConfig.preset`; other planner keys override it. Unknown
 keys anywhere fail with a :class:`ConfigError` naming them; so do invalid values (each
 dataclass validates itself). The profile is not part of the file: it comes from the command
-line or ``DGNAV_PROFILE``.
+line or ``DGNAV_PROFILE``. ``device`` and ``precision`` say where the run trains (``dgnav train
+--device`` / ``--precision`` override them); they are not part of the training config that a
+finished or resumed run is matched on, and the device a run trained on is recorded in its
+``config.yaml``.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from pathlib import Path
 
 import yaml
 
+from dgnav.devices import check_device, check_precision
 from dgnav.errors import ConfigError
 from dgnav.model.policy import PlannerConfig
 from dgnav.train.imitation import DAggerConfig
@@ -35,12 +41,18 @@ class RunConfig:
     train: PlannerTrainConfig = field(default_factory=PlannerTrainConfig)
     dagger: DAggerConfig | None = None
     seed: int = 0
+    device: str = "auto"  # a dgnav.devices setting; checked for CUDA when the run starts
+    precision: str = "fp32"  # or "bf16" (autocast, CUDA only)
 
     def __post_init__(self):
         if not self.name or "/" in self.name:
             raise ConfigError(f"RunConfig.name must be a plain folder name, got {self.name!r}")
         if self.dataset not in ("R2R_CE", "RxR_CE"):
             raise ConfigError(f"RunConfig.dataset must be R2R_CE or RxR_CE, got {self.dataset!r}")
+        check_device(self.device, "RunConfig.device")
+        check_precision(self.precision, field="RunConfig.precision")
+        if self.precision == "bf16" and self.device == "cpu":
+            raise ConfigError("RunConfig.precision 'bf16' autocasts on CUDA only; RunConfig.device is 'cpu'")
 
     def with_training_seed(self, seed: int) -> RunConfig:
         """The same run trained with another seed (initialisation, batch order, DAgger), into

@@ -15,10 +15,20 @@ def _print_table(rows: dict[str, dict], keys) -> None:
         print(f"{name:<10}" + "".join(f"{m[k]:>19.3f}" for k in keys))
 
 
+def _device(args) -> tuple[str, str]:
+    """(--device resolved, --precision checked): a missing GPU fails here, naming the option."""
+    from dgnav.devices import check_precision, resolve_device
+
+    device = resolve_device(args.device, "--device")
+    return str(device), check_precision(args.precision, device, "--precision")
+
+
 def _cmd_train_waypoints(args) -> None:
     from dgnav.stages import pretrain_waypoints
 
-    r = pretrain_waypoints(args.profile, args.seed, args.poses, args.epochs, args.workers)
+    device, precision = _device(args)
+    r = pretrain_waypoints(args.profile, args.seed, args.poses, args.epochs, args.workers, device=device,
+                           precision=precision)
     print(f"waypoint predictor on val_unseen ({r['learned']['poses']} poses, match radius 0.5 m):")
     _print_table({"learned": r["learned"], "oracle": r["oracle"]},
                  ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints"))
@@ -28,7 +38,9 @@ def _cmd_train_waypoints(args) -> None:
 def _cmd_train_view_encoder(args) -> None:
     from dgnav.stages import pretrain_view_encoder
 
-    r = pretrain_view_encoder(args.profile, args.seed, args.poses, args.epochs, args.workers)
+    device, precision = _device(args)
+    r = pretrain_view_encoder(args.profile, args.seed, args.poses, args.epochs, args.workers, device=device,
+                              precision=precision)
     print("view encoder on val_unseen views (threshold 0.5):")
     for k, v in r["val_unseen"].items():
         print(f"  {k:<36} {v:.3f}")
@@ -38,7 +50,8 @@ def _cmd_train_view_encoder(args) -> None:
 def _cmd_train(args) -> None:
     from dgnav.stages import train_run
 
-    r = train_run(args.profile, args.config, args.resume, args.workers, seed=args.seed)
+    r = train_run(args.profile, args.config, args.resume, args.workers, seed=args.seed, device=args.device,
+                  precision=args.precision)  # None: the run config's
     how = "reused, already trained" if r.get("reused") else f"Stage A, {r['train_steps']} steps"
     print(f"{r['name']} ({how}): val_seen teacher agreement {r['val_accuracy']:.3f}, "
           f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")
@@ -58,10 +71,12 @@ def _cmd_eval(args) -> None:
             raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
         gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
     shadow = bool(args.teacher_shadow or args.teacher_first or args.teacher_mix)  # the what-ifs need the shadow
+    device, precision = _device(args)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
                                 args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
                                 lockstep=args.lockstep, teacher_first=args.teacher_first, teacher_mix=args.teacher_mix,
-                                teacher_shadow=shadow, frontier_memory=args.frontier_memory)
+                                teacher_shadow=shadow, frontier_memory=args.frontier_memory, device=device,
+                                precision=precision)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
     if shadow:
         from dgnav.eval.records import read_records
@@ -110,6 +125,17 @@ def _cmd_results(args) -> None:
 
 
 
+def _device_options(parser, default) -> None:
+    """--device and --precision; ``default`` None leaves them to the run config."""
+    from dgnav.devices import DEVICE_HELP, PRECISIONS
+
+    config = " (default: the run config's device, auto)" if default is None else " (default auto)"
+    parser.add_argument("--device", default=default, help=f"where the models run: {DEVICE_HELP}{config}")
+    parser.add_argument("--precision", choices=PRECISIONS, default=None if default is None else "fp32",
+                        help="bf16: autocast on CUDA only" + (" (default: the run config's, fp32)" if default is None
+                                                              else " (default fp32)"))
+
+
 def add_commands(sub) -> None:
     """Register train-waypoints, train-view-encoder, train, eval, compare, notebooks and results."""
     for name, help_, poses_help, func in (
@@ -123,6 +149,7 @@ def add_commands(sub) -> None:
         pre.add_argument("--epochs", type=int)
         pre.add_argument("--workers", type=int, default=2)
         pre.add_argument("--seed", type=int, default=0)
+        _device_options(pre, "auto")
         pre.set_defaults(func=func)
 
     tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
@@ -133,6 +160,7 @@ def add_commands(sub) -> None:
     tr.add_argument("--seed", type=int, default=None,
                     help="training seed (default: the config's); k != 0 trains into planners/<name>_seed<k> "
                          "on the same Stage A recordings")
+    _device_options(tr, None)
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
@@ -163,6 +191,7 @@ def add_commands(sub) -> None:
     ev.add_argument("--frontier-memory", type=float, default=0.0, metavar="W",
                     help="planner: pool each ghost's present score with its first one, weight W in [0, 1] "
                          "(agent.frontier_memory; default 0, the planner alone)")
+    _device_options(ev, "auto")
     ev.set_defaults(func=_cmd_eval)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")

@@ -30,6 +30,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from dgnav.devices import module_device, resolve_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.mapping.heatmap import HeatmapConfig, circular_nms, peaks_to_polar
 from dgnav.sim.conventions import NUM_VIEWS
@@ -130,11 +131,11 @@ class WaypointPredictor(nn.Module):
     @torch.inference_mode()
     def predict_heatmap(self, depth_m) -> np.ndarray:
         """Heatmaps (B, 120, 12) for a numpy batch (B, 12, H, W) or one panorama (12, H, W)."""
-        d = torch.as_tensor(np.asarray(depth_m, np.float32))
+        d = torch.as_tensor(np.asarray(depth_m, np.float32), device=module_device(self))
         single = d.dim() == 3
         was_training = self.training
         self.eval()
-        heat = self(d[None] if single else d).numpy()
+        heat = self(d[None] if single else d).cpu().numpy()
         self.train(was_training)
         return heat[0] if single else heat
 
@@ -147,11 +148,13 @@ class WaypointPredictor(nn.Module):
         return peaks_to_polar(peaks, self.config.heatmap)
 
 
-def load_predictor(path: str | Path) -> WaypointPredictor:
-    """Rebuild a predictor from a checkpoint written by :mod:`dgnav.train.waypoints`."""
+def load_predictor(path: str | Path, device="cpu") -> WaypointPredictor:
+    """Rebuild a predictor from a checkpoint written by :mod:`dgnav.train.waypoints`, on ``device``
+    (a :mod:`dgnav.devices` setting)."""
     from dgnav.train.checkpoint import load_checkpoint
 
-    ckpt = load_checkpoint(path, kind="waypoint_predictor")
-    model = WaypointPredictor(WaypointPredictorConfig.from_dict(ckpt["model_config"]))
+    device = resolve_device(device)
+    ckpt = load_checkpoint(path, kind="waypoint_predictor", map_location=device)
+    model = WaypointPredictor(WaypointPredictorConfig.from_dict(ckpt["model_config"])).to(device)
     model.load_state_dict(ckpt["model"])
     return model.eval()

@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dgnav.devices import resolve_device
 from dgnav.errors import ConfigError
 from dgnav.io import atomic_write_bytes
 
@@ -68,9 +69,10 @@ class EncodedInstruction:
 
 
 class InstructionEncoder:
-    """Frozen transformer text encoder (``encode`` returns one :class:`EncodedInstruction` per text)."""
+    """Frozen transformer text encoder (``encode`` returns one :class:`EncodedInstruction` per text),
+    run on ``device`` (a :mod:`dgnav.devices` setting)."""
 
-    def __init__(self, config: InstructionEncoderConfig | None = None):
+    def __init__(self, config: InstructionEncoderConfig | None = None, device="cpu"):
         os.environ.setdefault("HF_HUB_OFFLINE", "1")
         os.environ.setdefault("TRANSFORMERS_OFFLINE", "1")
         from transformers import AutoModel, AutoTokenizer
@@ -78,7 +80,8 @@ class InstructionEncoder:
         self.config = config or InstructionEncoderConfig()
         path = self.config.resolved_path()
         self.tokenizer = AutoTokenizer.from_pretrained(path, local_files_only=True)
-        self.model = AutoModel.from_pretrained(path, local_files_only=True).eval()
+        self.device = resolve_device(device)
+        self.model = AutoModel.from_pretrained(path, local_files_only=True).to(self.device).eval()
         for p in self.model.parameters():
             p.requires_grad_(False)
         self.feature_dim = int(self.model.config.hidden_size)
@@ -98,14 +101,14 @@ class InstructionEncoder:
         out = []
         for i in range(0, len(texts), batch_size):
             batch = self.tokenizer(list(texts[i:i + batch_size]), padding=True, truncation=True,
-                                   max_length=self.config.max_tokens, return_tensors="pt")
+                                   max_length=self.config.max_tokens, return_tensors="pt").to(self.device)
             if self._top_is_layer:
                 hidden = self.model(**batch).last_hidden_state  # (B, L, D)
             else:
                 hidden = self.model(**batch, output_hidden_states=True).hidden_states[self.layer]
             for h, m in zip(hidden, batch["attention_mask"].bool()):
                 n = int(m.sum())
-                out.append(EncodedInstruction(h[:n].numpy().astype(np.float32), np.ones(n, bool)))
+                out.append(EncodedInstruction(h[:n].cpu().numpy().astype(np.float32), np.ones(n, bool)))
         return out
 
     def token_spans(self, text: str, char_spans) -> np.ndarray:

@@ -19,6 +19,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from dgnav.devices import module_device, resolve_device
 from dgnav.errors import ConfigError
 
 N_CATEGORIES, N_COLORS, N_ROOMS = 18, 11, 8
@@ -78,10 +79,10 @@ class ViewEncoder(nn.Module):
     @torch.inference_mode()
     def encode(self, rgb, depth_m, batch_size: int = 256) -> np.ndarray:
         """Frozen features (N, feature_dim) float32 for numpy views (N, P, P, 3) / (N, P, P)."""
-        was = self.training
+        was, device = self.training, module_device(self)
         self.eval()
-        out = [self(torch.as_tensor(np.asarray(rgb[i:i + batch_size])),
-                    torch.as_tensor(np.asarray(depth_m[i:i + batch_size], np.float32))).numpy()
+        out = [self(torch.as_tensor(np.asarray(rgb[i:i + batch_size]), device=device),
+                    torch.as_tensor(np.asarray(depth_m[i:i + batch_size], np.float32), device=device)).cpu().numpy()
                for i in range(0, len(rgb), batch_size)]
         self.train(was)
         return np.concatenate(out) if out else np.zeros((0, self.config.feature_dim), np.float32)
@@ -93,12 +94,14 @@ def pretraining_loss(outputs: dict[str, torch.Tensor], categories, colors, room)
             + F.cross_entropy(outputs["room"], room.long()))
 
 
-def load_view_encoder(path) -> ViewEncoder:
-    """A frozen encoder rebuilt from a checkpoint written by :mod:`dgnav.train.view_encoder`."""
+def load_view_encoder(path, device="cpu") -> ViewEncoder:
+    """A frozen encoder rebuilt from a checkpoint written by :mod:`dgnav.train.view_encoder`, on
+    ``device`` (a :mod:`dgnav.devices` setting)."""
     from dgnav.train.checkpoint import load_checkpoint
 
-    ckpt = load_checkpoint(path, "view_encoder")
-    model = ViewEncoder(ViewEncoderConfig.from_dict(ckpt["model_config"]))
+    device = resolve_device(device)
+    ckpt = load_checkpoint(path, "view_encoder", map_location=device)
+    model = ViewEncoder(ViewEncoderConfig.from_dict(ckpt["model_config"])).to(device)
     model.load_state_dict(ckpt["model"])
     for p in model.parameters():
         p.requires_grad_(False)

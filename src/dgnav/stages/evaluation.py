@@ -76,15 +76,22 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
                  progress: bool = True, lockstep: int = 1, teacher_shadow: bool = False,
                  teacher_first: int = 0, teacher_mix: float = 0.0,
-                 frontier_memory: float = 0.0) -> tuple[dict, Path]:
+                 frontier_memory: float = 0.0, device="auto", precision: str = "fp32") -> tuple[dict, Path]:
     """Evaluate (or finish evaluating) one policy; returns (summary, its folder). ``lockstep``:
     episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`);
     ``teacher_shadow``: the records also hold the teacher's view of every step (:mod:`dgnav.eval.regret`);
     ``teacher_first`` / ``teacher_mix``: with it, the teacher's choice is executed at the first K
     decisions / at each decision with probability q (what-ifs); ``frontier_memory``: the planner pools
-    each ghost's present score with its first one, with this weight (:mod:`dgnav.agent.frontier_memory`)."""
+    each ghost's present score with its first one, with this weight (:mod:`dgnav.agent.frontier_memory`).
+    ``device`` (a :mod:`dgnav.devices` setting) holds the models of every worker process, which render
+    on the CPU; ``precision`` "bf16" runs the planner under autocast (CUDA only). Neither is part of
+    the evaluation's claim (its records match to float rounding, as with ``lockstep``)."""
+    from dgnav.devices import check_precision, resolve_device
     from dgnav.eval.evaluate import EvalConfig, evaluate_parallel
     from dgnav.mapping.adaptive import GammaConfig
+
+    device = resolve_device(device)  # here, so a missing GPU is reported before any worker starts
+    precision = check_precision(precision, device)
 
     gamma = gamma or GammaConfig()
     paths = RunPaths(profile)
@@ -94,7 +101,7 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed, teacher_shadow, teacher_first,
                           teacher_mix, frontier_memory)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
-    spec = ModelSpec(profile, policy, name, waypoints)
+    spec = ModelSpec(profile, policy, name, waypoints, device=str(device), precision=precision)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
                                 fingerprint=spec.fingerprint(), lockstep=lockstep)
     write_json(out / "summary.json", json_safe(summary))

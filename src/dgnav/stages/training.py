@@ -27,15 +27,24 @@ def stage_a_options(train_cfg) -> tuple:
 
 
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
-              progress: bool = True, seed: int | None = None) -> dict:
+              progress: bool = True, seed: int | None = None, device: str | None = None,
+              precision: str | None = None) -> dict:
     """Stage A (and DAgger when the config asks) for one run config; returns its last epoch row.
 
     ``seed`` (default: the config's) is the training seed; a seed other than 0 trains into
-    ``planners/<name>_seed<k>`` on the same Stage A recordings (:meth:`RunConfig.with_training_seed`)."""
+    ``planners/<name>_seed<k>`` on the same Stage A recordings (:meth:`RunConfig.with_training_seed`).
+    ``device`` and ``precision`` (default: the config's ``device``, ``auto``, and ``precision``) say
+    where the planner, its batches and the instruction encoder run (:mod:`dgnav.devices`); under
+    torchrun each rank takes its own GPU. The Stage A recordings are made by CPU worker processes."""
     from dgnav.config import load_run_config
+    from dgnav.devices import check_precision, resolve_device
     from dgnav.train.planner import train_planner
 
     run = load_run_config(config_path)
+    field = "--device" if device is not None else "RunConfig.device"
+    device = resolve_device(run.device if device is None else device, field)
+    precision = check_precision(run.precision if precision is None else precision, device,
+                                "--precision" if precision is not None else "RunConfig.precision")
     if seed is not None:
         run = run.with_training_seed(seed)
     paths = RunPaths(profile)
@@ -54,19 +63,21 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         return {"name": run.name, "reused": True, **finished["epochs"][-1]}
     from dgnav.train import distributed
 
-    distributed.setup()  # a no-op outside torchrun
+    distributed.setup(device)  # a no-op outside torchrun; NCCL for a CUDA device, else gloo
     options = stage_a_options(train_cfg)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
         out.mkdir(parents=True, exist_ok=True)
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-        (out / "config.yaml").write_text(yaml.safe_dump({**run.to_dict(), "profile": profile, "git_commit": commit},
-                                                        sort_keys=False))
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *options)
+        record = {**run.to_dict(), "device": str(device), "precision": precision, "profile": profile,
+                  "git_commit": commit} | ({"ranks": distributed.world_size()} if distributed.world_size() > 1 else {})
+        (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *options, device=device)
     distributed.barrier()
     if not distributed.is_main():
-        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *options)
+        train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *options, device=device)
     tags_from = object_tag_sources(paths, train_cfg.planner.text_layer) if train_cfg.planner.object_tags else None
-    history = train_planner(train, val, out, train_cfg, progress=progress, data=data, tags_from=tags_from)
+    history = train_planner(train, val, out, train_cfg, progress=progress, data=data, tags_from=tags_from,
+                            device=device, precision=precision)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark
@@ -77,10 +88,10 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         from dgnav.train.planner import load_planner
 
         bench = Benchmark(paths.benchmark)
-        predictor = load_predictor(paths.predictor)
-        planner = load_planner(out / "planner.pt")
-        dag = dagger(planner, load_view_encoder(paths.view_encoder), lambda s: predictor, bench,
-                     bench.episodes(run.dataset, "train"), words_lookup(paths, planner.config.text_layer),
+        predictor = load_predictor(paths.predictor, device)
+        planner = load_planner(out / "planner.pt", device)
+        dag = dagger(planner, load_view_encoder(paths.view_encoder, device), lambda s: predictor, bench,
+                     bench.episodes(run.dataset, "train"), words_lookup(paths, planner.config.text_layer, device),
                      out / "dagger", run.dagger,
                      progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"))
         result["dagger"] = dag["iterations"][-1]
@@ -88,11 +99,12 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
 
 
 def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool = True, workers: int = 2,
-                progress: bool = True) -> dict[int, dict]:
+                progress: bool = True, device: str | None = None, precision: str | None = None) -> dict[int, dict]:
     """:func:`train_run` once per training seed (default: the profile's ``SIZES[...]["training_seeds"]``);
     returns seed -> its result."""
     seeds = training_seeds(profile) if seeds is None else seeds
-    return {s: train_run(profile, config_path, resume, workers, progress, seed=s) for s in seeds}
+    return {s: train_run(profile, config_path, resume, workers, progress, seed=s, device=device, precision=precision)
+            for s in seeds}
 
 
 def training_seeds(profile: str) -> tuple[int, ...]:

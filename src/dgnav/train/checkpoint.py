@@ -20,8 +20,12 @@ from dgnav.io import atomic_write_bytes
 
 
 def rng_state(np_rng: np.random.Generator | None = None) -> dict:
-    return {"torch": torch.get_rng_state(), "python": random.getstate(),
-            "numpy": None if np_rng is None else np_rng.bit_generator.state}
+    """The torch (CPU, and CUDA once CUDA is in use), python and numpy generator states."""
+    state = {"torch": torch.get_rng_state(), "python": random.getstate(),
+             "numpy": None if np_rng is None else np_rng.bit_generator.state}
+    if torch.cuda.is_available() and torch.cuda.is_initialized():  # dropout on a GPU draws from its generator
+        state["cuda"] = torch.cuda.get_rng_state_all()
+    return state
 
 
 def restore_rng(state: dict, np_rng: np.random.Generator | None = None) -> None:
@@ -29,6 +33,9 @@ def restore_rng(state: dict, np_rng: np.random.Generator | None = None) -> None:
     random.setstate(state["python"])
     if np_rng is not None and state.get("numpy") is not None:
         np_rng.bit_generator.state = state["numpy"]
+    if state.get("cuda") is not None and torch.cuda.is_available():  # as many GPUs as both machines have
+        for index, cuda_state in enumerate(state["cuda"][:torch.cuda.device_count()]):
+            torch.cuda.set_rng_state(cuda_state, index)
 
 
 def save_checkpoint(path: str | Path, checkpoint: dict) -> None:
@@ -40,12 +47,14 @@ def save_checkpoint(path: str | Path, checkpoint: dict) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
-def load_checkpoint(path: str | Path, kind: str | None = None) -> dict:
+def load_checkpoint(path: str | Path, kind: str | None = None, map_location="cpu") -> dict:
+    """A checkpoint's dict, its tensors on ``map_location`` (a device; the CPU by default, so a
+    checkpoint written on a GPU loads anywhere)."""
     path = Path(path)
     if not path.exists():
         raise DgnavError(f"{path}: no checkpoint")
     try:
-        ckpt = torch.load(io.BytesIO(path.read_bytes()), map_location="cpu", weights_only=False)
+        ckpt = torch.load(io.BytesIO(path.read_bytes()), map_location=map_location, weights_only=False)
     except Exception as exc:  # torch raises several types for a corrupt file
         raise DgnavError(f"{path}: unreadable checkpoint ({exc})") from exc
     if kind is not None and ckpt.get("kind") != kind:

@@ -1,11 +1,29 @@
-"""Data-parallel training under ``torchrun`` (gloo on CPU, nccl on GPU).
+"""Data-parallel training under ``torchrun``: torch's DistributedDataParallel, NCCL on GPUs, gloo on CPUs.
 
-``setup()`` joins the process group that ``torchrun`` describes through RANK / WORLD_SIZE /
-MASTER_ADDR (a no-op for a plain single process). Training loops split each global batch
-deterministically by rank (:func:`rank_slice`), average gradients across ranks
-(:func:`average_gradients`, as DDP does) and write checkpoints and logs from rank 0 only.
+``setup(device)`` joins the process group that ``torchrun`` describes through RANK / WORLD_SIZE /
+MASTER_ADDR, with the NCCL backend when the device is CUDA (one GPU per rank, ``cuda:$LOCAL_RANK``)
+and gloo otherwise; it is a no-op for a plain single process. The training loop
+(:func:`dgnav.train.loop.fit`) then
+
+* splits each epoch as :class:`torch.utils.data.DistributedSampler` does: the shuffled order (the
+  same on every rank) is padded to a multiple of the world size with its first samples
+  (:func:`padded`), each global batch of ``batch_size * world`` samples is dealt out to the ranks
+  (:func:`share`: rank r takes every world-th sample from the r-th), so every rank has the same
+  number of samples in every batch and the global batch is the one a single process would take;
+* wraps its loss function with :func:`data_parallel`: a
+  :class:`~torch.nn.parallel.DistributedDataParallel` over a module that holds the model and whose
+  forward is the loss, so every forward inside the loss (the planner runs up to three) is seen by
+  DDP, and the backward averages the gradients across ranks (with ``find_unused_parameters``: an
+  option's head may take no part in a loss);
+* writes checkpoints, logs and TensorBoard scalars from rank 0 only.
+
+With equal shares DDP's mean over ranks is the mean over the global batch, so two ranks with
+``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``). A
+run whose sample count is not a multiple of the world size repeats that few samples an epoch.
 
     torchrun --standalone --nproc_per_node 2 -m dgnav.cli train --config configs/dgnav.yaml
+    torchrun --nnodes 2 --node_rank 0 --nproc_per_node 8 --rdzv_backend c10d \\
+        --rdzv_endpoint HOST:29500 -m dgnav.cli train --config configs/dgnav.yaml --profile full
 """
 
 from __future__ import annotations
@@ -13,18 +31,25 @@ from __future__ import annotations
 import os
 from datetime import timedelta
 
+import numpy as np
 import torch
 import torch.distributed as dist
 
 
-def setup() -> bool:
-    """Join the torchrun process group if there is one; True when distributed."""
+def setup(device: torch.device | None = None) -> bool:
+    """Join the torchrun process group if there is one (NCCL for a CUDA ``device``, else gloo);
+    True when distributed."""
     if dist.is_initialized():
         return True
     if int(os.environ.get("WORLD_SIZE", "1")) <= 1:
         return False
+    device = torch.device("cpu") if device is None else torch.device(device)
     # a long timeout: rank 0 may collect Stage A rollouts for a long while before the first barrier
-    dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo", timeout=timedelta(hours=12))
+    if device.type == "cuda":
+        torch.cuda.set_device(device)
+        dist.init_process_group("nccl", timeout=timedelta(hours=12), device_id=device)
+    else:
+        dist.init_process_group("gloo", timeout=timedelta(hours=12))
     return True
 
 
@@ -45,25 +70,47 @@ def barrier() -> None:
         dist.barrier()
 
 
-def rank_slice(indices, per_rank: int):
-    """This rank's share of a global batch of ``per_rank * world_size`` indices."""
-    r = rank()
-    return indices[r * per_rank:(r + 1) * per_rank]
+def padded(order: np.ndarray, world: int) -> np.ndarray:
+    """An epoch's sample order padded with its first samples to a multiple of ``world``
+    (DistributedSampler's ``drop_last=False``); unchanged for one process."""
+    extra = -len(order) % world
+    return order if not extra else np.concatenate([order, np.resize(order, extra)])
 
 
-def average_gradients(parameters, weight: float = 1.0) -> None:
-    """All-reduce gradients across ranks as a ``weight``-weighted mean (weight = the rank's
-    samples in the batch, so a rank with an empty last slice does not dilute the step)."""
+def share(batch: np.ndarray, world: int | None = None, r: int | None = None) -> np.ndarray:
+    """Rank ``r``'s share of a global batch (every ``world``-th sample from the r-th); default: this rank's."""
+    world = world_size() if world is None else world
+    r = rank() if r is None else r
+    return np.ascontiguousarray(batch[r::world])
+
+
+class _Objective(torch.nn.Module):
+    """A loss function as a module that holds the model (its parameters are the model's), so
+    DistributedDataParallel sees every forward the loss makes."""
+
+    def __init__(self, model: torch.nn.Module, batch_loss):
+        super().__init__()
+        self.model = model
+        self.batch_loss = batch_loss
+
+    def forward(self, idx: torch.Tensor) -> torch.Tensor:
+        return self.batch_loss(idx)
+
+
+def data_parallel(model: torch.nn.Module, batch_loss):
+    """``batch_loss`` itself outside torchrun; under it, a DistributedDataParallel over the model
+    and the loss (module doc), called like ``batch_loss``. Build it after the model's weights are
+    final for the start (e.g. restored on resume): DDP broadcasts rank 0's weights when built."""
     if not dist.is_initialized():
-        return
-    total = torch.tensor([float(weight)])
-    dist.all_reduce(total)
-    for p in parameters:
-        if p.grad is None:
-            p.grad = torch.zeros_like(p)
-        p.grad *= weight
-        dist.all_reduce(p.grad)
-        p.grad /= total.clamp(min=1e-12)
+        return batch_loss
+    # device_ids None: the module's one device (CPU or this rank's GPU) is used, and the batch's
+    # sample indices stay on the CPU, where the loss looks its samples up
+    return torch.nn.parallel.DistributedDataParallel(_Objective(model, batch_loss), device_ids=None,
+                                                     find_unused_parameters=True)
+
+
+def _collective_device() -> torch.device:
+    return torch.device("cuda", torch.cuda.current_device()) if dist.get_backend() == "nccl" else torch.device("cpu")
 
 
 def gather_objects(obj) -> list:
@@ -79,6 +126,6 @@ def all_true(flag: bool) -> bool:
     """True on every rank only if ``flag`` is True on every rank."""
     if not dist.is_initialized():
         return flag
-    t = torch.tensor([1 if flag else 0])
+    t = torch.tensor([1 if flag else 0], device=_collective_device())
     dist.all_reduce(t, op=dist.ReduceOp.MIN)
     return bool(t.item())

@@ -12,6 +12,10 @@ naming the episodes). gamma stays at gamma_fix. Every ``val_every`` iterations t
 runs on a val_seen subset and the best checkpoint by SPL is kept. After each iteration ``dagger_last.pt``
 (model, optimizer, iteration, RNG states, history) is written atomically, so a killed run
 resumes at the next iteration; the result is ``planner.pt`` in the run folder.
+
+The planner trains on the device it is on (:mod:`dgnav.devices`): the rollouts' policies call it
+through :class:`~dgnav.devices.OnDevice` (the simulator and the agent stay on the CPU), and the
+update batches are collated there.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from tqdm.auto import tqdm
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.policies import PlannerPolicy, labelled_record
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
+from dgnav.devices import OnDevice, module_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.mapping.adaptive import GammaConfig
@@ -95,6 +100,7 @@ def validate(planner, view_encoder, waypoints_for, envs, episodes, words_of, age
     """SR and SPL (%) of the greedy planner on ``episodes``, in lock-step over ``envs``; episode k's
     RNG is (seed, k), so the figure does not depend on when it is measured nor touch the training RNG."""
     words = words_of([e.instruction.instruction_text for e in episodes])
+    planner = planner if isinstance(planner, OnDevice) else OnDevice(planner)
     jobs = [{"episode": e, "waypoints": waypoints_for(e.scene_id), "policy": PlannerPolicy(planner, view_encoder, w),
              "rng": np.random.default_rng([seed, k])} for k, (e, w) in enumerate(zip(episodes, words))]
     recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)
@@ -112,6 +118,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     ``planner.pt`` (else the last iteration does)."""
     cfg = config or DAggerConfig()
     out_dir = Path(out_dir)
+    device, actor = module_device(planner), OnDevice(planner)  # actor: the rollouts' planner (CPU in, CPU out)
     rng = np.random.default_rng(cfg.seed)
     torch.manual_seed(cfg.seed)
     opt = torch.optim.AdamW(planner.param_groups(cfg.lr, cfg.omega_lr), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -145,13 +152,14 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                 episode_rng = np.random.default_rng(seed)  # its own stream: lock-step order does not matter
                 teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e)
                 jobs.append({"episode": e, "waypoints": waypoints_for(e.scene_id), "rng": episode_rng,
-                             "policy": DAggerPolicy(planner, view_encoder, w, teacher, ratio, episode_rng)})
+                             "policy": DAggerPolicy(actor, view_encoder, w, teacher, ratio, episode_rng)})
             recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)  # batched rollouts
             srs = [rec.metrics["SR"] for rec in recs]
             rollouts = [{"episode_id": str(e.episode_id), "instructions": [e.instruction.instruction_text],
                          "views": j["policy"].stacked().astype(np.float32), "records": j["policy"].records}
                         for e, j in zip(chosen, jobs)]
             samples = StepSamples(rollouts, {e.instruction.instruction_text: w for e, w in zip(chosen, words)})
+            samples.to(device)
             planner.train()
             losses = []
             for _ in range(cfg.updates_per_iter):
@@ -174,7 +182,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
                    "loss": float(np.mean(losses)) if losses else float("nan"),
                    "train_sr": float(np.mean(srs)), "steps": len(samples)}
             if val_set and ((it + 1) % cfg.val_every == 0 or it + 1 == cfg.iterations):
-                row.update(validate(planner, view_encoder, waypoints_for, envs, val_set, words_of, agent, cfg.seed))
+                row.update(validate(actor, view_encoder, waypoints_for, envs, val_set, words_of, agent, cfg.seed))
                 if row["val_spl"] > history.get("best", {}).get("val_spl", -1.0):
                     history["best"] = {"iteration": it + 1, "val_spl": row["val_spl"]}
                     ckpt_io.save_checkpoint(best_path, {"kind": KIND, "model": planner.state_dict(),

@@ -13,7 +13,11 @@ the last epoch's, or with ``select_min`` the epoch with the lowest validation va
 ``best.pt`` along the way; selection on a validation split, never on the reported one).
 
 Under ``torchrun`` (:mod:`dgnav.train.distributed`) each global batch of ``batch_size`` per
-rank is split by rank, gradients are averaged across ranks, and rank 0 alone writes.
+rank is dealt out to the ranks as DistributedSampler does, the loss runs inside
+DistributedDataParallel (which averages the gradients across ranks), and rank 0 alone writes.
+
+The model trains on the device it is on (:mod:`dgnav.devices`; ``batch_loss`` puts its batches
+there); with ``precision`` "bf16" (CUDA only) the loss's forward passes run under bf16 autocast.
 
 Training runs with PyTorch's deterministic algorithms (:func:`deterministic_algorithms`): with
 more than one thread, the CPU backward of indexing with index tensors otherwise adds its terms in
@@ -32,6 +36,7 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dgnav.devices import autocast, check_precision, module_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.train import checkpoint as ckpt_io
@@ -94,11 +99,13 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         evaluate: Callable[[], dict], out_dir: str | Path, spec: FitSpec, progress: bool = True,
         summary: Callable[[dict], str] | None = None, param_groups: list[dict] | None = None,
         describe_batch: Callable[[torch.Tensor], str] | None = None,
-        on_epoch_start: Callable[[int], None] | None = None) -> dict:
+        on_epoch_start: Callable[[int], None] | None = None, precision: str = "fp32") -> dict:
     """Train ``model`` (see the module doc). ``param_groups`` (optional) gives optimizer groups with
     their own learning rates; a batch with a non-finite loss is skipped and counted, and
     ``spec.max_bad_batches`` in a row stop the run with a :class:`DgnavError` naming the batch
-    (``describe_batch``)."""
+    (``describe_batch``). ``precision``: "fp32" or "bf16" (autocast, CUDA only)."""
+    device = module_device(model)
+    check_precision(precision, device)
     out_dir = Path(out_dir)
     torch.manual_seed(spec.seed + distributed.rank())  # dropout differs across ranks; rank 0 = one process
     rng = np.random.default_rng(spec.seed)  # the sample order: the same on every rank
@@ -133,20 +140,26 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         history, start = state["history"], state["step"]
     log = RunLog(out_dir) if distributed.is_main() else None
     params = [p for p in model.parameters() if p.requires_grad]
+    objective = distributed.data_parallel(model, batch_loss)  # batch_loss itself outside torchrun
     bad_in_row = 0  # consecutive non-finite batches, across epochs
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:
             on_epoch_start(epoch)  # e.g. schedules that depend on the epoch (resumes restore them)
         model.train()
-        order = rng.permutation(n_samples)  # the same on every rank (same seed and RNG state)
+        # the same on every rank (same seed and RNG state), padded to a multiple of the ranks
+        order = distributed.padded(rng.permutation(n_samples), world)
         losses, bad = [], 0
-        bar = tqdm(range(0, n_samples, per_rank * world), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
+        bar = tqdm(range(0, len(order), per_rank * world), desc=f"{spec.kind} epoch {epoch + 1}/{spec.epochs}",
                    disable=not progress or not distributed.is_main(), leave=False)
         for i in bar:
-            idx = torch.from_numpy(distributed.rank_slice(order[i:i + per_rank * world], per_rank))
-            loss = batch_loss(idx) if len(idx) else None
+            idx = torch.from_numpy(distributed.share(order[i:i + per_rank * world], world))
+            with autocast(device, precision):
+                loss = objective(idx) if len(idx) else None
             opt.zero_grad()
             if not distributed.all_true(loss is None or bool(torch.isfinite(loss))):
+                if objective is not batch_loss and loss is not None:
+                    loss.backward()  # DDP waits for every forward's backward: let it finish, then drop it
+                    opt.zero_grad()
                 bad, bad_in_row = bad + 1, bad_in_row + 1
                 if bad_in_row >= spec.max_bad_batches:
                     what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
@@ -156,9 +169,8 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 continue
             bad_in_row = 0
             if loss is not None:
-                loss.backward()
+                loss.backward()  # under torchrun DDP averages the gradients across ranks here
                 losses.append(loss.item())
-            distributed.average_gradients(params, weight=len(idx))
             if spec.grad_clip:
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()

@@ -78,34 +78,35 @@ class RunPaths:
 
 
 @functools.lru_cache(maxsize=2)
-def instruction_encoder(layer: int):
+def instruction_encoder(layer: int, device: str = "cpu"):
     from dgnav.model.encoders import InstructionEncoder, InstructionEncoderConfig
 
-    return InstructionEncoder(InstructionEncoderConfig(layer=layer))  # loaded once per process (about 5 s)
+    # loaded once per process and device (about 5 s)
+    return InstructionEncoder(InstructionEncoderConfig(layer=layer), device=device)
 
 
 @functools.lru_cache(maxsize=16)
-def _checkpoint(kind: str, path: str, sha256: str):
-    """A loaded frozen model, once per process and checkpoint content (sha256 in the key)."""
+def _checkpoint(kind: str, path: str, sha256: str, device: str = "cpu"):
+    """A loaded frozen model on ``device``, once per process, checkpoint content (sha256 in the key) and device."""
     if kind == "predictor":
         from dgnav.mapping.waypoints import load_predictor
 
-        return load_predictor(path)
+        return load_predictor(path, device)
     if kind == "view_encoder":
         from dgnav.model.view_encoder import load_view_encoder
 
-        return load_view_encoder(path)
+        return load_view_encoder(path, device)
     from dgnav.train.planner import load_planner
 
-    return load_planner(path)
+    return load_planner(path, device)
 
 
-def words_lookup(paths: RunPaths, layer: int):
+def words_lookup(paths: RunPaths, layer: int, device="cpu"):
     """texts -> list of MiniLM word features (L, 384) from hidden state ``layer`` (a planner's
-    ``text_layer``), through the disk cache."""
+    ``text_layer``), through the disk cache; what is not cached yet is encoded on ``device``."""
     from dgnav.model.encoders import InstructionCache
 
-    cache = InstructionCache(instruction_encoder(layer), paths.instruction_cache)
+    cache = InstructionCache(instruction_encoder(layer, str(device)), paths.instruction_cache)
     return lambda texts: [e.words for e in cache.get_many(list(texts))]
 
 
@@ -120,12 +121,23 @@ def object_tag_sources(paths: RunPaths, text_layer: int) -> tuple:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """A picklable recipe for the evaluation models of a profile (built again in each worker)."""
+    """A picklable recipe for the evaluation models of a profile (built again in each worker), on
+    ``device`` (a :mod:`dgnav.devices` setting, resolved in each worker); the planner runs there
+    behind :class:`~dgnav.devices.OnDevice` (CPU inputs from the agent, bf16 autocast with
+    ``precision`` "bf16"). The device is not part of :meth:`fingerprint`."""
 
     profile: str
     policy: str = "planner"
     planner_name: str = "dgnav"
     waypoints: str = "learned"  # or "oracle"
+    device: str = "cpu"
+    precision: str = "fp32"
+
+    def __post_init__(self):
+        from dgnav.devices import check_device, check_precision
+
+        check_device(self.device, "ModelSpec.device")
+        check_precision(self.precision, field="ModelSpec.precision")
 
     def files(self) -> dict[str, Path]:
         paths = RunPaths(self.profile)
@@ -141,10 +153,12 @@ class ModelSpec:
         return {k: sha256_file(v) for k, v in self.files().items()}
 
     def __call__(self):
+        from dgnav.devices import OnDevice, resolve_device
         from dgnav.eval.evaluate import Models
 
         paths = RunPaths(self.profile)
-        models = {k: _checkpoint(k, str(path), sha) for (k, path), sha in
+        device = resolve_device(self.device, "ModelSpec.device")
+        models = {k: _checkpoint(k, str(path), sha, str(device)) for (k, path), sha in
                   zip(self.files().items(), self.fingerprint().values())}
         if self.waypoints == "oracle":
             from dgnav.agent.teacher_eval import oracle_factory
@@ -155,8 +169,9 @@ class ModelSpec:
             waypoints_for = _Shared(models["predictor"])
         if self.policy != "planner":
             return Models(waypoints_for)
-        planner = models["planner"]
-        return Models(waypoints_for, models["view_encoder"], planner, words_lookup(paths, planner.config.text_layer))
+        planner = OnDevice(models["planner"], self.precision)
+        return Models(waypoints_for, models["view_encoder"], planner,
+                      words_lookup(paths, planner.config.text_layer, device))
 
 
 class _Shared:

@@ -21,6 +21,10 @@ Stage A starts from its weights.
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
+
+The planner is built on the CPU (the seed gives the same initial weights everywhere) and trained on
+``device`` (:mod:`dgnav.devices`), its batches collated there; the device and precision are not
+part of the training config, so a run may be resumed on another device.
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ from pathlib import Path
 
 import torch
 
+from dgnav.devices import check_precision, resolve_device
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
@@ -160,12 +165,16 @@ class PlannerTrainConfig:
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                   config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None,
-                  tags_from: tuple | None = None) -> dict:
+                  tags_from: tuple | None = None, device="cpu", precision: str = "fp32") -> dict:
     """Stage A training; ``data`` (e.g. :func:`~dgnav.train.stage_a.stage_a_fingerprint`) is kept
     with the training config, so resuming or reusing a run on other data is refused. A planner with
     ``object_tags`` needs ``tags_from`` = (the view encoder that made the cached view features, the
-    tag names' word features :func:`~dgnav.model.object_tags.name_words`)."""
+    tag names' word features :func:`~dgnav.model.object_tags.name_words`). ``device``: a
+    :mod:`dgnav.devices` setting (``train`` and ``val`` are moved there); ``precision``: "fp32" or
+    "bf16" (autocast, CUDA only)."""
     cfg = config or PlannerTrainConfig()
+    device = resolve_device(device)
+    check_precision(precision, device)
     torch.manual_seed(cfg.seed)
     model = DGNavPlanner(cfg.planner)
     if model.tags is not None:
@@ -173,6 +182,9 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
             raise ConfigError("PlannerConfig.object_tags needs tags_from: the view encoder and the tag names' "
                               "word features")
         model.tags.load(*tags_from)
+    model.to(device)
+    train.to(device)
+    val.to(device)
 
     if cfg.align_pretrain_updates and not (Path(out_dir) / "last.pt").exists():  # a resumed run has its weights
         pretrain_alignment(model, train, cfg.align_pretrain_updates, cfg.lr, cfg.seed, cfg.grad_clip,
@@ -205,14 +217,16 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     return fit(model, len(train.units), batch_loss, report, out_dir, spec, progress,
                summary=lambda r: f"val loss {r['val_loss']:.3f}, teacher agreement {r['val_accuracy']:.3f}",
                param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_units,
-               on_epoch_start=start_epoch)
+               on_epoch_start=start_epoch, precision=precision)
 
 
-def load_planner(path: str | Path) -> DGNavPlanner:
+def load_planner(path: str | Path, device="cpu") -> DGNavPlanner:
+    """A trained planner from its checkpoint, on ``device`` (a :mod:`dgnav.devices` setting), in eval mode."""
     from dgnav.train.checkpoint import load_checkpoint
 
-    ckpt = load_checkpoint(path, KIND)
+    device = resolve_device(device)
+    ckpt = load_checkpoint(path, KIND, map_location=device)
     # planners saved before text_layer existed read MiniLM's last layer
-    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]}))
+    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]})).to(device)
     model.load_state_dict(ckpt["model"])
     return model.eval()

@@ -55,7 +55,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
                     text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
                     relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
                     relabel_branch_share: float = 0.0, goal_distances: bool = False,
-                    goal_offsets: bool = False, start_poses: bool = False, augment_paths: int = 0):
+                    goal_offsets: bool = False, start_poses: bool = False, augment_paths: int = 0, device="cpu"):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
@@ -74,7 +74,9 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     (:func:`~dgnav.train.goal_distances.attach_goal_offsets`); ``start_poses`` gives every step the
     episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`).
     ``augment_paths`` adds that many augmented paths per train house (:mod:`dgnav.data.augment_paths`),
-    recorded as the train paths are, to the train rollouts."""
+    recorded as the train paths are, to the train rollouts. Instructions not in the cache yet are
+    encoded on ``device``; the rollouts are recorded by CPU worker processes, and the samples hand
+    out their batches on the CPU until moved (:meth:`~dgnav.train.step_samples.StepSamples.to`)."""
     from dgnav.data.store import Benchmark
     from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
     from dgnav.train.step_samples import StepSamples
@@ -152,7 +154,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         texts |= {mirror_instruction(t) for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
         texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
-    words = dict(zip(texts, words_lookup(paths, text_layer)(texts)))
+    words = dict(zip(texts, words_lookup(paths, text_layer, device)(texts)))
     return (StepSamples(train, words, alternatives, mirror, subs, units=units),
             StepSamples(out["val_seen"], words, mirror=mirror))
 

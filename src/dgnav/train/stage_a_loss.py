@@ -63,7 +63,8 @@ class StageALoss:
         inputs, labels = train.batch(idx)
         out = model(inputs)
         if cfg.soft_target_m > 0:
-            targets = soft_teacher_targets(inputs.node_type, labels, train.ghost_goal_m(idx), cfg.soft_target_m)
+            targets = soft_teacher_targets(inputs.node_type.cpu(), labels.cpu(), train.ghost_goal_m(idx),
+                                           cfg.soft_target_m).to(labels.device)  # built step by step on the CPU
             loss = soft_target_loss(out["logits"], targets)
         elif cfg.return_weight == 1.0:
             loss = F.cross_entropy(out["logits"], labels)

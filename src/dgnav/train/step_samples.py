@@ -5,6 +5,8 @@ instruction words. :class:`StepSamples` batches the steps of whole *units* (a ro
 of relabelled one-step rollouts, :func:`~dgnav.train.relabel_units.with_relabelled`), so each
 panorama and instruction is encoded once per batch, and draws each rollout's instruction (and
 mirroring) per epoch from the seed alone, so a resumed run sees what an uninterrupted one did.
+Batches and their targets are made on the CPU and handed out on :attr:`StepSamples.device`
+(:meth:`StepSamples.to`; the CPU by default).
 """
 
 from __future__ import annotations
@@ -61,6 +63,12 @@ class StepSamples:
         self.steps_of = [[] for _ in rollouts]  # rollout -> its positions in self.index
         for k, (i, _) in enumerate(self.index):
             self.steps_of[i].append(k)
+        self.device = torch.device("cpu")
+
+    def to(self, device) -> StepSamples:
+        """Hand out batches and targets on ``device`` from now on (the samples stay on the CPU); returns self."""
+        self.device = torch.device(device)
+        return self
 
     def draw_instructions(self, seed: int, epoch: int, mirror_p: float = 0.0) -> None:
         """Each rollout takes one of its options, and is reflected with probability ``mirror_p``,
@@ -87,7 +95,7 @@ class StepSamples:
         words = {i: self.words[i] for i, _ in pairs}
         # a relabelled step's panoramas are a prefix of its source rollout's: stored once per batch
         keys = {i: (self.rollouts[i].get("views_of", i), self.mirrored[i]) for i in views}
-        return collate(records, views, words, groups=[i for i, _ in pairs], view_keys=keys)
+        return collate(records, views, words, groups=[i for i, _ in pairs], device=self.device, view_keys=keys)
 
     def match_batch(self, idx, others: int = MATCH_OTHERS, max_routes: int = MATCH_ROUTES):
         """Routes and candidate instructions for instruction-path matching
@@ -122,8 +130,8 @@ class StepSamples:
                 keys[a * c + n] = (self.rollouts[i].get("views_of", i), self.mirrored[i])
                 records.append(rec)
                 groups.append(a * c + n)
-        inputs, _ = collate(records, views, words, groups=groups, view_keys=keys)
-        return inputs, torch.from_numpy(valid)
+        inputs, _ = collate(records, views, words, groups=groups, device=self.device, view_keys=keys)
+        return inputs, torch.from_numpy(valid).to(self.device)
 
     def path_of(self, i) -> str:
         """The path rollout ``i`` follows (its trajectory id; else its episode id)."""
@@ -140,7 +148,7 @@ class StepSamples:
         which rollouts follow one path."""
         inputs, _ = self.batch([self.steps_of[int(i)][-1] for i in rollout_ids])
         path = np.array([self.path_of(i) for i in rollout_ids])
-        return inputs, torch.from_numpy(path[:, None] == path[None, :])
+        return inputs, torch.from_numpy(path[:, None] == path[None, :]).to(self.device)
 
     def pointer_targets(self, idx) -> torch.Tensor:
         """(B, 2) long: the word pieces [start, end) of the sub-instruction each step should follow
@@ -157,13 +165,13 @@ class StepSamples:
             span = subs[current_sub_instruction(subs[:, 2], progress[j]), :2]
             if span[0] >= 0:
                 out[row] = torch.as_tensor(span.astype(np.int64))
-        return out
+        return out.to(self.device)
 
     def goes_back(self, idx) -> torch.Tensor:
         """(B,) bool: the steps ``idx`` whose label returns to a ghost an earlier node saw first
         (:attr:`~dgnav.model.batch.StepRecord.goes_back`)."""
         return torch.tensor([self.rollouts[i]["records"][j].goes_back for i, j in (self.index[int(k)] for k in idx)],
-                            dtype=torch.bool)
+                            dtype=torch.bool).to(self.device)
 
     def ghost_goal_m(self, idx) -> list:
         """Per step ``idx``, its ghosts' geodesic distances to the goal (G,), or None where the
@@ -185,7 +193,7 @@ class StepSamples:
             g = self.rollouts[i].get("goal_offset_m")
             if g is not None and g[j] is not None:
                 out[row] = torch.as_tensor(g[j]) * torch.tensor([1.0, -1.0 if self.mirrored[i] else 1.0])
-        return out
+        return out.to(self.device)
 
     def rollout_steps(self, rollout_ids) -> list[int]:
         return [k for i in rollout_ids for k in self.steps_of[int(i)]]

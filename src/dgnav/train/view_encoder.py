@@ -9,6 +9,9 @@ colours, per-label accuracy, F1 of the positive labels (micro-averaged) and exac
 accuracy, each at probability 0.5, and the mean over labels of the average precision (``_map``,
 threshold-free: how well the scores rank the views that show a label; its chance level is the
 label's prevalence, ``_map_chance``); plus the majority-class baselines of the same set.
+
+The encoder trains on ``device`` (:mod:`dgnav.devices`); the views stay on the CPU and each batch
+is moved there.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import numpy as np
 import torch
 
 from dgnav.data.view_labels import load_views
+from dgnav.devices import module_device, resolve_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, pretraining_loss
 from dgnav.train.loop import FitSpec, fit
@@ -75,13 +79,14 @@ def _multilabel(logits: np.ndarray, true: np.ndarray, name: str) -> dict[str, fl
 
 def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256) -> dict[str, float]:
     model.eval()
+    device = module_device(model)
     outs = {"categories": [], "colors": [], "room": []}
     with torch.no_grad():
         for i in range(0, len(views["room"]), batch_size):
-            o = model.heads(model(torch.from_numpy(views["rgb"][i:i + batch_size]),
-                                  torch.from_numpy(views["depth"][i:i + batch_size].astype(np.float32))))
+            o = model.heads(model(torch.from_numpy(views["rgb"][i:i + batch_size]).to(device),
+                                  torch.from_numpy(views["depth"][i:i + batch_size].astype(np.float32)).to(device)))
             for k in outs:
-                outs[k].append(o[k].numpy())
+                outs[k].append(o[k].cpu().numpy())
     out = {k: np.concatenate(v) for k, v in outs.items()}
     room = views["room"].astype(int)
     metrics = {"room_acc": float(np.mean(out["room"].argmax(1) == room)),
@@ -94,19 +99,24 @@ def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256
 
 
 def train_view_encoder(train_views: str | Path, val_views: str | Path, out_dir: str | Path,
-                       config: ViewTrainConfig | None = None, progress: bool = True) -> dict:
+                       config: ViewTrainConfig | None = None, progress: bool = True, device="cpu",
+                       precision: str = "fp32") -> dict:
+    """Pretrain (or resume) into ``out_dir`` on ``device`` (a :mod:`dgnav.devices` setting;
+    ``precision`` "bf16" autocasts on CUDA); returns the history with per-epoch validation metrics."""
     cfg = config or ViewTrainConfig()
+    device = resolve_device(device)
     train, val = load_views(train_views), load_views(val_views)
     if len(train["room"]) == 0:
         raise DgnavError(f"{train_views}: no labelled views")
     torch.manual_seed(cfg.seed)
-    model = ViewEncoder(cfg.model)
+    model = ViewEncoder(cfg.model).to(device)
     rgb, depth = torch.from_numpy(train["rgb"]), torch.from_numpy(train["depth"].astype(np.float32))
     cats, cols = torch.from_numpy(train["categories"]), torch.from_numpy(train["colors"])
     room = torch.from_numpy(train["room"].astype(np.int64))
 
     def batch_loss(idx):
-        return pretraining_loss(model.heads(model(rgb[idx], depth[idx])), cats[idx], cols[idx], room[idx])
+        return pretraining_loss(model.heads(model(rgb[idx].to(device), depth[idx].to(device))), cats[idx].to(device),
+                                cols[idx].to(device), room[idx].to(device))
 
     data = {"train": str(train["meta"]), "val": str(val["meta"])}  # what the views were made from
     spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict() | {"data": data}, cfg.epochs, cfg.batch_size, cfg.lr,
@@ -115,4 +125,4 @@ def train_view_encoder(train_views: str | Path, val_views: str | Path, out_dir: 
                lambda: {f"val_{k}": v for k, v in evaluate_view_encoder(model, val).items()}, out_dir, spec, progress,
                summary=lambda r: (f"val room acc {r['val_room_acc']:.3f}, category F1 {r['val_categories_f1']:.3f} "
                                   f"mAP {r['val_categories_map']:.3f}, colour F1 {r['val_colors_f1']:.3f} "
-                                  f"mAP {r['val_colors_map']:.3f}"))
+                                  f"mAP {r['val_colors_map']:.3f}"), precision=precision)

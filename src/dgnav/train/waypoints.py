@@ -4,7 +4,8 @@ Loss: MSE between predicted and ground-truth heatmaps (DESIGN.md 2.5), through t
 loop of :mod:`dgnav.train.loop` (Adam, cosine decay, ``last.pt`` after every epoch). The
 final model is ``predictor.pt``.
 Validation metrics (:func:`~dgnav.mapping.waypoint_data.heatmap_metrics`) are for reporting
-only: no epoch is selected on them.
+only: no epoch is selected on them. The predictor trains on ``device`` (:mod:`dgnav.devices`);
+the pairs stay on the CPU and each batch is moved there.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from dgnav.devices import resolve_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.mapping.heatmap import HeatmapConfig
 from dgnav.mapping.waypoint_data import heatmap_metrics, load_pairs
@@ -68,24 +70,27 @@ def evaluate_predictor(model: WaypointPredictor, pairs: dict, batch_size: int = 
 
 
 def train_waypoint_predictor(train_pairs: str | Path, val_pairs: str | Path, out_dir: str | Path,
-                             config: WaypointTrainConfig | None = None, progress: bool = True) -> dict:
-    """Train (or resume) into ``out_dir``; returns the history with per-epoch validation metrics."""
+                             config: WaypointTrainConfig | None = None, progress: bool = True, device="cpu",
+                             precision: str = "fp32") -> dict:
+    """Train (or resume) into ``out_dir`` on ``device`` (a :mod:`dgnav.devices` setting; ``precision``
+    "bf16" autocasts on CUDA); returns the history with per-epoch validation metrics."""
     cfg = config or WaypointTrainConfig()
+    device = resolve_device(device)
     train, val = load_pairs(train_pairs), load_pairs(val_pairs)
     if len(train["depth"]) == 0:
         raise DgnavError(f"{train_pairs}: no training pairs")
     torch.manual_seed(cfg.seed)
-    model = WaypointPredictor(cfg.model)
+    model = WaypointPredictor(cfg.model).to(device)
     depth = torch.from_numpy(train["depth"].astype(np.float32))
     heat = torch.from_numpy(train["heatmap"].astype(np.float32))
     data = {"train": str(train["meta"]), "val": str(val["meta"])}  # what the pairs were made from
     spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict() | {"data": data}, cfg.epochs, cfg.batch_size, cfg.lr,
                    cfg.weight_decay, cfg.seed, "predictor.pt")
-    return fit(model, len(depth), lambda idx: F.mse_loss(model(depth[idx]), heat[idx]),
+    return fit(model, len(depth), lambda idx: F.mse_loss(model(depth[idx].to(device)), heat[idx].to(device)),
                lambda: {f"val_{k}": v for k, v in evaluate_predictor(model, val, cfg.eval_batch_size).items()},
                out_dir, spec, progress,
                summary=lambda r: (f"val mse {r['val_mse']:.3f}, matched {r['val_matched_frac_top5']:.3f} (top-5), "
-                                  f"error {r['val_error_m']:.3f} m"))
+                                  f"error {r['val_error_m']:.3f} m"), precision=precision)
 
 
 def oracle_metrics(pairs: str | Path, threshold: float = 5.0) -> dict[str, float]:
