@@ -1,10 +1,12 @@
-"""Two CPU ranks under torchrun (gloo): disjoint shares of each batch, identical final weights,
-and a killed 2-rank run resumes with each rank's own RNG state (bit-identical to an uninterrupted run)."""
+"""Two CPU ranks under torchrun (gloo, DistributedDataParallel): disjoint shares of each batch,
+identical final weights, a killed 2-rank run resumes with each rank's own RNG state (bit-identical
+to an uninterrupted run), and 2 ranks train what 1 process does with the same global batch."""
 
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 SCRIPT = r'''
@@ -71,3 +73,61 @@ def test_two_cpu_ranks_and_a_killed_run_resumes_bit_identically(tmp_path):
     assert [len(r["seen"]) for r in again] == [20, 20]  # only the third epoch ran
     assert again[0]["losses"] == ranks[0]["losses"]  # dropout masks differ per rank and are restored per rank
     assert again[0]["weights"] == ranks[0]["weights"] == again[1]["weights"]
+
+
+
+SAME_BATCH = r"""
+import json, sys
+from pathlib import Path
+import torch
+from dgnav.train import distributed
+from dgnav.train.loop import FitSpec, fit
+
+
+class Net(torch.nn.Module):
+    def __init__(self):
+        super().__init__()
+        self.body = torch.nn.Sequential(torch.nn.Linear(3, 16), torch.nn.Tanh(), torch.nn.Linear(16, 1))
+        self.spare = torch.nn.Linear(3, 3)  # in no loss: DDP must cope with unused parameters
+
+
+distributed.setup()
+out, batch = Path(sys.argv[1]), int(sys.argv[2])  # batch: per rank
+torch.manual_seed(0)
+x, y = torch.randn(44, 3), torch.randn(44, 1)
+model = Net()
+init = {k: v.tolist() for k, v in model.state_dict().items()}
+
+def batch_loss(idx):  # two forwards in one loss, as the planner's options make
+    return torch.nn.functional.mse_loss(model.body(x[idx]), y[idx]) + 0.1 * model.body(-x[idx]).square().mean()
+
+spec = FitSpec("toy", {}, {"n": 44}, epochs=2, batch_size=batch, lr=0.05, weight_decay=0.01, seed=0,
+               final_name="toy.pt", grad_clip=1.0, optimizer="adamw")
+fit(model, 44, batch_loss, lambda: {}, out, spec, progress=False)
+(out / f"rank{distributed.rank()}.json").write_text(json.dumps(
+    {"init": init, "final": {k: v.tolist() for k, v in model.state_dict().items()}}))
+"""
+
+
+@pytest.mark.slow
+def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(tmp_path):
+    """DistributedDataParallel: 2 ranks x 3 samples a batch = 1 process x 6 (44 samples: the last
+    global batch holds 2, one a rank), to float rounding; the ranks' replicas are identical."""
+    (tmp_path / "same.py").write_text(SAME_BATCH)
+    one = subprocess.run([sys.executable, str(tmp_path / "same.py"), str(tmp_path / "one"), "6"], timeout=240,
+                         capture_output=True, text=True)
+    assert one.returncode == 0, one.stderr[-2000:]
+    two = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                          str(tmp_path / "same.py"), str(tmp_path / "two"), "3"], timeout=240, capture_output=True,
+                         text=True)
+    assert two.returncode == 0, two.stderr[-2000:]
+    single = json.loads((tmp_path / "one" / "rank0.json").read_text())
+    ranks = [json.loads((tmp_path / "two" / f"rank{r}.json").read_text()) for r in (0, 1)]
+    assert ranks[0] == ranks[1]  # the replicas stay identical
+    final = ranks[0]["final"]
+    assert final.keys() == single["final"].keys()
+    for key, value in single["final"].items():
+        assert np.allclose(final[key], value, rtol=1e-5, atol=1e-6), key
+        if key.startswith("body."):  # it trained ...
+            assert not np.allclose(value, single["init"][key], atol=1e-3), key
+    assert final["spare.weight"] == single["final"]["spare.weight"] == single["init"]["spare.weight"]  # ... not this
