@@ -21,8 +21,22 @@ def test_match_loss_is_the_cross_entropy_of_the_own_instruction_among_valid_cand
     assert float(loss.detach()) == 0.0 and none.grad is not None
 
 
-def test_the_head_scores_one_logit_per_state():
-    assert PathMatchHead(16)(torch.randn(5, 16)).shape == (5,)
+def test_the_head_scores_each_state_by_its_mlp_and_learns_to_rank_an_own_instruction_first():
+    torch.manual_seed(0)
+    head = PathMatchHead(16)
+    states = torch.randn(6, 16)
+    assert torch.allclose(head(states), head.mlp(states)[:, 0])  # one logit per state, from that state alone
+    assert torch.allclose(head(states)[2:3], head(states[2:3]))
+    # 2 routes x 3 candidates (own first): a few steps of match_loss put every own candidate on top
+    valid = torch.ones(2, 3, dtype=torch.bool)
+    opt = torch.optim.Adam(head.parameters(), lr=1e-2)
+    first = float(match_loss(head(states).view(2, 3), valid))
+    for _ in range(100):
+        loss = match_loss(head(states).view(2, 3), valid)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert float(loss) < 0.1 * first and match_accuracy(head(states).view(2, 3), valid) == (2, 2)
 
 
 def test_a_matching_planner_scores_as_one_without_the_head():

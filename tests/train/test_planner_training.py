@@ -385,9 +385,10 @@ def test_a_matching_planner_trains_and_reports_how_often_its_own_instruction_win
     samples = StepSamples(data, words(), mirror=True)
     cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=4, lr=1e-3, planner=replace(PLANNER, path_matching=True))
     history = train_planner(samples, samples, tmp_path, cfg, progress=False)
-    row = history["epochs"][-1]
-    assert math.isfinite(row["train_loss"]) and 0 <= row["val_match_accuracy"] <= 1
-    assert 0 <= row["val_match_side_accuracy"] <= 1
+    first, row = history["epochs"][0], history["epochs"][-1]
+    # it learns (2.47 -> 2.34 here; with a learning rate of 1e-12 both epochs give 2.4725)
+    assert math.isfinite(row["train_loss"]) and row["train_loss"] < 0.97 * first["train_loss"]
+    assert 0 <= row["val_match_accuracy"] <= 1 and 0 <= row["val_match_side_accuracy"] <= 1
     assert load_planner(tmp_path / "planner.pt").matcher is not None
     assert "match_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["match_weight"] == 0.5
     with pytest.raises(ConfigError, match="match_weight"):
@@ -414,8 +415,9 @@ def test_an_aligning_planner_trains_and_reports_how_often_its_own_instruction_wi
     samples = StepSamples(data, words())
     cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=2, lr=1e-3, planner=replace(PLANNER, route_alignment=True))
     history = train_planner(samples, samples, tmp_path, cfg, progress=False)
-    row = history["epochs"][-1]
-    assert math.isfinite(row["train_loss"]) and 0 <= row["val_align_accuracy"] <= 1
+    first, row = history["epochs"][0], history["epochs"][-1]
+    assert math.isfinite(row["train_loss"]) and row["train_loss"] < 0.9 * first["train_loss"]  # it learns
+    assert 0 <= row["val_align_accuracy"] <= 1
     assert load_planner(tmp_path / "planner.pt").aligner is not None
     assert "align_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["align_weight"] == 0.25
     again = train_planner(samples, samples, tmp_path / "again", cfg, progress=False)  # the routes drawn by the seed
