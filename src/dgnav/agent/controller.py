@@ -1,12 +1,12 @@
 """The low-level controller: turn the planner's choice of a ghost into VLN-CE actions.
 
-Executing a ghost g chosen at visited node c (DESIGN.md 2.1 step 7):
+Executing a ghost g chosen at visited node c (docs/design.md 2.1 step 7):
 
 1. pick g's front f minimising path(c, f) + |f - g| (the planner's node-ghost distance);
 2. walk the visited graph's shortest node path c -> f, then head for g's mean position;
 3. toward each target, turn (15 deg) while the bearing is off by more than half a turn, else
    step forward (0.25 m), through :meth:`NavEnv.act` (no rendering);
-4. on a blocked step, *tryout* (DESIGN.md 2.5): pick a side at random and try six heading
+4. on a blocked step, *tryout* (docs/design.md 2.5): pick a side at random and try six heading
    offsets (15 ... 90 deg) on it, one forward step each, then the six on the other side;
    the first step that moves ends the tryout and the walk re-aims at its target.
 
@@ -149,7 +149,7 @@ class Controller:
         return nodes[int(np.argmin(gaps_m))], move
 
     def go_to_node_and_stop(self, graph: TopoGraph, current: int, node: int) -> bool:
-        """Walk the visited graph to ``node`` and call STOP (DESIGN.md 2.1 step 8).
+        """Walk the visited graph to ``node`` and call STOP (docs/design.md 2.1 step 8).
 
         Returns whether STOP was called (False when the step cap ended the episode first)."""
         pos = graph.visited_positions()

@@ -1,6 +1,6 @@
 """The planner's view of the map at one step: a :class:`~dgnav.model.batch.StepRecord`.
 
-Tokens: [STOP, visited nodes by id, ghosts by id]. Position features per token (DESIGN.md 2.5),
+Tokens: [STOP, visited nodes by id, ghosts by id]. Position features per token (docs/design.md 2.5),
 relative to the agent's pose: sin / cos of the bearing to the token relative to the heading,
 sin / cos of the relative elevation (0 on a single floor), Euclidean distance / 30, path
 distance from the current node / 30 (the planner distance matrix), step id / 10 (the step a

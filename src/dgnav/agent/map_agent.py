@@ -1,4 +1,4 @@
-"""The per-episode loop of a topological-map agent (DESIGN.md 2.1).
+"""The per-episode loop of a topological-map agent (docs/design.md 2.1).
 
 Per planning step t, at visited node c:
 
@@ -22,7 +22,7 @@ a round's decisions with one batched call (the planner's forward over the whole 
 :func:`run_episode` is the one-environment case.
 
 On STOP, at the last planning step (as in ETPNav), or when no ghost is left, the agent walks
-to the visited node with the highest stored stop probability and stops there (DESIGN.md 2.1
+to the visited node with the highest stored stop probability and stops there (docs/design.md 2.1
 step 8). If the
 low-level step cap ends the episode first, STOP was never called (the episode fails).
 """

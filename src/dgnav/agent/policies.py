@@ -149,7 +149,7 @@ def labelled_record(teacher: GeodesicTeacher, graph: TopoGraph, current: int, po
 
 
 class RecordingTeacher(ViewMemory):
-    """The geodesic teacher that records every step with its label (Stage A data, DESIGN.md 2.4b).
+    """The geodesic teacher that records every step with its label (Stage A data, docs/design.md 2.4b).
 
     With probability ``deviation_p`` the *executed* action is a random ghost instead of the
     teacher's choice (the label stays the teacher's), so off-path states appear in the data.

@@ -1,4 +1,4 @@
-"""Teachers (DESIGN.md 2.5), used for imitation labels and upper bounds.
+"""Teachers (docs/design.md 2.5), used for imitation labels and upper bounds.
 
 ``GeodesicTeacher`` is the R2R "spl" policy; ``ReferencePathTeacher`` the RxR "ndtw" policy.
 

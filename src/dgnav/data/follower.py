@@ -30,7 +30,7 @@ def follow_path(navmesh: NavMesh, start_xy, start_heading_rad: float, waypoints,
     increment, else step forward; a waypoint counts as passed within ``reach_m`` (the last one
     within one step, then STOP).
 
-    A blocked step triggers a tryout (DESIGN.md 2.5): turn one increment at a time, alternating
+    A blocked step triggers a tryout (docs/design.md 2.5): turn one increment at a time, alternating
     sides with growing offsets, and try a step at each, up to six headings; then turn back
     towards the waypoint. If no heading works, or at ``max_steps``, the follower gives up
     (``reached=False``).

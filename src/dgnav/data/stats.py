@@ -12,7 +12,7 @@ from dgnav.data.episode import load_dataset
 from dgnav.eval.metrics import path_length
 from dgnav.sim.scene_spec import SceneSpec
 
-# From DESIGN.md (R2R-CE, VLN-CE paper): episode counts, average geodesic distance.
+# From docs/design.md (R2R-CE, VLN-CE paper): episode counts, average geodesic distance.
 R2R_CE_REFERENCE = {"train": 10819, "val_seen": 778, "val_unseen": 1839, "geodesic_mean_m": 10.0,
                     "instruction_words": "about 20-40 (R2R averages 29)", "scenes": "61 / 11 / 18"}
 

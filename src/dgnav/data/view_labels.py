@@ -1,6 +1,6 @@
 """Rendered views with labels the simulator gives for free, for pretraining the view encoder.
 
-This stands in for the paper's CLIP-ViT pretraining (DESIGN.md 2.4b): per view, which
+This stands in for the paper's CLIP-ViT pretraining (docs/design.md 2.4b): per view, which
 object categories are visible, which colours those objects have, and the type of the room the
 camera stands in. A category (or colour) counts as visible when its pixels cover at least
 ``min_fraction`` of the image. Poses are drawn as for the waypoint pairs (near navigation-graph

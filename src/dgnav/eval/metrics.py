@@ -1,6 +1,6 @@
 """VLN-CE metrics, as pure functions of trajectories (numpy only).
 
-Definitions (DESIGN.md 2.5; Anderson et al. 2018, Ilharco et al. 2019), per episode:
+Definitions (docs/design.md 2.5; Anderson et al. 2018, Ilharco et al. 2019), per episode:
 
 * TL, trajectory length: sum of the lengths of the agent's steps.
 * NE, navigation error: geodesic distance from the final position to the goal.

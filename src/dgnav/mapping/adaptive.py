@@ -8,10 +8,10 @@ the agent's heading, wrapped to (-pi, pi]), sigma_t is their population standard
 ``mode="circular"`` uses the circular standard deviation sqrt(-2 ln R), R the mean resultant
 length, which does not jump at +-pi. ``mode="reference"`` reproduces the reference code's
 np.std of angles in [0, 2 pi): two candidates at +5 and -5 deg then look maximally dispersed
-(the flaw DESIGN.md 2.3 asks us to expose, not hide). Fewer than two candidates: NaN, and
+(the flaw docs/design.md 2.3 asks us to expose, not hide). Fewer than two candidates: NaN, and
 every mapping returns gamma_fix except "random", which still draws from U[gamma_min, gamma_max].
 
-Mappings (DESIGN.md 2.3, paper eqs. 2-3), gamma in metres:
+Mappings (docs/design.md 2.3, paper eqs. 2-3), gamma in metres:
 
 * fixed:              gamma = gamma_fix (ETPNav: 0.5 m)
 * global_linear:      gamma = clip(alpha - beta * sigma, gamma_min, gamma_max)          (eq. 2)

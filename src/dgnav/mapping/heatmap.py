@@ -4,7 +4,7 @@ A heatmap is (120 angle bins, 12 distance bins). Angle bin a covers relative ang
 a * 3 deg, counter-clockwise from the agent's heading (dgnav.sim.conventions); distance bin d
 is centred at (d + 1) * 0.25 m, i.e. 0.25 ... 3.0 m.
 
-Ground truth (DESIGN.md 2.5, after ETPNav's CWP): the navigation-graph nodes 0.25-3.25 m from
+Ground truth (docs/design.md 2.5, after ETPNav's CWP): the navigation-graph nodes 0.25-3.25 m from
 the agent with a navigable straight line to it, at most one per angle sector (the nearest),
 each a Gaussian bump (sigma 1 angle bin, 2 distance bins, wrapping in angle) with peak 10;
 cells beyond the first obstacle along each angle bin's ray are zeroed.

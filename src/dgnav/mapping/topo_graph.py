@@ -1,6 +1,6 @@
 """TopoGraph: the online topological map of visited nodes and ghost (frontier) nodes.
 
-Update rule (DESIGN.md 2.1 step 4), for every predicted waypoint candidate p seen from the
+Update rule (docs/design.md 2.1 step 4), for every predicted waypoint candidate p seen from the
 current visited node c, with merge threshold gamma_t:
 
 1. if the nearest visited node v has |p - v| <= gamma_t, p is *localized* to v: edge c - v;
@@ -9,7 +9,7 @@ current visited node c, with merge threshold gamma_t:
 3. else p becomes a new ghost whose only front is c.
 
 Choosing a ghost consumes it: it becomes a visited node at the position actually reached.
-Distances for the planner's tokens (DESIGN.md 2.2): node-node = shortest path on the visited
+Distances for the planner's tokens (docs/design.md 2.2): node-node = shortest path on the visited
 graph; node-ghost = min over the ghost's fronts f of path(node, f) + |f - ghost|;
 ghost-ghost = min over fronts f1, f2 of |g1 - f1| + path(f1, f2) + |f2 - g2|.
 

@@ -1,4 +1,4 @@
-"""The depth-only waypoint predictor (after ETPNav's CWP, DESIGN.md 2.5).
+"""The depth-only waypoint predictor (after ETPNav's CWP, docs/design.md 2.5).
 
 For a 12-view depth panorama d (B, 12, H, W) in metres:
 

@@ -15,7 +15,7 @@ the sentence, so a word carries little of itself (cosine of "left" in one instru
 "right" in the same instruction with that word swapped: 0.83; with "left" in another
 instruction: 0.76; at layer 0: 0.51 and 0.96), which invites memorising instructions rather
 than reading them. The planner's pooled W_L is the masked mean of its own text layers' output
-(DESIGN.md 2.2). :class:`InstructionCache` stores encodings on disk keyed by the SHA-256 of
+(docs/design.md 2.2). :class:`InstructionCache` stores encodings on disk keyed by the SHA-256 of
 (model, max_tokens, layer, text), so training never re-encodes an instruction.
 """
 

@@ -116,7 +116,7 @@ class DynamicGraphTransformer(nn.Module):
         self.geo_dropout_p = geo_dropout_p
 
     def omegas(self) -> list[nn.Parameter]:
-        """The per-layer omegas (their own parameter group, DESIGN.md 2.2)."""
+        """The per-layer omegas (their own parameter group, docs/design.md 2.2)."""
         return [layer.fusion.omega for layer in self.layers]
 
     def forward(self, v, valid, dist_m, words, word_valid, pooled_text, return_maps: bool = False):

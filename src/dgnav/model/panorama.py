@@ -1,4 +1,4 @@
-"""The panorama encoder (ETPNav style, DESIGN.md 2.5) and graph-token pooling.
+"""The panorama encoder (ETPNav style, docs/design.md 2.5) and graph-token pooling.
 
 A visited pose has 12 cached view features f_k (Dv) from the frozen view encoder. The
 encoder adds each view's angle feature (sin, cos of its offset k * 30 deg from the agent's

@@ -2,7 +2,7 @@
 
 Token layout per sample (N = 1 + P + G): ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``,
 padded per batch; ``node_type`` marks each token (0 STOP, 1 visited, 2 ghost, 3 padding). Each
-token has :data:`POS_FEATURES` position features (DESIGN.md 2.5; :mod:`dgnav.model.policy`).
+token has :data:`POS_FEATURES` position features (docs/design.md 2.5; :mod:`dgnav.model.policy`).
 :func:`dgnav.model.batch.collate` builds :class:`PlannerInputs` from step records.
 """
 

@@ -9,12 +9,12 @@ Tokens per sample: ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``
 2. Panoramas: :class:`~dgnav.model.panorama.PanoramaEncoder` over cached view features;
    visited token = mean of its panorama tokens, ghost token = mean of its candidate-view tokens.
 3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
-   features p (DESIGN.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
+   features p (docs/design.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
    path distance / 30, step id / 10 -- computed on the agent side.
    Options of ours, all off by default (a sentence on each in :class:`PlannerConfig`):
    - ``geo_text_attention``: g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's
      bearing can pick out the turn words without going through its panorama features;
-   - ``ghost_step_id``: a ghost's step-id feature (0 in DESIGN.md 2.5) is that of the visited node
+   - ``ghost_step_id``: a ghost's step-id feature (0 in docs/design.md 2.5) is that of the visited node
      that first saw it (:func:`~dgnav.model.planner_inputs.ghost_step_ids`);
    - ``sub_instruction_pointer`` (:mod:`dgnav.model.sub_instruction`), ``goal_head``
      (:mod:`dgnav.model.goal_head`), ``start_frame`` (:mod:`dgnav.model.start_frame`),
@@ -222,7 +222,7 @@ class DGNavPlanner(nn.Module):
         return self.aligner(pooled, masked_mean(v0, x.node_type == NODE_VISITED))  # (B, D), (B, D) -> (B, B)
 
     def param_groups(self, lr: float, omega_lr: float) -> list[dict]:
-        """Optimizer groups: the omegas get their own learning rate (DESIGN.md 2.2)."""
+        """Optimizer groups: the omegas get their own learning rate (docs/design.md 2.2)."""
         omega_ids = {id(p) for p in self.graph.omegas()}
         rest = [p for p in self.parameters() if id(p) not in omega_ids and p.requires_grad]
         return [{"params": rest, "lr": lr}, {"params": self.graph.omegas(), "lr": omega_lr}]

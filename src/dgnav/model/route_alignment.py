@@ -6,7 +6,7 @@ never left chance on the quick profile: a score read after the word attention ca
 only once that attention picks the right ones. Here each side is pooled with no cross-attention.
 For a rollout's last step, whose map holds the whole route walked:
 
-    t = Linear(W_L)                          the planner's pooled words (DESIGN.md 2.2)
+    t = Linear(W_L)                          the planner's pooled words (docs/design.md 2.2)
     r = Linear(mean_{i visited} v0_i)        v0: the planner's input tokens (panorama, position
                                              features from the last pose, type; normalised)
     logits_ab = exp(s) cos(t_a, r_b)         s learned, from log(1 / 0.07), capped at log 100

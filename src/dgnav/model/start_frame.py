@@ -2,7 +2,7 @@
 seen from where the episode began.
 
 An instruction describes the route from the start ("turn left, walk down the hall, take the second
-door on the right"). The position features (DESIGN.md 2.5) place each token relative to the agent's
+door on the right"). The position features (docs/design.md 2.5) place each token relative to the agent's
 present pose, which changes with every move, so once the agent is off the route the frontier that
 continues the instruction looks different at every step, and the planner almost never goes back
 to it (docs/findings.md, "Off the route, the right move is mostly back"). These features place

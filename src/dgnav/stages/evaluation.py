@@ -166,7 +166,7 @@ def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", sh
 def calibrate_sigma(profile: str, name: str = "baseline", dataset: str = "R2R_CE", dispersion_mode: str = "linear",
                     max_quantile: float = 0.99, workers: int = 1, progress: bool = True):
     """Evaluate the fixed-gamma run ``name`` on val_seen, fit :class:`SigmaStats` to every step's
-    sigma_t (DESIGN.md 2.3), save it as ``runs/<profile>/sigma_stats[_<mode>].json``; returns
+    sigma_t (docs/design.md 2.3), save it as ``runs/<profile>/sigma_stats[_<mode>].json``; returns
     (stats, sigmas)."""
     import math
 

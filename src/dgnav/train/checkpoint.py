@@ -1,4 +1,4 @@
-"""Self-describing checkpoints, written atomically (DESIGN.md 4).
+"""Self-describing checkpoints, written atomically (docs/design.md 4).
 
 A checkpoint is a dict with at least ``kind``, ``model`` (state dict), ``model_config``,
 ``optimizer``, ``step`` and ``rng`` (torch, numpy, python states); it is saved to a temp

@@ -1,7 +1,7 @@
 """Where the goal is at each recorded Stage A step: every ghost's geodesic distance to it (for soft
 targets), and its place in the agent's frame (for the goal head, :mod:`dgnav.model.goal_head`).
 
-The geodesic ("spl") teacher (DESIGN.md 2.5) labels a step with the ghost geodesically nearest
+The geodesic ("spl") teacher (docs/design.md 2.5) labels a step with the ghost geodesically nearest
 the goal; Stage A keeps only that choice. The distances it compared say more: how much worse
 each other ghost is. :func:`attach_goal_distances` recomputes them from the records alone (the
 ghosts' world positions from their bearings and distances and the agent's pose, as

@@ -1,4 +1,4 @@
-"""Stage B (DESIGN.md 2.4b, 2.5): DAgger-style online imitation fine-tuning.
+"""Stage B (docs/design.md 2.4b, 2.5): DAgger-style online imitation fine-tuning.
 
 Per iteration i, ``episodes_per_iter`` training episodes are rolled out with the current
 planner; at every step the executed action is the teacher's with probability

@@ -1,4 +1,4 @@
-"""Stage A (DESIGN.md 2.4b): train the planner offline on recorded teacher rollouts.
+"""Stage A (docs/design.md 2.4b): train the planner offline on recorded teacher rollouts.
 
 Every recorded step is one sample: the planner sees the step's graph tokens (with its
 rollout's panorama features and instruction words) and is trained with cross-entropy against

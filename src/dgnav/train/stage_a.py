@@ -1,4 +1,4 @@
-"""Stage A's data for a run folder (DESIGN.md 2.4b): which teacher rollouts a profile records, what
+"""Stage A's data for a run folder (docs/design.md 2.4b): which teacher rollouts a profile records, what
 they depend on, and the training and validation samples built from them, with paraphrases,
 sub-instruction targets, relabelled goals and augmented paths (:mod:`dgnav.train.offline` records
 the rollouts; :mod:`dgnav.train.pipeline` says where they live)."""

@@ -1,4 +1,4 @@
-"""The Stage A objective (DESIGN.md 2.4b): cross-entropy with the teacher's choice (STOP or a
+"""The Stage A objective (docs/design.md 2.4b): cross-entropy with the teacher's choice (STOP or a
 ghost) at every recorded step of a batch, plus the terms of the options that are on.
 
 With ``PlannerConfig.sub_instruction_pointer`` the loss adds ``pointer_weight`` x

@@ -1,6 +1,6 @@
 """Train the waypoint predictor on (depth panorama, heatmap) pairs; evaluate on unseen scenes.
 
-Loss: MSE between predicted and ground-truth heatmaps (DESIGN.md 2.5), through the resumable
+Loss: MSE between predicted and ground-truth heatmaps (docs/design.md 2.5), through the resumable
 loop of :mod:`dgnav.train.loop` (Adam, cosine decay, ``last.pt`` after every epoch). The
 final model is ``predictor.pt``.
 Validation metrics (:func:`~dgnav.mapping.waypoint_data.heatmap_metrics`) are for reporting
