@@ -1,0 +1,286 @@
+"""The GPU check (issue 47): planner updates, a Stage A run and evaluation on one device; a markdown table.
+
+Run: bash benchmarks/gpu_check.sh [--device cuda] [--size full|tiny] [--threads N] [--lockstep 8]
+     [--workers 4] [--out FILE]
+     (the wrapper sets CUBLAS_WORKSPACE_CONFIG and stops the check after 8 minutes)
+
+Nothing needs a built benchmark or trained models; every part drives the code ``dgnav train`` and
+``dgnav eval`` run, with the device as a parameter:
+
+1. planner updates (:class:`~dgnav.train.stage_a_loss.StageALoss`, backward, clipping, AdamW, under
+   the deterministic kernels training uses) on synthetic Stage A batches
+   (:mod:`dgnav.train.synthetic`), at ``configs/dgnav.yaml``'s planner and at
+   ``PlannerConfig.preset("paper")``, on the CPU and on the device (fp32, and bf16 autocast on
+   CUDA): the median time of an update;
+2. a short Stage A run (:func:`~dgnav.train.planner.train_planner`: the resumable loop, its
+   validation and checkpoints) on synthetic rollouts shaped like the full profile's, one epoch,
+   and from it the full profile's Stage A epoch (estimated: its train rollouts / rollouts_per_batch
+   updates at the measured rate);
+3. evaluation (:func:`~dgnav.eval.evaluate.evaluate`) on a smoke benchmark built on the fly (at full
+   size with 2 val_unseen houses of 24 episodes) with freshly initialised models on the device
+   (rendering on the CPU): one process at lock-step 1 and ``--lockstep``, then ``--workers``
+   processes at ``--lockstep`` (:func:`~dgnav.eval.evaluate.evaluate_parallel`: each worker renders
+   on the CPU and batches its own episodes' planner calls on the device; its time includes starting
+   the workers); episodes per second, and at the fastest rate the full profile's val_unseen
+   (estimated). The fresh models choose other waypoints than trained ones would, so the episodes
+   are not the trained agent's, but a step costs the same;
+4. the peak GPU memory of each part run in this process.
+
+``--size tiny`` shrinks every count (one-rollout batches of 3 steps, 2 episodes of 3 planning
+steps) so the check runs on 2 CPU cores in about a minute (``tests/test_gpu_check.py`` runs it with
+``--device cpu``); its figures only show that the parts run. ``--size full`` (the default) is
+sized to finish in a few minutes on one H100 with 16 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import zlib
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from dgnav.config import load_run_config
+from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
+from dgnav.devices import OnDevice, autocast, resolve_device
+from dgnav.eval.evaluate import EvalConfig, Models, evaluate, evaluate_parallel
+from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
+from dgnav.train.checkpoint import save_checkpoint
+from dgnav.train.loop import deterministic_algorithms
+from dgnav.train.pipeline import SIZES as PROFILE_SIZES
+from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_loss import StageALoss
+from dgnav.train.step_samples import StepSamples
+from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
+
+SIZES = {  # per --size: updates timed (after warmup), a batch's rollouts (None: the config's), their shape,
+    # the Stage A run's rollouts, the smoke benchmark's overrides, the evaluation's episodes (None: all of
+    # val_unseen; full: 2 houses x 8 paths x 3 instructions = 48) and planning steps (None: R2R's 15)
+    "full": {"updates": 5, "warmup": 2, "batch_rollouts": None, "steps": 9, "ghosts": 8, "words": 60,
+             "stage_a_rollouts": 400, "bench": {"val_unseen_scenes": 2, "r2r_unseen_paths": 8}, "episodes": None,
+             "planning_steps": None},
+    "tiny": {"updates": 2, "warmup": 1, "batch_rollouts": 1, "steps": 3, "ghosts": 4, "words": 12,
+             "stage_a_rollouts": 8, "bench": {}, "episodes": 2, "planning_steps": 3},
+}
+FULL_VAL_UNSEEN = 1839  # R2R-CE val_unseen episodes of the full profile (dgnav.data.benchmark)
+
+
+def sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def reset_peak(device: torch.device) -> None:
+    if device.type == "cuda":
+        sync(device)
+        torch.cuda.reset_peak_memory_stats(device)
+
+
+def peak_gib(device: torch.device) -> str:
+    return f"{torch.cuda.max_memory_allocated(device) / 2 ** 30:.2f} GiB" if device.type == "cuda" else "-"
+
+
+def shape(size: dict, rollouts: int) -> SyntheticShape:
+    return SyntheticShape(rollouts=rollouts, steps=size["steps"], ghosts=size["ghosts"], words=size["words"])
+
+
+@deterministic_algorithms()
+def time_updates(train_cfg: PlannerTrainConfig, device: torch.device, precision: str, size: dict) -> tuple:
+    """(median seconds of an update, steps a batch) of ``train_cfg``'s planner on ``device``."""
+    k = size["batch_rollouts"] or train_cfg.rollouts_per_batch
+    n = size["warmup"] + size["updates"]
+    rollouts, words = synthetic_rollouts(shape(size, k * n), seed=0)
+    train = StepSamples(rollouts, words).to(device)
+    torch.manual_seed(0)
+    model = DGNavPlanner(train_cfg.planner).to(device).train()
+    objective = StageALoss(model, train, train_cfg)
+    opt = torch.optim.AdamW(model.param_groups(train_cfg.lr, train_cfg.omega_lr), lr=train_cfg.lr,
+                            weight_decay=train_cfg.weight_decay)
+    params = [p for p in model.parameters() if p.requires_grad]
+    times = []
+    for b in range(n):
+        units = list(range(b * k, (b + 1) * k))
+        sync(device)
+        t0 = time.perf_counter()
+        with autocast(device, precision):
+            loss = objective(units, 0)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(params, train_cfg.grad_clip)
+        opt.step()
+        sync(device)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times[size["warmup"]:]), len(train) / n
+
+
+def stage_a_run(train_cfg: PlannerTrainConfig, device: torch.device, size: dict, out: Path) -> tuple:
+    """(seconds, updates) of one Stage A epoch on synthetic rollouts, through train_planner."""
+    n = size["stage_a_rollouts"]
+    rollouts, words = synthetic_rollouts(shape(size, n), seed=1)
+    val_rollouts, val_words = synthetic_rollouts(shape(size, max(n // 10, 2)), seed=2)
+    cfg = dataclasses.replace(train_cfg, epochs=1, rollouts_per_batch=size["batch_rollouts"] or
+                              train_cfg.rollouts_per_batch)
+    sync(device)
+    t0 = time.perf_counter()
+    train_planner(StepSamples(rollouts, words), StepSamples(val_rollouts, val_words), out, cfg, progress=False,
+                  device=device)
+    sync(device)
+    return time.perf_counter() - t0, math.ceil(n / cfg.rollouts_per_batch)
+
+
+class FreshModels:
+    """Picklable: the evaluation models from freshly initialised checkpoints in ``folder``, on
+    ``device``, in each evaluation worker; random word features drawn from each text."""
+
+    def __init__(self, folder: Path, device: str):
+        self.folder, self.device = str(folder), device
+
+    @staticmethod
+    def save(folder: Path, planner: PlannerConfig) -> None:
+        torch.manual_seed(0)
+        encoder = ViewEncoder(ViewEncoderConfig(feature_dim=planner.view_dim))
+        for name, kind, model in (("wp.pt", "waypoint_predictor", WaypointPredictor(WaypointPredictorConfig())),
+                                  ("ve.pt", "view_encoder", encoder), ("planner.pt", "planner", DGNavPlanner(planner))):
+            save_checkpoint(folder / name, {"kind": kind, "model": model.state_dict(),
+                                            "model_config": model.config.to_dict(), "step": 0})
+
+    def __call__(self) -> Models:
+        folder = Path(self.folder)
+        predictor = load_predictor(folder / "wp.pt", self.device)
+        planner = OnDevice(load_planner(folder / "planner.pt", self.device))
+        return Models(lambda scene_id: predictor, load_view_encoder(folder / "ve.pt", self.device), planner,
+                      self.words_of)
+
+    @staticmethod
+    def words_of(texts) -> list[np.ndarray]:
+        return [np.random.default_rng(zlib.crc32(t.encode())).normal(size=(min(len(t.split()) + 2, 80), 384))
+                .astype(np.float32) for t in texts]
+
+
+def evaluation(bench: Path, models: FreshModels, device: torch.device, size: dict, lockstep: int, workers: int,
+               out: Path) -> tuple:
+    """(episodes, seconds) of one evaluation of the fresh planner on the smoke val_unseen."""
+    config = EvalConfig(max_episodes=size["episodes"], max_planning_steps=size["planning_steps"])
+    sync(device)
+    t0 = time.perf_counter()
+    if workers > 1:
+        summary = evaluate_parallel(bench, out, config, models, workers=workers, progress=False, min_per_worker=1,
+                                    lockstep=lockstep)
+    else:
+        summary = evaluate(bench, out, config, models(), progress=False, lockstep=lockstep)
+    sync(device)
+    return summary["episodes"], time.perf_counter() - t0
+
+
+def fmt_s(seconds: float) -> str:
+    return f"{1e3 * seconds:.1f} ms" if seconds < 1 else f"{seconds:.2f} s" if seconds < 120 else \
+        f"{seconds / 60:.1f} min"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--device", default="cuda", help="the device checked against the CPU (default cuda)")
+    parser.add_argument("--size", choices=SIZES, default="full")
+    parser.add_argument("--config", default="configs/dgnav.yaml", help="the full-size planner's run config")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch CPU threads (default: all cores at full size, 1 at tiny size)")
+    parser.add_argument("--lockstep", type=int, default=None, help="episodes at once (default 8; tiny 2)")
+    parser.add_argument("--workers", type=int, default=None,
+                        help="evaluation processes of the last evaluation row (default 4; tiny 2)")
+    parser.add_argument("--out", help="also write the table to this file")
+    args = parser.parse_args()
+    start = time.perf_counter()
+    size = SIZES[args.size]
+    tiny = args.size == "tiny"
+    device = resolve_device(args.device, "--device")
+    torch.set_num_threads(args.threads or (1 if tiny else os.cpu_count() or 1))
+    lockstep = args.lockstep or (2 if tiny else 8)
+    workers = args.workers or (2 if tiny else 4)
+    run = load_run_config(args.config)
+    sizes = {"dgnav": run.train, "paper": dataclasses.replace(run.train, planner=PlannerConfig.preset("paper"))}
+    where = ["cpu"] + ([str(device)] if device.type != "cpu" else [])
+    rows = []
+
+    def row(part, setting, on, result, memory="-"):
+        rows.append((part, setting, on, result, memory))
+        print(f"[{time.perf_counter() - start:6.1f} s] {part} | {setting} | {on} | {result}", file=sys.stderr)
+
+    threads = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
+    for name, cfg in sizes.items():
+        params = DGNavPlanner(cfg.planner).num_parameters() / 1e6
+        base = None
+        for on in where:
+            for precision in ("fp32", "bf16") if on != "cpu" else ("fp32",):
+                d = torch.device(on)
+                reset_peak(d)
+                seconds, steps = time_updates(cfg, d, precision, size)
+                base = seconds if on == "cpu" else base
+                speed = "" if on == "cpu" else f" ({base / seconds:.1f}x the CPU)"
+                row(f"planner update, {name} size (hidden {cfg.planner.hidden}, {params:.1f} M parameters)",
+                    f"{steps:.0f} steps a batch, median of {size['updates']}",
+                    f"{on} {precision}" + (f" ({threads})" if on == "cpu" else ""), fmt_s(seconds) + speed,
+                    peak_gib(d))
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        reset_peak(device)
+        seconds, updates = stage_a_run(run.train, device, size, tmp / "stage_a")
+        row("Stage A run, dgnav size, synthetic full-profile-shaped rollouts",
+            f"{size['stage_a_rollouts']} rollouts, {updates} updates, 1 epoch", str(device),
+            f"{fmt_s(seconds)} ({updates / seconds:.1f} updates/s)", peak_gib(device))
+        full = BenchmarkConfig.for_profile("full")
+        full_rollouts = full.train_scenes * full.r2r_train_paths * PROFILE_SIZES["full"]["rollouts_per_path"]
+        full_updates = math.ceil(full_rollouts / run.train.rollouts_per_batch)
+        per_update = seconds / updates if not tiny else float("nan")
+        row("Stage A epoch, full profile (estimated from the run above)",
+            f"{full_rollouts} rollouts, {full_updates} updates", str(device),
+            "- (tiny size)" if tiny else f"{fmt_s(full_updates * per_update)} an epoch, "
+            f"{fmt_s(full_updates * per_update * run.train.epochs)} for {run.train.epochs} epochs")
+
+        t0 = time.perf_counter()
+        bench = tmp / "bench"
+        manifest = build_benchmark(BenchmarkConfig.for_profile("smoke", **size["bench"]), bench,
+                                   workers=min(os.cpu_count() or 1, 8), progress=False)
+        houses = sum(len(v) for v in manifest["scenes"].values())
+        row("smoke benchmark, built on the fly", f"{houses} houses, {manifest['counts']['R2R_CE/val_unseen']} "
+            f"val_unseen episodes", "cpu", fmt_s(time.perf_counter() - t0))
+        FreshModels.save(tmp, run.train.planner)
+        models = FreshModels(tmp, str(device))
+        best = 0.0
+        for k, (lock, procs) in enumerate(((1, 1), (lockstep, 1), (lockstep, workers))):
+            reset_peak(device)
+            episodes, seconds = evaluation(bench, models, device, size, lock, procs, tmp / f"eval{k}")
+            rate = episodes / seconds
+            best = max(best, rate)
+            row("evaluation, fresh dgnav-size models, smoke-style val_unseen",
+                f"{episodes} episodes, {procs} process{'es' if procs > 1 else ''} x lock-step {lock}", str(device),
+                f"{rate:.2f} episodes/s", peak_gib(device) if procs == 1 else "- (in the workers)")
+        row("val_unseen evaluation, full profile (estimated at the fastest row's rate)",
+            f"{FULL_VAL_UNSEEN} episodes", str(device),
+            "- (tiny size)" if tiny else fmt_s(FULL_VAL_UNSEEN / best))
+
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    name = torch.cuda.get_device_name(device) if device.type == "cuda" else "no GPU"
+    lines = [f"GPU check, size {args.size}: {name}; torch {torch.__version__} (CUDA {torch.version.cuda}); "
+             f"{os.cpu_count()} CPU cores, torch {threads}; commit {commit}; "
+             f"{time.strftime('%Y-%m-%d')}; the whole check took {fmt_s(time.perf_counter() - start)}", "",
+             "| part | setting | device | result | peak GPU memory |", "|---|---|---|---|---|"]
+    lines += [f"| {' | '.join(r)} |" for r in rows]
+    table = "\n".join(lines)
+    print(table)
+    if args.out:
+        Path(args.out).write_text(table + "\n")
+
+
+if __name__ == "__main__":
+    main()
