@@ -11,7 +11,7 @@ from dgnav.devices import OnDevice, module_device
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate
 from dgnav.eval.records import read_records
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
-from dgnav.model.policy import PlannerConfig
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
 from dgnav.train.checkpoint import save_checkpoint
 from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
@@ -89,3 +89,28 @@ def test_a_planner_update_and_an_evaluation_step_on(device, smoke_benchmark, tmp
     assert summary["episodes"] == len(records) == 2
     assert all(1 <= r["planning_steps"] <= 3 for r in records)
     assert all(0.0 <= p <= 1.0 for r in records for p in r["stop_probs"])
+
+
+def test_no_model_makes_a_cpu_tensor_of_its_own():
+    """On PyTorch's meta device (shapes only, no data) any tensor a forward made on the CPU by itself
+    would fail to mix: the planner with every option, its Stage A batches and targets, the view
+    encoder and the waypoint predictor all stay on the device they are given."""
+    meta = torch.device("meta")
+    cfg = PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=1, pano_layers=1, view_dim=8,
+                        geo_text_attention=True, ghost_step_id=True, node_gating=True, sub_instruction_pointer=True,
+                        object_tags=True, path_matching=True, route_alignment=True, goal_head=True)
+    rollouts, words = synthetic_rollouts(SyntheticShape(rollouts=4, steps=3, ghosts=3, words=5, view_dim=8))
+    train = StepSamples(rollouts, words).to(meta)
+    planner = DGNavPlanner(cfg).to(meta)
+    inputs, labels = train.batch(range(len(train)))
+    out = planner(inputs, return_maps=True)
+    assert labels.device == meta and {v.device for v in out.values() if torch.is_tensor(v)} == {meta}
+    assert {t.device for m in out["maps"] for t in m.values() if torch.is_tensor(t)} == {meta}
+    align, same = train.align_batch([0, 1, 2])
+    assert planner.alignment_logits(align).device == same.device == meta
+    assert {train.goal_offsets([0, 1]).device, train.pointer_targets([0]).device, train.goes_back([0]).device} == {meta}
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).to(meta)
+    assert encoder(torch.zeros(2, 16, 16, 3, dtype=torch.uint8, device=meta), torch.zeros(2, 16, 16, device=meta)) \
+        .device == meta
+    predictor = WaypointPredictor(WaypointPredictorConfig(hidden=16, heads=2, layers=1)).to(meta)
+    assert predictor(torch.zeros(1, 12, 32, 32, device=meta)).device == meta
