@@ -131,3 +131,15 @@ def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(t
         if key.startswith("body."):  # it trained ...
             assert not np.allclose(value, single["init"][key], atol=1e-3), key
     assert final["spare.weight"] == single["final"]["spare.weight"] == single["init"]["spare.weight"]  # ... not this
+
+
+def test_under_torchrun_each_rank_needs_its_own_gpu(monkeypatch):
+    import torch
+
+    from dgnav.errors import ConfigError
+    from dgnav.train import distributed
+
+    monkeypatch.setenv("WORLD_SIZE", "2")
+    monkeypatch.setenv("LOCAL_RANK", "1")
+    with pytest.raises(ConfigError, match="local rank 1 was given cuda:0: each rank needs its own GPU"):
+        distributed.setup(torch.device("cuda", 0))  # refused before any process group is joined

@@ -35,6 +35,8 @@ import numpy as np
 import torch
 import torch.distributed as dist
 
+from dgnav.errors import ConfigError
+
 
 def setup(device: torch.device | None = None) -> bool:
     """Join the torchrun process group if there is one (NCCL for a CUDA ``device``, else gloo);
@@ -44,6 +46,10 @@ def setup(device: torch.device | None = None) -> bool:
     if int(os.environ.get("WORLD_SIZE", "1")) <= 1:
         return False
     device = torch.device("cpu") if device is None else torch.device(device)
+    local = os.environ.get("LOCAL_RANK")
+    if device.type == "cuda" and local is not None and device.index != int(local):
+        raise ConfigError(f"torchrun's local rank {local} was given {device}: each rank needs its own GPU, "
+                          f"cuda:$LOCAL_RANK; pass --device cuda (or auto) under torchrun")
     # a long timeout: rank 0 may collect Stage A rollouts for a long while before the first barrier
     if device.type == "cuda":
         torch.cuda.set_device(device)
