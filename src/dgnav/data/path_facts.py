@@ -132,8 +132,7 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
     sample_m = np.concatenate([cum[k] + np.linspace(0, 1, max(2, int(math.ceil(L / 0.1))), endpoint=False) * L
                                for k, L in enumerate(seg_len)] + [cum[-1:]])
     visits: list[RoomVisit] = []
-    for xy, at in zip(samples, sample_m):
-        rtype, rid = region(xy)
+    for (rtype, rid), at in zip(_regions(spec, samples), sample_m):
         if visits and visits[-1].room_type == rtype:
             visits[-1] = RoomVisit(rtype, visits[-1].room_id, visits[-1].start_m, float(at))
         else:
@@ -165,13 +164,20 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
 
     landmarks, stop = [], None
     goal = path[-1]
-    for obj in spec.objects:
-        box = object_aabb(obj)
+    boxes = _object_boxes(spec)
+    lower_m = _distance_lower_bounds(path, np.array([box.center for box in boxes]).reshape(-1, 2))
+    for obj, box, low_m in zip(spec.objects, boxes, lower_m):
         centre = np.array(box.center)
-        dist, at, direction = _project(path, cum, centre)
-        reach = dist - 0.5 * min(box.width_m, box.depth_m)  # roughly footprint to path
+        half_m = 0.5 * min(box.width_m, box.depth_m)
         room = spec.room(obj.room_id).room_type
-        if reach <= LANDMARK_REACH_M and region(path[min(np.searchsorted(cum, at), len(path) - 1)])[0] == room:
+        # an object whose centre is farther from every segment's bounding box than the reach (1 um to
+        # spare for rounding) is no landmark: the projection onto the path is skipped
+        passed = low_m - half_m <= LANDMARK_REACH_M + 1e-6
+        if passed:
+            dist, at, direction = _project(path, cum, centre)
+            reach = dist - half_m  # roughly footprint to path
+            passed = reach <= LANDMARK_REACH_M
+        if passed and region(path[min(np.searchsorted(cum, at), len(path) - 1)])[0] == room:
             side = _side(direction, centre - _point_at(path, cum, at))
             k = int(np.argmin(np.abs(cum - at)))  # near a bend the side is ambiguous: say none
             if abs(cum[k] - at) < 0.5 and 0 < k < len(path) - 1:
@@ -187,10 +193,52 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
                      stop, region(goal)[0])
 
 
+_last_boxes: list = [None, []]  # (the last scene analysed, its objects' bounding boxes)
+
+
+def _object_boxes(spec: SceneSpec) -> list:
+    """:func:`~dgnav.sim.occupancy.object_aabb` of every object of ``spec``, kept for the last scene
+    (a frozen spec: relabelling analyses hundreds of paths through one house in a row)."""
+    if _last_boxes[0] is not spec:
+        _last_boxes[:] = [spec, [object_aabb(obj) for obj in spec.objects]]
+    return _last_boxes[1]
+
+
+def _regions(spec: SceneSpec, points: np.ndarray) -> list[tuple[str, int]]:
+    """(room type, room id) of each point (N, 2) as ``analyse_path``'s ``region`` gives it: the first
+    room containing it, else the first corridor piece, else ("outside", -1) (the comparisons of
+    :meth:`~dgnav.sim.scene_spec.Rect.contains`, over all points at once)."""
+    x, y = points[:, 0], points[:, 1]
+    first = {False: np.full(len(points), -1), True: np.full(len(points), -1)}  # by "is a corridor piece"
+    for k, room in enumerate(spec.rooms):
+        r, pick = room.rect, first[room.room_type == "hallway"]
+        inside = (r.x0 <= x) & (x <= r.x1) & (r.y0 <= y) & (y <= r.y1)
+        pick[(pick < 0) & inside] = k
+    chosen = np.where(first[False] >= 0, first[False], first[True])
+    return [(spec.rooms[k].room_type, spec.rooms[k].room_id) if k >= 0 else ("outside", -1) for k in chosen]
+
+
+def _distance_lower_bounds(path: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """A lower bound (N,) in metres on each point's distance to the polyline ``path`` (K, 2): the
+    distance to the nearest segment's bounding box (-inf for a path without segments)."""
+    if len(path) < 2 or not len(points):
+        return np.full(len(points), -np.inf)
+    lo, hi = np.minimum(path[:-1], path[1:]), np.maximum(path[:-1], path[1:])  # (S, 2)
+    gap = np.maximum(np.maximum(lo[None] - points[:, None], points[:, None] - hi[None]), 0.0)  # (N, S, 2)
+    return np.sqrt((gap ** 2).sum(-1)).min(1)
+
+
 def _point_at(path: np.ndarray, cum: np.ndarray, at: float) -> np.ndarray:
     k = int(np.clip(np.searchsorted(cum, at) - 1, 0, len(path) - 2))
     t = (at - cum[k]) / max(cum[k + 1] - cum[k], 1e-12)
     return path[k] + t * (path[k + 1] - path[k])
+
+
+def _points_at(path: np.ndarray, cum: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """:func:`_point_at` of many arc lengths (N,) -> (N, 2), with the same arithmetic."""
+    k = np.clip(np.searchsorted(cum, at) - 1, 0, len(path) - 2)
+    t = (at - cum[k]) / np.maximum(cum[k + 1] - cum[k], 1e-12)
+    return path[k] + t[:, None] * (path[k + 1] - path[k])
 
 
 def _count_door(spec: SceneSpec, door: Door, path, cum, at_m: float) -> tuple[str | None, int | None]:
@@ -206,9 +254,13 @@ def _count_door(spec: SceneSpec, door: Door, path, cum, at_m: float) -> tuple[st
     along_x = r.width_m >= r.depth_m  # the corridor's long axis
     if (door.axis == "x") != along_x:
         return "ahead", None  # the door closes the corridor's end
-    # Entry into this piece: where the path first comes inside it (sampled every 2 cm).
-    entry = next((q for q in (_point_at(path, cum, s) for s in np.arange(0.0, at_m, 0.02))
-                  if r.contains(q, margin_m=1e-6)), _point_at(path, cum, max(at_m - 1.0, 0.0)))
+    # Entry into this piece: where the path first comes inside it (sampled every 2 cm; the test of
+    # Rect.contains with a 1 um margin, on all samples at once).
+    s = np.arange(0.0, at_m, 0.02)
+    q, m = _points_at(path, cum, s), 1e-6
+    inside = np.flatnonzero((r.x0 - m <= q[:, 0]) & (q[:, 0] <= r.x1 + m) & (r.y0 - m <= q[:, 1])
+                            & (q[:, 1] <= r.y1 + m))
+    entry = _point_at(path, cum, s[inside[0]] if len(inside) else max(at_m - 1.0, 0.0))
     axis = 0 if along_x else 1
     c = np.asarray(door.center, float)
     travel = np.sign(c[axis] - entry[axis]) or 1.0

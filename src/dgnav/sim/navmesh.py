@@ -15,6 +15,7 @@ navigable the geodesic is their Euclidean distance, exactly.
 from __future__ import annotations
 
 import math
+from array import array
 from collections import OrderedDict
 
 import numpy as np
@@ -24,8 +25,7 @@ from dgnav.errors import ConfigError, SceneError
 from dgnav.sim.occupancy import Grid, erode, label_components
 from dgnav.sim.scene_spec import SceneSpec
 
-_NEIGHBOURS = np.array([(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)])
-_ENDPOINTS = np.array([0.0, 1.0])  # segment parameters of a and b
+_NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))  # steepest descent's order
 
 
 class NavMesh:
@@ -41,7 +41,26 @@ class NavMesh:
         self.navigable = erode(~occupied, grid.cell_m, agent_radius_m)
         self.labels, self.num_components = label_components(self.navigable)
         self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
-        self._cache_size = field_cache_size
+        self.field_cache_size = field_cache_size  # distance fields kept (field_nbytes each), LRU
+
+    @property
+    def navigable(self) -> np.ndarray:
+        """Navigable cells (nx, ny) bool. Assigning a new mask also rebuilds the lookup tables of
+        :meth:`segment_navigable` (change it by assignment, not in place)."""
+        return self._navigable
+
+    @navigable.setter
+    def navigable(self, mask: np.ndarray) -> None:
+        self._navigable = np.asarray(mask, bool)
+        self._navigable_bytes = self._navigable.tobytes()  # cell (i, j) at i * ny + j, 0 / 1
+        blocked = np.zeros((self.grid.nx + 1, self.grid.ny + 1), np.intc)
+        blocked[1:, 1:] = (~self._navigable).cumsum(0).cumsum(1)  # summed-area table of blocked cells
+        self._blocked_sums = array("i", blocked.tobytes())
+
+    @property
+    def field_nbytes(self) -> int:
+        """Bytes of one cached distance field (float32 over the grid)."""
+        return 4 * self.grid.nx * self.grid.ny
 
     @classmethod
     def from_scene(cls, spec: SceneSpec, agent_radius_m: float = 0.1, cell_m: float = 0.05,
@@ -63,7 +82,7 @@ class NavMesh:
         """The same scene for an agent ``margin_m`` wider: the space a discrete-action agent
         (15 deg turns, no sliding) can follow a line through with room for heading error."""
         return NavMesh(self.scene_id, self.grid, self.occupied, self.agent_radius_m + margin_m,
-                       self._cache_size)
+                       self.field_cache_size)
 
     # --- point queries -----------------------------------------------------------------
 
@@ -84,30 +103,61 @@ class NavMesh:
     def segment_navigable(self, a_xy, b_xy) -> bool:
         """True if every cell the straight segment a-b passes through is navigable (exact).
 
-        The cells are found from the parameters where the segment crosses grid lines: the
-        midpoint between consecutive crossings lies inside exactly one crossed cell. (Written
-        with scalar arithmetic and few numpy calls: it is the inner loop of path finding, the
-        controller and the metrics.)
+        The cells are found from the parameters t in [0, 1] where the segment crosses grid lines: the
+        midpoint between consecutive crossings lies inside exactly one crossed cell. Cell indices are
+        monotone in t (every rounding step is), so the cells of the parameters in [s, u] lie in the box
+        spanned by the cells at s and at u: a box with no blocked cell (summed-area table) settles a
+        run of crossings at once, and only runs beside obstacles are checked cell by cell. Scalar
+        arithmetic with the operations of the vectorised check it replaced (kept as the reference in
+        tests/sim/test_navmesh_reference.py), which it answers identically: it is the inner loop of
+        path finding, the controller and the metrics.
         """
         ax, ay = float(a_xy[0]), float(a_xy[1])
         dx, dy = float(b_xy[0]) - ax, float(b_xy[1]) - ay
         g = self.grid
-        ts = [_ENDPOINTS]
-        for p, dp, origin in ((ax, dx, g.origin_x), (ay, dy, g.origin_y)):
+        c, ox, oy, nx, ny, navigable = g.cell_m, g.origin_x, g.origin_y, g.nx, g.ny, self._navigable_bytes
+
+        def cell(t: float) -> tuple[int, int]:
+            return math.floor((ax + t * dx - ox) / c), math.floor((ay + t * dy - oy) / c)
+
+        def clear(t: float) -> bool:  # the cell at t is inside the grid and navigable
+            i, j = math.floor((ax + t * dx - ox) / c), math.floor((ay + t * dy - oy) / c)
+            return 0 <= i < nx and 0 <= j < ny and navigable[i * ny + j] == 1
+
+        if self._box_clear(cell(0.0), cell(1.0)):
+            return True
+        if not (clear(0.0) and clear(1.0)):
+            return False
+        ts = [0.0, 1.0]
+        for p, dp, origin in ((ax, dx, ox), (ay, dy, oy)):
             if abs(dp) > 1e-12:
                 lo, hi = (p, p + dp) if dp > 0 else (p + dp, p)
-                k = np.arange(math.ceil((lo - origin) / g.cell_m), math.floor((hi - origin) / g.cell_m) + 1)
-                ts.append((origin + k * g.cell_m - p) / dp)
-        t = np.concatenate(ts)
-        np.clip(t, 0.0, 1.0, out=t)
-        t.sort()
-        t = t[np.concatenate(([True], t[1:] != t[:-1]))]  # np.unique of a sorted array
-        mids = np.concatenate(([0.0], 0.5 * (t[:-1] + t[1:]), [1.0]))
-        i = np.floor((ax + mids * dx - g.origin_x) / g.cell_m).astype(np.int64)
-        j = np.floor((ay + mids * dy - g.origin_y) / g.cell_m).astype(np.int64)
-        if i.min() < 0 or j.min() < 0 or i.max() >= g.nx or j.max() >= g.ny:
+                ts += [(origin + k * c - p) / dp
+                       for k in range(math.ceil((lo - origin) / c), math.floor((hi - origin) / c) + 1)]
+        ts = sorted([0.0 if t < 0.0 else 1.0 if t > 1.0 else t for t in ts])
+        t = ts[:1] + [v for u, v in zip(ts, ts[1:]) if v != u]  # distinct crossings, sorted
+        runs = [(0, len(t) - 1)]  # runs (p, q) of the midpoints between t[k] and t[k + 1], p <= k < q
+        while runs:
+            p, q = runs.pop()
+            if q - p <= 8:
+                for k in range(p, q):
+                    if not clear(0.5 * (t[k] + t[k + 1])):
+                        return False
+            elif not self._box_clear(cell(t[p]), cell(t[q])):
+                r = (p + q) // 2
+                runs += [(r, q), (p, r)]
+        return True
+
+    def _box_clear(self, a: tuple[int, int], b: tuple[int, int]) -> bool:
+        """True if the box of cells with corners a and b (any order) lies inside the grid and holds
+        no blocked cell."""
+        (i0, j0), (i1, j1) = a, b
+        i0, i1 = (i0, i1) if i0 <= i1 else (i1, i0)
+        j0, j1 = (j0, j1) if j0 <= j1 else (j1, j0)
+        if i0 < 0 or j0 < 0 or i1 >= self.grid.nx or j1 >= self.grid.ny:
             return False
-        return bool(self.navigable[i, j].all())
+        s, w = self._blocked_sums, self.grid.ny + 1
+        return s[(i1 + 1) * w + j1 + 1] - s[i0 * w + j1 + 1] - s[(i1 + 1) * w + j0] + s[i0 * w + j0] == 0
 
     def component_of(self, xy) -> int:
         """Label (>= 1) of the navigable component containing ``xy``, 0 if not navigable."""
@@ -127,7 +177,7 @@ class NavMesh:
     def distance_field(self, goal_xy) -> np.ndarray:
         """Geodesic distance (nx, ny) float32 from every cell to ``goal_xy``; inf if unreachable.
 
-        Cached per goal cell (least recently used first out).
+        Cached per goal cell: the last ``field_cache_size`` used are kept (:attr:`field_nbytes` each).
         """
         goal = np.asarray(goal_xy, float)
         if not self.is_navigable(goal):
@@ -151,9 +201,13 @@ class NavMesh:
         field[~self.navigable] = np.inf
         field = field.astype(np.float32)
         self._fields[key] = field
-        if len(self._fields) > self._cache_size:
+        while len(self._fields) > max(self.field_cache_size, 1):
             self._fields.popitem(last=False)
         return field
+
+    def clear_fields(self) -> None:
+        """Drop every cached distance field."""
+        self._fields.clear()
 
     def geodesic_distance(self, a_xy, b_xy) -> float:
         """Shortest navigable path length from a to b in metres; ``math.inf`` if none.
@@ -202,15 +256,26 @@ class NavMesh:
         for _ in range(self.grid.nx * self.grid.ny):
             if cells[-1] == goal_cell:
                 break
-            nb = np.array(cells[-1]) + _NEIGHBOURS
-            nb = nb[self.grid.inside(nb[:, 0], nb[:, 1])]
-            values = field[nb[:, 0], nb[:, 1]]
-            k = int(np.argmin(values))
-            if not values[k] < field[cells[-1]]:
+            step = self._steepest_neighbour(field, cells[-1])
+            if step is None:
                 break  # at the bottom of the field: the goal's cell neighbourhood
-            cells.append((int(nb[k, 0]), int(nb[k, 1])))
-        points = [a] + [self.grid.centers(*c) for c in cells[1:]] + [b]
+            cells.append(step)
+        i, j = (np.array([c[k] for c in cells[1:]], np.int64) for k in (0, 1))
+        points = [a] + list(self.grid.centers(i, j)) + [b]
         return np.stack(self._pull_taut(self._string_pull(points)))
+
+    def _steepest_neighbour(self, field: np.ndarray, cell: tuple[int, int]) -> tuple[int, int] | None:
+        """The neighbour of ``cell`` (8-connected, inside the grid) with the lowest ``field`` value, the
+        first in ``_NEIGHBOURS`` order among equals, if it is lower than the cell's own; else None."""
+        i, j = cell
+        best, best_value = None, math.inf
+        for di, dj in _NEIGHBOURS:
+            p, q = i + di, j + dj
+            if 0 <= p < self.grid.nx and 0 <= q < self.grid.ny:
+                value = field.item(p, q)
+                if best is None or value < best_value:
+                    best, best_value = (p, q), value
+        return best if best is not None and best_value < field.item(i, j) else None
 
     def _string_pull(self, points: list[np.ndarray]) -> list[np.ndarray]:
         """Keep only the points where the line of sight from the last kept point breaks."""
@@ -236,10 +301,12 @@ class NavMesh:
             out = [pts[0]]
             for k in range(1, len(pts) - 1):
                 prev, v, nxt = out[-1], pts[k], pts[k + 1]
+                vx, vy = float(v[0]), float(v[1])
+                ux, uy, wx, wy = float(prev[0]) - vx, float(prev[1]) - vy, float(nxt[0]) - vx, float(nxt[1]) - vy
                 lo, hi = 0.0, 1.0
-                for _ in range(10):  # deepest cut u = v + t (prev - v), w = v + t (nxt - v)
+                for _ in range(10):  # deepest cut u = v + t (prev - v), w = v + t (nxt - v), in scalars
                     mid = 0.5 * (lo + hi)
-                    if self.segment_navigable(v + mid * (prev - v), v + mid * (nxt - v)):
+                    if self.segment_navigable((vx + mid * ux, vy + mid * uy), (vx + mid * wx, vy + mid * wy)):
                         lo = mid
                     else:
                         hi = mid

@@ -112,7 +112,9 @@ def _collect_shard(args) -> bytes:
         for k, (e, group) in enumerate(zip(episodes, groups)):
             for r in range(cfg.rollouts_per_path):
                 rng = np.random.default_rng([cfg.seed, shard, k, r])
-                teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e, gt.get(str(e.episode_id)))
+                # the environment's navmesh (the same agent radius as the benchmark's): one navmesh
+                # and one goal field per house and episode instead of two
+                teacher = make_teacher(cfg.teacher, env.navmesh(e.scene_id), e, gt.get(str(e.episode_id)))
                 policy = RecordingTeacher(teacher, encoder, cfg.deviation_p if r else 0.0, rng)
                 run_episode(env, e, predictor, policy, agent, rng)
                 rollouts.append({"episode_id": str(e.episode_id), "trajectory_id": str(e.trajectory_id),

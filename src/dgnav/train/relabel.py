@@ -119,15 +119,47 @@ def teacher_label(teacher: GeodesicTeacher, record: StepRecord, ghosts_xy: np.nd
 
 def walked_route(navmesh, positions: np.ndarray) -> np.ndarray:
     """The route through a rollout's positions (K, 2), each leg a shortest path (the controller walks the map)."""
-    legs = [positions[:1]]
-    for a, b in zip(positions[:-1], positions[1:]):
-        if np.linalg.norm(b - a) < 1e-6:
-            continue
-        try:
-            legs.append(navmesh.shortest_path(a, b)[1:])
-        except SceneError:
-            legs.append(b[None])
-    return np.concatenate(legs)
+    return np.concatenate([positions[:1]] + [walked_leg(navmesh, a, b) for a, b in zip(positions[:-1], positions[1:])])
+
+
+def walked_leg(navmesh, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The points (L, 2) :func:`walked_route` adds for the move from a to b (none for a move < 1 um;
+    the shortest path without its start; b alone when no path is found)."""
+    if np.linalg.norm(b - a) < 1e-6:
+        return np.empty((0, 2))
+    try:
+        return navmesh.shortest_path(a, b)[1:]
+    except SceneError:
+        return b[None]
+
+
+class WalkedPrefixes:
+    """:func:`walked_route` of a rollout's first positions, for growing prefixes: each leg is
+    computed once per rollout (the prefix up to step k shares its legs with every shorter one)."""
+
+    def __init__(self, navmesh, positions: np.ndarray):
+        self.navmesh = navmesh
+        self.positions = positions
+        self._legs = [positions[:1]]  # leg k: the points added for the move into positions[k]
+
+    def upto(self, b: int) -> np.ndarray:
+        """``walked_route(navmesh, positions[:b + 1])``."""
+        while len(self._legs) <= b:
+            k = len(self._legs)
+            self._legs.append(walked_leg(self.navmesh, self.positions[k - 1], self.positions[k]))
+        return np.concatenate(self._legs[:b + 1])
+
+
+FIELD_CACHE_BYTES = 256 * 2 ** 20  # distance fields a relabelling worker keeps for its house (LRU)
+
+
+def keep_house_fields(navmesh) -> None:
+    """Let ``navmesh`` keep as many distance fields as fit :data:`FIELD_CACHE_BYTES` (at least its
+    own setting): a house's steps draw their goals from its few hundred navigation-graph nodes, and
+    each goal's field is one fast-marching solve (quick profile's train houses: 0.14-1.1 MiB a field,
+    so 228 or more are kept; the 40 rollouts of quick house_000000, recorded with the smoke models,
+    ask for 286 distinct fields: 647 solves with the navmesh's own 8 kept, 286 with this)."""
+    navmesh.field_cache_size = max(navmesh.field_cache_size, FIELD_CACHE_BYTES // navmesh.field_nbytes)
 
 
 def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
@@ -140,14 +172,20 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
 
     bench_root, dataset, rollouts, first, cfg, episodes = args  # episodes: id -> Episode of these rollouts
     bench = Benchmark(bench_root)
-    out, agree, checked = [], 0, 0
+    out, agree, checked, house = [], 0, 0, None
     for n, r in enumerate(rollouts):
         i = first + n
         e = episodes[r["episode_id"]]
         spec, navmesh = bench.scene(e.scene_id), bench.navmesh(e.scene_id)
+        if navmesh is not house:  # the rollouts come house by house: keep the fields of one
+            if house is not None:
+                house.clear_fields()
+            keep_house_fields(navmesh)
+            house = navmesh
         nodes = bench.navgraph(e.scene_id).nodes
-        cells = [navmesh.grid.cell_of(p) for p in nodes]
+        cells = navmesh.grid.cell_of(nodes)
         positions = np.array([rec.position_xy for rec in r["records"]], float)
+        walked = WalkedPrefixes(navmesh, positions)
         rng = np.random.default_rng([cfg.seed, i])
         for k, rec in enumerate(r["records"]):
             if rec.label < 0:
@@ -166,11 +204,11 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             if start is None:
                 continue
             field = navmesh.distance_field(start)
-            d_nodes = np.array([field[c] for c in cells])
+            d_nodes = field[cells]
             near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
             if not len(near):
                 continue
-            prefix = walked_route(navmesh, positions[:b + 1])
+            prefix = walked.upto(b)
             draws = cfg.goals_per_step * (cfg.branch_draws if cfg.branch else 1)
             kept = 0
             for goal in nodes[rng.choice(near, size=min(draws, len(near)), replace=False)]:
