@@ -22,3 +22,22 @@ def test_the_gate_note_says_which_gates_did_not_move():
     note = node_gate_note({"gating": start * 1.1, "gating_dropout": start * 3})
     assert "gating 3.69e-04 (not moved" in note and "gating_dropout 1.01e-03." in note
     assert node_gate_note({}) == ""
+
+
+def test_the_power_note_reads_folders_and_takes_a_trained_rows_first_seed(tmp_path):
+    import json
+
+    from dgnav.stages import power_note_of
+
+    def folder(name, srs):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "records.jsonl").write_text("".join(
+            json.dumps({"episode_id": str(k), "trajectory_id": str(k), "scene_id": f"h{k % 2}",
+                        "metrics": {"SR": s}}) + "\n" for k, s in enumerate(srs)))
+        return tmp_path / name
+
+    ref = [folder("a0", [1, 0] * 10), folder("a1", [0] * 20)]  # a trained row: its folders by seed
+    other = folder("b", [1, 1, 0, 0] * 5)
+    note = power_note_of(ref, [ref, other])  # the reference row itself is left out
+    assert "20 episodes, 20 paths, 2 houses" in note and "points" in note
+    assert note == power_note_of(ref[0], [other])

@@ -26,15 +26,21 @@ def evaluate_seeds(profile: str, name: str, seeds=None, **kwargs) -> tuple[dict,
     return summarise_seeds([summary for summary, _ in runs]), [folder for _, folder in runs]
 
 
-def power_note_of(reference: Path, others, metric: str = "SR") -> str:
+def power_note_of(reference, others, metric: str = "SR") -> str:
     """A table's power note (:func:`~dgnav.eval.summary.power_note`) from evaluation folders: each
-    of ``others`` compared, paired on its episodes, with the ``reference`` row's folder."""
+    of ``others`` compared, paired on its episodes, with the ``reference`` row's folder. A row may
+    be one folder or, for a trained model, its folders by training seed (:func:`evaluate_seeds`):
+    the first seed's is compared."""
     from dgnav.eval.records import read_records
     from dgnav.eval.summary import compare_runs, power_note
 
-    base = read_records(Path(reference) / "records.jsonl")
-    return power_note([compare_runs(base, read_records(Path(f) / "records.jsonl"), metrics=(metric,))
-                       for f in others if Path(f) != Path(reference)], metric)
+    def first(row) -> Path:
+        return Path(row) if isinstance(row, (str, Path)) else Path(row[0])
+
+    base_dir = first(reference)
+    base = read_records(base_dir / "records.jsonl")
+    return power_note([compare_runs(base, read_records(first(f) / "records.jsonl"), metrics=(metric,))
+                       for f in others if first(f) != base_dir], metric)
 
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
