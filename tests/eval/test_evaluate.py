@@ -1,3 +1,4 @@
+import json
 
 import pytest
 
@@ -30,6 +31,14 @@ def test_evaluation_resumes_without_losing_or_repeating_episodes(smoke_benchmark
     board = leaderboard(records)
     assert board[rec["episode_id"]][-1]["stop"] == rec["called_stop"]
     assert len(board[rec["episode_id"]][0]["position"]) == 3
+    m, v = rec["metrics"], rec["vlnce_metrics"]  # VLN-CE's keys carry the same values
+    assert (v["distance_to_goal"], v["success"], v["spl"], v["ndtw"], v["sdtw"], v["path_length"],
+            v["oracle_success"]) == (m["NE"], m["SR"], m["SPL"], m["nDTW"], m["SDTW"], m["TL"], m["OSR"])
+    from dgnav.stages.evaluation import write_leaderboard
+
+    written = json.loads(write_leaderboard(tmp_path).read_text())
+    assert written["metrics"]["success"] == pytest.approx(first["SR"]["mean"] / 100)
+    assert written["episodes"][rec["episode_id"]] == json.loads(json.dumps(board[rec["episode_id"]]))
     with pytest.raises(ConfigError, match="another config"):
         evaluate(root, tmp_path, EvalConfig(policy="random"), models, progress=False)
 

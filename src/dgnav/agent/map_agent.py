@@ -36,7 +36,7 @@ import numpy as np
 
 from dgnav.agent.controller import Controller, ControllerConfig
 from dgnav.errors import ConfigError
-from dgnav.eval.metrics import episode_metrics
+from dgnav.eval.metrics import episode_metrics, vlnce_metrics
 from dgnav.mapping.adaptive import GammaConfig, angular_dispersion, gamma_from_sigma
 from dgnav.mapping.heatmap import polar_to_xy
 from dgnav.mapping.topo_graph import TopoGraph
@@ -79,6 +79,7 @@ class EpisodeRecord:
     trajectory: list[list[float]]
     snapshot: dict | None = None
     step_snapshots: list = field(default_factory=list)  # graph, pose, gamma (+ the policy's step_info)
+    vlnce_metrics: dict = field(default_factory=dict)  # metrics under VLN-CE's keys (distance_to_goal, success, ...)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -211,7 +212,8 @@ def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig
         end_reason=end_reason, sigmas=[float(s) for s in sigmas], gammas=gammas, node_counts=node_counts,
         actions=actions, stop_probs=stop_probs,
         trajectory=np.round(np.array(env.trajectory), 4).tolist(),
-        snapshot=graph.snapshot() if cfg.keep_snapshot else None, step_snapshots=step_snapshots)
+        snapshot=graph.snapshot() if cfg.keep_snapshot else None, step_snapshots=step_snapshots,
+        vlnce_metrics=vlnce_metrics(metrics))
 
 
 def candidate_view(angle_rad: float) -> int:

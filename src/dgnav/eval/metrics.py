@@ -114,3 +114,14 @@ def episode_metrics(trajectory, called_stop: bool, episode,
         "nDTW": nd,
         "SDTW": float(success) * nd,
     }
+
+
+#: our metric name -> VLN-CE's (habitat-lab's measure names, as VLN-CE's evaluation logs them)
+VLNCE_KEYS = {"NE": "distance_to_goal", "SR": "success", "SPL": "spl", "nDTW": "ndtw", "SDTW": "sdtw",
+              "TL": "path_length", "OSR": "oracle_success"}
+
+
+def vlnce_metrics(metrics: dict[str, float]) -> dict[str, float]:
+    """An episode's metrics (:func:`episode_metrics`) under VLN-CE's keys (:data:`VLNCE_KEYS`): same values,
+    rates as fractions, distances in metres."""
+    return {VLNCE_KEYS[k]: float(v) for k, v in metrics.items() if k in VLNCE_KEYS}

@@ -111,7 +111,26 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
                                 fingerprint=spec.fingerprint(), lockstep=lockstep)
     write_json(out / "summary.json", json_safe(summary))
+    write_leaderboard(out)
     return summary, out
+
+
+def write_leaderboard(folder: Path) -> Path:
+    """``<folder>/leaderboard.json`` from its ``records.jsonl``: VLN-CE's leaderboard file (``episodes``:
+    episode id -> the agent's positions in Habitat's frame, :func:`~dgnav.eval.summary.leaderboard`) with
+    the means of VLN-CE's metric keys (``metrics``: distance_to_goal, success, spl, ndtw, sdtw,
+    path_length, oracle_success; rates as fractions)."""
+    from dgnav.eval.metrics import VLNCE_KEYS, vlnce_metrics
+    from dgnav.eval.records import read_records
+    from dgnav.eval.summary import leaderboard
+
+    records = read_records(Path(folder) / "records.jsonl")
+    per_episode = [vlnce_metrics(r["metrics"]) for r in records]
+    means = {k: float(sum(m[k] for m in per_episode) / len(per_episode)) if per_episode else float("nan")
+             for k in VLNCE_KEYS.values()}
+    path = Path(folder) / "leaderboard.json"
+    write_json(path, json_safe({"metrics": means, "episodes": leaderboard(records)}))
+    return path
 
 
 def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE", split: str = "val_unseen",
