@@ -58,4 +58,7 @@ def test_the_power_note_gives_the_detectable_difference_of_the_comparisons():
     assert mde == pytest.approx(2.8016 * c["SR"]["se"], rel=1e-3) and mde > 0
     note = power_note([c, None])
     assert f"about {mde:.1f} points" in note and "40 episodes, 40 paths, 4 houses" in note
+    assert "never below 15.0 points" in note  # 6 discordant paths of 40
     assert power_note([]) == ""
+    same = power_note([compare_runs(a, a)])  # rows that never disagree give no estimate, only the floor
+    assert "agree on every path" in same and "under 15.0 points" in same and "about 0.0" not in same

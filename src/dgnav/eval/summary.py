@@ -102,15 +102,25 @@ def counted(summary: dict) -> str:
 def power_note(comparisons: list[dict], metric: str = "SR") -> str:
     """A table's power note from its paired comparisons (:func:`compare_runs` of rows against a
     reference row): the smallest ``metric`` difference detectable at 80 % power and the 5 % level
-    (two-sided, paired, paths as clusters), as the range over the comparisons."""
+    (two-sided, paired, paths as clusters), as the range over the comparisons whose rows disagree
+    somewhere. Rows that agree on every path give no estimate; the note then says so, with the floor
+    any such test has: a sign-flip test on paths reaches p < 0.05 only with 6 or more discordant
+    paths (2 x 0.5^6 = 0.031), so no difference under 6 / paths can be detected."""
     found = [c for c in comparisons if c and metric in c]
     if not found:
         return ""
-    mde = sorted(c[metric]["detectable"] for c in found)
+    floor = 100.0 * 6 / max(found[0]["paths"], 1)
+    mde = sorted(c[metric]["detectable"] for c in found if c[metric]["se"] > 0)
+    where = f"on these {counted(found[0])}"
+    if not mde:
+        return (f"Power: the rows compared agree on every path {where}, so their discordance gives no estimate "
+                f"of the smallest detectable {metric} difference; no difference under {floor:.1f} points (6 "
+                f"discordant paths) can reach p < 0.05 here.")
     span = f"{mde[0]:.1f}" if mde[-1] - mde[0] < 0.05 else f"{mde[0]:.1f}-{mde[-1]:.1f}"
-    return (f"Power: on these {counted(found[0])}, a paired {metric} difference smaller than about {span} points "
+    return (f"Power: {where}, a paired {metric} difference smaller than about {span} points "
             f"would be missed more than 20 % of the time (80 % power, 5 % level, two-sided; from the discordance "
-            f"observed between the rows compared, paths resampled whole).")
+            f"observed between the rows compared, paths resampled whole; never below {floor:.1f} points, "
+            f"6 discordant paths).")
 
 
 def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE")) -> dict:

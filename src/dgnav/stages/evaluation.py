@@ -263,5 +263,5 @@ def node_gate_note(means: dict[str, float], start: float = 1 / (1 + math.exp(8))
     moved = {n: m > 2 * start or m < start / 2 for n, m in means.items()}
     parts = [f"{n} {m:.2e}" + ("" if moved[n] else " (not moved: the row measures nothing of gating)")
              for n, m in means.items()]
-    return (f"Node gate after training, mean sigmoid(MLP(V)) over the graph tokens of 64 val_seen rollouts "
+    return (f"Node gate after training, mean sigmoid(MLP(V)) over the graph tokens of (up to) 64 val_seen rollouts "
             f"(it starts at {start:.2e}): " + "; ".join(parts) + ".")
