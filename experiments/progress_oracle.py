@@ -24,9 +24,9 @@ import time
 import numpy as np
 import torch
 import torch.nn.functional as F
+from feature_probe import SMALL, agreement_row  # experiments/ is on the path of a script run from it
 
 from dgnav.data.store import Benchmark
-from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.model.batch import collate
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.train.pipeline import RunPaths
@@ -34,7 +34,6 @@ from dgnav.train.stage_a import stage_a_samples
 from dgnav.train.step_samples import StepSamples
 
 PROFILE = os.environ.get("DGNAV_PROFILE", "quick")
-SMALL = dict(hidden=128, graph_layers=2, text_layers=1, pano_layers=1)
 
 
 class OracleProgress(StepSamples):
@@ -60,18 +59,6 @@ def generated_only(samples: StepSamples, rollout_ids, cls=StepSamples) -> StepSa
     words = {t: w for i in rollout_ids for t, w in zip(samples.texts[i], samples.options[i])}
     alternatives = {r["episode_id"]: generated[i][1:] for r, i in zip(rollouts, rollout_ids)}
     return cls(rollouts, words, alternatives, sub_instructions=samples.sub_instructions)
-
-
-def agreement_row(model, samples: StepSamples) -> str:
-    out = []
-    for kind, s in (("true", samples), ("shuffled", with_shuffled_words(samples, 0))):
-        a = teacher_agreement(model, s)
-        later = [a[f"step{k}"] for k in range(1, 6) if f"step{k}" in a]
-        later_rate = sum(x["agreement"] * x["steps"] for x in later) / max(sum(x["steps"] for x in later), 1)
-        back = a.get("move_earlier", {"agreement": float("nan"), "steps": 0})
-        out.append(f"{kind}: all {a['all']['agreement']:.1f}, first {a['step0']['agreement']:.1f}, "
-                   f"later {later_rate:.1f}, back {back['agreement']:.1f} ({back['steps']})")
-    return " | ".join(out)
 
 
 def main():
