@@ -199,3 +199,30 @@ def test_ghost_step_id_changes_only_the_ghosts_features_and_is_saved_only_when_o
     assert torch.isinf(b[:, 7]).all() and torch.isinf(b[:, 1:4]).all()  # padding and visited stay masked
     perm = torch.tensor([2, 0, 1, 3])
     assert torch.allclose(aged(permute(x, perm))["logits"][:, 4:], b[:, 4:][:, perm], atol=1e-5)
+
+
+def test_metric_positions_rescale_distances_and_drop_the_bearing_at_the_own_place():
+    from dgnav.model.planner_inputs import metric_positions
+
+    pos = torch.zeros(1, 4, 7)  # STOP, the current node (1 mm away), a ghost 1.5 m away, padding
+    pos[0, 1] = torch.tensor([0.6, -0.8, 0.0, 1.0, 0.001 / 30, 0.0, 0.2])  # bearing = -heading: a world heading
+    pos[0, 2] = torch.tensor([1.0, 0.0, 0.0, 1.0, 1.5 / 30, 2.4 / 30, 0.0])
+    out = metric_positions(pos)
+    assert out[0, 1, :2].tolist() == [0.0, 0.0] and out[0, 1, 6] == pytest.approx(0.2)
+    assert out[0, 2].tolist() == pytest.approx([1.0, 0.0, 0.0, 1.0, 0.5, 0.8, 0.0])  # 1.5 m / 3, 2.4 m / 3
+    assert not out[0, [0, 3]].any() and pos[0, 1, 0] == pytest.approx(0.6)  # the input is left as it was
+
+
+def test_metric_positions_make_the_planner_blind_to_the_world_heading_at_the_own_place():
+    torch.manual_seed(6)
+    plain = DGNavPlanner(SMALL).eval()
+    metric = DGNavPlanner(replace(SMALL, metric_positions=True)).eval()
+    metric.load_state_dict(plain.state_dict())  # no new weights
+    x = make_inputs()
+    x.pos_features[:, 1, 4:6] = 0.0  # visited node 1 is the agent's own place
+    turned = make_inputs()
+    turned.pos_features[:, 1, 4:6] = 0.0
+    turned.pos_features[:, 1, :2] = torch.tensor([0.0, -1.0])  # the same place, another world heading
+    assert torch.allclose(metric(x)["logits"], metric(turned)["logits"], atol=1e-6, equal_nan=True)
+    assert not torch.allclose(plain(x)["logits"][:, 4:], plain(turned)["logits"][:, 4:], atol=1e-4)
+    assert "metric_positions" not in SMALL.to_dict() and metric.config.to_dict()["metric_positions"] is True

@@ -12,8 +12,12 @@ from dataclasses import dataclass
 
 import torch
 
+from dgnav.model.edge_fusion import DIST_SCALE_M  # that of the recorded features (agent.graph_inputs)
+
 NODE_STOP, NODE_VISITED, NODE_GHOST, NODE_PAD = 0, 1, 2, 3
 POS_FEATURES = 7
+METRIC_SCALE_M = 3.0  # PlannerConfig.metric_positions: distances / 3 m, so 0.5-3 m apart is 0.17-1 apart
+HERE_M = 0.05  # a token this close to the agent is at its own place (the current node)
 
 
 @dataclass
@@ -46,3 +50,16 @@ def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
 def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
     w = valid.float()[..., None]
     return (x * w).sum(1) / w.sum(1).clamp(min=1.0)
+
+
+def metric_positions(pos_features: torch.Tensor) -> torch.Tensor:
+    """(..., 7) position features as ``PlannerConfig.metric_positions`` reads them (docs/design.md 2.5):
+    the Euclidean and path distances (features 4, 5) divided by :data:`METRIC_SCALE_M` rather than
+    30 m, and no bearing (features 0, 1 zero) for tokens at the agent's own place. Recorded, such a
+    token's bearing is atan2(0, 0) - heading = -heading, the agent's absolute world heading, a cue to
+    recognise the place by rather than a direction (docs/findings.md, the planner issue's leads 2 and 5)."""
+    here = pos_features[..., 4] * DIST_SCALE_M < HERE_M  # (...,); STOP and padding too: their features are 0
+    out = pos_features.clone()
+    out[..., 4:6] = out[..., 4:6] * (DIST_SCALE_M / METRIC_SCALE_M)
+    out[..., 0:2] = out[..., 0:2].masked_fill(here[..., None], 0.0)
+    return out

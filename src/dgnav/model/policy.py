@@ -12,6 +12,8 @@ Tokens per sample: ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``
    features p (docs/design.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
    path distance / 30, step id / 10 -- computed on the agent side.
    Options of ours, all off by default (a sentence on each in :class:`PlannerConfig`):
+   - ``metric_positions``: distances / 3 m and no bearing at the agent's own place
+     (:func:`~dgnav.model.planner_inputs.metric_positions`);
    - ``geo_text_attention``: g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's
      bearing can pick out the turn words without going through its panorama features;
    - ``ghost_step_id``: a ghost's step-id feature (0 in docs/design.md 2.5) is that of the visited node
@@ -50,13 +52,14 @@ from dgnav.model.planner_inputs import (
     PlannerInputs,
     ghost_step_ids,
     masked_mean,
+    metric_positions,
 )
 from dgnav.model.route_alignment import RouteAlignment
 from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
-OFF_BY_DEFAULT = ("geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head", "start_frame",
-                  "object_tags", "path_matching", "route_alignment")
+OFF_BY_DEFAULT = ("metric_positions", "geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head",
+                  "start_frame", "object_tags", "path_matching", "route_alignment")
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,7 @@ class PlannerConfig:
     node_gating: bool = False
     geo_dropout_p: float = 0.0
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
+    metric_positions: bool = False  # distances / 3 m, no bearing at the own place (planner_inputs.metric_positions)
     geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
     sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
     ghost_step_id: bool = False  # a ghost's step id = that of the node that first saw it (module doc)
@@ -171,7 +175,7 @@ class DGNavPlanner(nn.Module):
                             ghost_tokens(pano, x.ghost_sources, x.ghost_source_valid)], dim=1)  # (B, N, D)
         if tokens.shape[1] != x.node_type.shape[1]:
             raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
-        pos = x.pos_features
+        pos = metric_positions(x.pos_features) if self.config.metric_positions else x.pos_features
         if self.config.ghost_step_id:  # ghosts: the step id of the node that first saw them, / 10 as visited nodes'
             g = x.ghost_sources.shape[1]
             pos = pos.clone()
