@@ -1,13 +1,13 @@
 """Stage A preparation of one house: where teacher recording and relabelling spend their time.
 
 Run: .venv/bin/python benchmarks/bench_stage_a.py [--profile smoke|quick] [--house house_000000]
-     [--paths 4] [--rollouts 4] [--branch] [--collection DIR] [--skip recording|relabelling]
+     [--paths 4] [--rollouts 4] [--collection DIR] [--skip recording|relabelling]
      [--profile-out FILE]
 
 Recording: the train collection's shard function (:func:`dgnav.train.offline._collect_shard`,
 one process, the profile's rollouts per path) for the first ``--paths`` train paths of the house,
 its bytes written to a temporary folder. Relabelling: :func:`dgnav.train.relabel.relabel_goals`
-(one process; ``--branch``: branch goals) of the first ``--rollouts`` train rollouts of the house
+(one process) of the first ``--rollouts`` train rollouts of the house
 from the profile's recorded collection (``runs/<profile>/rollouts/R2R_CE/seed0/train``, or
 ``--collection``; only read), into a temporary folder. Nothing is written under ``runs/``.
 
@@ -175,7 +175,6 @@ def wrap_relabelling(phases: Phases) -> None:
     phases.wrap(path_facts, "analyse_path", "analyse_path")
     phases.wrap(instructions, "generate_instruction", "instruction generation")
     phases.wrap(sub_instructions, "along_path_m", "path measures")
-    phases.wrap(sub_instructions, "distance_to_path_m", "path measures")
     phases.wrap(relabel, "asdict", "packing")
     phases.wrap(relabel, "write_json", "write")
 
@@ -226,8 +225,7 @@ def bench_recording(paths, house: str, count: int, out: Path) -> tuple[Phases, s
     return phases, f"{len(ids)} paths, {len(rollouts)} rollouts, {steps} recorded steps"
 
 
-def bench_relabelling(paths, house: str, count: int, branch: bool, collection: Path, out: Path
-                      ) -> tuple[Phases, str]:
+def bench_relabelling(paths, house: str, count: int, collection: Path, out: Path) -> tuple[Phases, str]:
     from dgnav.data.store import Benchmark
     from dgnav.train.relabel import RelabelConfig, relabel_goals
 
@@ -240,7 +238,7 @@ def bench_relabelling(paths, house: str, count: int, branch: bool, collection: P
     wrap_relabelling(phases)
     try:
         with phases.phase("other"):
-            steps = relabel_goals(paths.benchmark, "R2R_CE", rollouts, out, RelabelConfig(branch=branch),
+            steps = relabel_goals(paths.benchmark, "R2R_CE", rollouts, out, RelabelConfig(),
                                   workers=1, progress=False, episodes=episodes)
     finally:
         phases.restore()
@@ -257,7 +255,6 @@ def main():
     parser.add_argument("--house", default=None, help="a train house (default: the benchmark's first)")
     parser.add_argument("--paths", type=int, default=4, help="train paths recorded")
     parser.add_argument("--rollouts", type=int, default=4, help="recorded rollouts relabelled")
-    parser.add_argument("--branch", action="store_true", help="relabel with branch goals")
     parser.add_argument("--collection", default=None,
                         help="recorded train rollouts to relabel (default: the profile's Stage A train collection)")
     parser.add_argument("--skip", choices=("recording", "relabelling"), default=None)
@@ -280,9 +277,8 @@ def main():
             print(phases.table("recording phase", RECORDING))
         if args.skip != "relabelling":
             collection = Path(args.collection) if args.collection else paths.rollouts("R2R_CE", "train")
-            phases, what = bench_relabelling(paths, house, args.rollouts, args.branch, collection, tmp / "relabel")
-            kind = "branch goals" if args.branch else "goals"
-            print(f"\n### Relabelling ({kind}) [{args.profile}] {house}: {what}\n")
+            phases, what = bench_relabelling(paths, house, args.rollouts, collection, tmp / "relabel")
+            print(f"\n### Relabelling [{args.profile}] {house}: {what}\n")
             print(phases.table("relabelling phase", RELABELLING))
     if profiler is not None:
         profiler.disable()

@@ -40,7 +40,7 @@ def update(objective, opt, params, train, units, grad_clip) -> dict[str, float]:
     idx = train.unit_steps(units)
     train.batch(idx)
     t1 = time.perf_counter()
-    loss = objective(units, 0)  # collates again: its collate time is subtracted below
+    loss = objective(units)  # collates again: its collate time is subtracted below
     t2 = time.perf_counter()
     opt.zero_grad()
     loss.backward()
@@ -71,7 +71,7 @@ def main():
     objective = StageALoss(model, train, cfg)
     opt = torch.optim.AdamW(model.param_groups(cfg.lr, cfg.omega_lr), lr=cfg.lr, weight_decay=cfg.weight_decay)
     params = [p for p in model.parameters() if p.requires_grad]
-    train.draw_instructions(cfg.seed, 0, cfg.mirror_p)
+    train.draw_instructions(cfg.seed, 0)
     k = cfg.rollouts_per_batch
     order = np.random.default_rng(cfg.seed).permutation(len(train.units))
     batches = [order[i * k:(i + 1) * k] for i in range(len(order) // k)]

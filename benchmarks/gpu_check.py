@@ -114,7 +114,7 @@ def time_updates(train_cfg: PlannerTrainConfig, device: torch.device, precision:
         sync(device)
         t0 = time.perf_counter()
         with autocast(device, precision):
-            loss = objective(units, 0)
+            loss = objective(units)
         opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(params, train_cfg.grad_clip)

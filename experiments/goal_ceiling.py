@@ -5,8 +5,8 @@
 The geodesic teacher picks the ghost geodesically nearest the goal. A planner that knew where the
 goal is (to within a Gaussian error of sigma metres per axis) and picked the ghost nearest that
 point would agree with it this often, reported apart for the labels that go back to an earlier
-frontier (``StepRecord.goes_back``) and the others. The ceiling of the goal head
-(``dgnav.model.goal_head``). Run from the folder holding runs/.
+frontier (``StepRecord.goes_back``) and the others. The ceiling of the goal head (removed;
+docs/findings.md, "Options removed from the core"). Run from the folder holding runs/.
 """
 import numpy as np
 

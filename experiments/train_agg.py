@@ -47,12 +47,12 @@ def main():
         seed, args = int(args[i + 1]), args[:i] + args[i + 2:]
     config, extra = args[0], [Path(a) for a in args[1:]]
     run = load_run_config(config)
-    if run.train.relabel_share > 0 or run.train.relabel_branch_share > 0:
+    if run.train.relabel_share > 0:
         relabel = relabel_units.with_relabelled
 
-        def with_extra(rollouts, steps, share, seed=0, packs="random"):
+        def with_extra(rollouts, steps, share, seed=0):
             more = with_progress(load_extra(extra), run.dataset)
-            return relabel(rollouts + more, steps, share, seed, packs)
+            return relabel(rollouts + more, steps, share, seed)
 
         relabel_units.with_relabelled = with_extra  # stage_a_samples imports it at call time
     else:

@@ -20,8 +20,7 @@ def main():
     paths = RunPaths("quick")
     for name in sys.argv[1:]:
         planner = load_planner(paths.planner(name))
-        train, val = stage_a_samples(paths, "R2R_CE", progress=False, text_layer=planner.config.text_layer,
-                                     start_poses=planner.config.start_frame)
+        train, val = stage_a_samples(paths, "R2R_CE", progress=False, text_layer=planner.config.text_layer)
         for split, samples in (("train", train), ("val_seen", val)):
             true = teacher_agreement(planner, samples)
             shuffled = teacher_agreement(planner, with_shuffled_words(samples, 0))

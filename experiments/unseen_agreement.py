@@ -6,22 +6,16 @@ Records (once, into runs/quick/rollouts/R2R_CE/seed0/val_unseen) one teacher rol
 val_unseen path as Stage A records its val_seen rollouts, pairs each with every instruction of its
 path, and prints each planner's agreement with the teacher there (all steps, first step, moves
 that go back), true and shuffled words, next to its agreement on Stage A's val_seen rollouts
-(the train houses). For a planner with instruction-path matching it also prints how often a
-route's own instruction wins among its candidates there, and how often it beats its own left-right
-swap (:func:`~dgnav.train.step_metrics.evaluate_matching`); for a planner with instruction-route
-alignment, how often a route's own instruction scores highest in groups of 8
-(:func:`~dgnav.train.step_metrics.evaluate_alignment`). Run from the folder holding runs/.
+(the train houses). Run from the folder holding runs/.
 """
 import sys
 from dataclasses import replace
 
-from dgnav.data.augment import mirror_instruction
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
 from dgnav.train.pipeline import RunPaths, words_lookup
 from dgnav.train.planner import load_planner
 from dgnav.train.stage_a import stage_a_configs, stage_a_samples
-from dgnav.train.step_metrics import evaluate_alignment, evaluate_matching
 from dgnav.train.step_samples import StepSamples
 
 
@@ -32,10 +26,10 @@ def main():
                               paths.view_encoder, cfg, workers=2, progress=False)
     unseen = one_per_instruction(load_rollouts(shards))
     texts = {t for r in unseen for t in r["instructions"]}
-    texts = sorted(texts | {mirror_instruction(t) for t in texts})
+    texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, 0)(texts)))
-    samples = {"val_unseen": StepSamples(unseen, words, mirror=True)}
-    _, samples["val_seen"] = stage_a_samples(paths, "R2R_CE", progress=False, mirror=True)
+    samples = {"val_unseen": StepSamples(unseen, words)}
+    _, samples["val_seen"] = stage_a_samples(paths, "R2R_CE", progress=False)
     for name in sys.argv[1:]:
         planner = load_planner(paths.planner(name))
         for split, s in samples.items():
@@ -44,10 +38,6 @@ def main():
                 row = {k: f"{a[k]['agreement']:.1f} ({a[k]['steps']})" for k in ("all", "step0", "move_earlier")
                        if k in a}
                 print(name, split, words_kind, row, flush=True)
-            if planner.matcher is not None:
-                print(name, split, "matching", evaluate_matching(planner, s), flush=True)
-            if planner.aligner is not None:
-                print(name, split, "alignment", evaluate_alignment(planner, s), flush=True)
 
 
 if __name__ == "__main__":

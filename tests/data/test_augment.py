@@ -1,6 +1,6 @@
 import pytest
 
-from dgnav.data.augment import mirror_instruction, paraphrases
+from dgnav.data.augment import paraphrases
 from dgnav.data.path_facts import analyse_path
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError
@@ -29,11 +29,3 @@ def test_paraphrases_refuse_an_unknown_dataset_or_a_negative_count(smoke_benchma
         paraphrases(bench, "REVERIE", [], 2)
     with pytest.raises(ConfigError, match="k must be"):
         paraphrases(bench, "R2R_CE", [], -1)
-
-
-def test_mirror_instruction_swaps_left_and_right_and_nothing_else():
-    text = "Turn left, take the second door on the right. Left of the bright lamp, stop. Right there."
-    mirrored = mirror_instruction(text)
-    assert mirrored == "Turn right, take the second door on the left. Right of the bright lamp, stop. Left there."
-    assert mirror_instruction(mirrored) == text  # an involution
-    assert mirror_instruction("walk past the leftover sofa") == "walk past the leftover sofa"  # whole words only

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from dgnav.model.batch import StepRecord, collate, mirror_record, mirror_views, token_to_action
+from dgnav.model.batch import StepRecord, collate, token_to_action
 from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED
 
 
@@ -49,29 +49,15 @@ def test_groups_with_one_view_key_share_the_longest_panorama_prefix():
     assert apart.views.shape == (4, 12, 4)  # without keys: 1 + 2 + 1 panoramas
 
 
-def test_mirror_views_reflects_each_panorama_about_its_heading():
-    views = np.arange(2 * 12, dtype=np.float32).reshape(2, 12, 1)  # view k holds k (+ 12 per panorama)
-    out = mirror_views(views)
-    assert out[0, :, 0].tolist() == [0, 11, 10, 9, 8, 7, 6, 5, 4, 3, 2, 1]  # view k <- view -k
-    assert out[1, 3, 0] == 12 + 9 and np.array_equal(mirror_views(out), views)
-
-
-def test_a_mirrored_record_negates_bearings_and_points_at_the_mirrored_views():
-    bearings = np.radians([0.0, 60.0, -90.0])  # STOP row, then two ghosts (no visited node)
-    pos = np.zeros((3, 7), np.float32)
-    pos[:, 0], pos[:, 1] = np.sin(bearings), np.cos(bearings)
-    pos[:, 4] = [0.0, 0.1, 0.2]
-    # each ghost comes from the view of its bearing on panorama 0 (view k looks at heading + 30k deg)
-    rec = StepRecord(1, [4, 7], [[2], [9, 12 + 9]], pos[[0, 0, 1, 2]], np.eye(4, dtype=np.float32), label=3)
-    m = mirror_record(rec)
-    assert np.allclose(m.pos_features[:, 0], -rec.pos_features[:, 0])
-    assert np.array_equal(m.pos_features[:, 1:], rec.pos_features[:, 1:])  # cos, elevation, distances, step
-    assert m.ghost_sources == [[10], [3, 12 + 3]]  # +60 deg -> view 10 (-60 deg); -90 deg -> view 3 (+90 deg)
-    mirrored_bearing = np.degrees(np.arctan2(m.pos_features[2, 0], m.pos_features[2, 1]))
-    assert round(mirrored_bearing / 30) % 12 == m.ghost_sources[0][0]  # still the view it is seen in
-    assert (m.label, m.ghost_ids, m.num_visited) == (3, [4, 7], 1) and m.dist_m is rec.dist_m
-    assert rec.ghost_sources == [[2], [9, 12 + 9]] and rec.pos_features[2, 0] > 0  # the original is untouched
-    assert mirror_record(m).ghost_sources == rec.ghost_sources
+def test_a_record_round_trips_through_its_dict_and_old_start_poses_are_ignored():
+    rec = StepRecord(1, [4], [[2]], np.ones((3, 7), np.float32), np.eye(3, dtype=np.float32), label=2,
+                     position_xy=(1.0, 2.0), heading_rad=0.5)
+    back = StepRecord.from_dict(rec.to_dict())
+    assert (back.num_visited, back.ghost_ids, back.ghost_sources, back.label) == (1, [4], [[2]], 2)
+    assert back.position_xy == (1.0, 2.0) and back.heading_rad == 0.5
+    assert np.array_equal(back.pos_features, rec.pos_features) and np.array_equal(back.dist_m, rec.dist_m)
+    old = rec.to_dict() | {"start_pose": (0.0, 0.0, 0.0)}  # Stage A shards recorded up to fa00987
+    assert StepRecord.from_dict(old).to_dict().keys() == rec.to_dict().keys()
 
 
 def test_goes_back_means_the_label_is_a_ghost_an_earlier_node_saw_first():

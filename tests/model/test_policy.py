@@ -149,58 +149,6 @@ def test_episode_cache_gives_the_uncached_scores():
         assert cache["pano"].shape[0] == p
 
 
-def test_geo_text_attention_reads_words_by_position_and_is_saved_only_when_on():
-    cfg = replace(SMALL, geo_text_attention=True)
-    assert "geo_text_attention" not in SMALL.to_dict()  # planners saved before it existed still match
-    assert cfg.to_dict()["geo_text_attention"] is True
-    torch.manual_seed(4)
-    model = DGNavPlanner(cfg)
-    x = make_inputs()
-    torch.log_softmax(model(x)["logits"], -1)[:, 4].sum().neg().backward()
-    for name in ("geo_query.0.weight", "geo_text.in_proj_weight"):
-        assert model.get_parameter(name).grad is not None, name
-    model.eval()
-    perm = torch.tensor([2, 0, 3, 1])
-    a, b = model(x)["logits"], model(permute(x, perm))["logits"]
-    assert torch.allclose(b[:, 4:], a[:, 4:][:, perm], atol=1e-5)
-    with torch.no_grad():  # silence the position-queried words: the ghosts' scores change
-        model.geo_text.out_proj.weight.zero_()
-        model.geo_text.out_proj.bias.zero_()
-    assert not torch.allclose(model(x)["logits"][:, 4:], a[:, 4:], atol=1e-3)
-
-
-def test_ghost_step_ids_name_the_node_that_first_saw_each_ghost():
-    from dgnav.model.batch import StepRecord, collate
-    from dgnav.model.planner_inputs import ghost_step_ids
-
-    def record(v, sources):  # sources: per ghost, (node, view) pairs
-        n = 1 + v + len(sources)
-        return StepRecord(v, list(range(len(sources))), [[node * 12 + view for node, view in s] for s in sources],
-                          np.zeros((n, 7), np.float32), np.zeros((n, n), np.float32))
-
-    # two rollouts: the second's panoramas follow the first's in the batch, and its step has one ghost fewer
-    records = [record(3, [[(2, 5)], [(0, 1), (1, 7)], [(1, 0), (2, 3)]]), record(2, [[(1, 4), (0, 11)], [(1, 2)]])]
-    views = [np.zeros((3, 12, 10), np.float32), np.zeros((2, 12, 10), np.float32)]
-    x, _ = collate(records, views, [np.zeros((4, 12), np.float32)] * 2)
-    assert ghost_step_ids(x).tolist() == [[2, 0, 1], [0, 1, 0]]  # padding ghost: 0
-
-
-def test_ghost_step_id_changes_only_the_ghosts_features_and_is_saved_only_when_on():
-    cfg = replace(SMALL, ghost_step_id=True)
-    assert "ghost_step_id" not in SMALL.to_dict() and cfg.to_dict()["ghost_step_id"] is True
-    torch.manual_seed(5)
-    plain = DGNavPlanner(SMALL).eval()
-    aged = DGNavPlanner(cfg).eval()
-    aged.load_state_dict(plain.state_dict())  # no new weights: only the ghosts' step-id feature differs
-    x = make_inputs(pad_ghosts=1)
-    x.pos_features[:, 4:, 6] = 0.0  # the agent side writes 0 for ghosts
-    a, b = plain(x)["logits"], aged(x)["logits"]
-    assert not torch.allclose(a[:, 4:7], b[:, 4:7], atol=1e-4)
-    assert torch.isinf(b[:, 7]).all() and torch.isinf(b[:, 1:4]).all()  # padding and visited stay masked
-    perm = torch.tensor([2, 0, 1, 3])
-    assert torch.allclose(aged(permute(x, perm))["logits"][:, 4:], b[:, 4:][:, perm], atol=1e-5)
-
-
 def test_metric_positions_rescale_distances_and_drop_the_bearing_at_the_own_place():
     from dgnav.model.planner_inputs import metric_positions
 

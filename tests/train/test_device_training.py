@@ -97,8 +97,7 @@ def test_no_model_makes_a_cpu_tensor_of_its_own():
     encoder and the waypoint predictor all stay on the device they are given."""
     meta = torch.device("meta")
     cfg = PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=1, pano_layers=1, view_dim=8,
-                        geo_text_attention=True, ghost_step_id=True, node_gating=True, sub_instruction_pointer=True,
-                        object_tags=True, path_matching=True, route_alignment=True, goal_head=True)
+                        metric_positions=True, node_gating=True, sub_instruction_pointer=True)
     rollouts, words = synthetic_rollouts(SyntheticShape(rollouts=4, steps=3, ghosts=3, words=5, view_dim=8))
     train = StepSamples(rollouts, words).to(meta)
     planner = DGNavPlanner(cfg).to(meta)
@@ -106,9 +105,7 @@ def test_no_model_makes_a_cpu_tensor_of_its_own():
     out = planner(inputs, return_maps=True)
     assert labels.device == meta and {v.device for v in out.values() if torch.is_tensor(v)} == {meta}
     assert {t.device for m in out["maps"] for t in m.values() if torch.is_tensor(t)} == {meta}
-    align, same = train.align_batch([0, 1, 2])
-    assert planner.alignment_logits(align).device == same.device == meta
-    assert {train.goal_offsets([0, 1]).device, train.pointer_targets([0]).device, train.goes_back([0]).device} == {meta}
+    assert train.pointer_targets([0]).device == meta
     encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).to(meta)
     assert encoder(torch.zeros(2, 16, 16, 3, dtype=torch.uint8, device=meta), torch.zeros(2, 16, 16, device=meta)) \
         .device == meta

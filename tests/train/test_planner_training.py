@@ -15,8 +15,6 @@ from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.goal_distances import ghost_goal_distances, goal_offset_m
-from dgnav.train.offline import attach_start_poses
 from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
@@ -135,29 +133,6 @@ def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
     assert drawn == {"right", 100.0, 101.0, 102.0}
 
 
-def test_a_mirrored_draw_reflects_the_rollouts_words_panoramas_and_bearings(rollouts):
-    data, _ = rollouts
-    samples = StepSamples(data, words(), mirror=True)  # words() holds "left" and "right": each other's mirror
-    plain, _ = samples.rollout_batch([0])
-    samples.draw_instructions(seed=0, epoch=0, mirror_p=1.0)
-    assert all(samples.mirrored) and samples.words[0] is samples.mirror_options[0][0]
-    assert data[0]["instructions"] == ["right"] and np.array_equal(samples.words[0], words()["left"])
-    mirrored, _ = samples.rollout_batch([0])
-    assert torch.equal(mirrored.pos_features[..., 0], -plain.pos_features[..., 0])
-    assert torch.equal(mirrored.views[:, 1], plain.views[:, 11]) and torch.equal(mirrored.dist_m, plain.dist_m)
-    drawn = []
-    for epoch in range(40):
-        samples.draw_instructions(seed=0, epoch=epoch, mirror_p=0.5)
-        drawn.append(samples.mirrored[0])
-    assert 10 < sum(drawn) < 30  # about half the epochs
-    samples.draw_instructions(seed=0, epoch=3, mirror_p=0.0)
-    assert not any(samples.mirrored) and samples.words[0] is samples.options[0][0]
-    with pytest.raises(ConfigError, match="mirror=True"):
-        StepSamples(data, words()).draw_instructions(seed=0, epoch=0, mirror_p=0.5)
-    with pytest.raises(ConfigError, match="mirror_p"):
-        PlannerTrainConfig(mirror_p=1.5)
-
-
 def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(rollouts, tmp_path):
     data, _ = rollouts
     assert all(r.position_xy is not None for r in data[0]["records"])  # the recording teacher keeps them
@@ -166,8 +141,7 @@ def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(roll
     first = {**data[0], "progress_m": progress}
     alt = {"alt": np.full((5, 384), 1.0, np.float32)}
     subs = {"alt": np.array([[1, 3, 0.0], [3, 5, 9.0]])}  # word pieces [1, 3) happen at 0 m, [3, 5) at 9 m
-    samples = StepSamples([first] + data[1:], words() | alt, {first["episode_id"]: ["alt"]}, mirror=True,
-                          sub_instructions=subs)
+    samples = StepSamples([first] + data[1:], words() | alt, {first["episode_id"]: ["alt"]}, sub_instructions=subs)
     steps = samples.rollout_steps([0])
     assert samples.pointer_targets(steps).tolist() == [[-1, -1]] * n  # its own instruction: none known
     for epoch in range(20):  # until the path draws its paraphrase
@@ -177,8 +151,6 @@ def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(roll
     assert samples.texts[0][samples.drawn[0]] == "alt"
     assert samples.pointer_targets(steps).tolist() == [[1, 3]] + [[3, 5]] * (n - 1)
     assert samples.pointer_targets(samples.rollout_steps([1])).tolist()[0] == [-1, -1]  # no progress recorded
-    samples.draw_instructions(0, epoch, mirror_p=1.0)  # mirrored words shift: no target
-    assert samples.drawn[0] == 1 and samples.pointer_targets(steps).tolist() == [[-1, -1]] * n
     cfg = PlannerTrainConfig(epochs=1, planner=replace(PLANNER, sub_instruction_pointer=True), pointer_weight=0.5)
     assert cfg.to_dict()["pointer_weight"] == 0.5 and "pointer_weight" not in PlannerTrainConfig().to_dict()
     history = train_planner(samples, samples, tmp_path / "ptr", cfg, progress=False)
@@ -234,10 +206,10 @@ def test_select_best_keeps_the_lowest_validation_loss(rollouts, tmp_path):
     assert load_checkpoint(tmp_path / "planner.pt")["step"] == history["best"]["epoch"]
 
 
-def test_samples_tell_the_steps_whose_label_goes_back(rollouts, tmp_path):
+def test_recorded_steps_tell_whose_label_goes_back(rollouts):
     data, _ = rollouts
     samples = StepSamples(data, words())
-    back = samples.goes_back(range(len(samples)))
+    back = torch.tensor([data[i]["records"][j].goes_back for i, j in samples.index])
 
     def left_on_the_map(records, j):  # the other reading: the labelled ghost was on the map a step ago
         rec = records[j]
@@ -245,98 +217,6 @@ def test_samples_tell_the_steps_whose_label_goes_back(rollouts, tmp_path):
         return j > 0 and 0 <= g and rec.ghost_ids[g] in records[j - 1].ghost_ids
     assert back.tolist() == [left_on_the_map(data[i]["records"], j) for i, j in samples.index]
     assert 0 < int(back.sum()) < len(samples)  # the deviating rollouts go back at least once
-    runs = [train_planner(samples, samples, tmp_path / str(w), progress=False, config=PlannerTrainConfig(
-        epochs=1, rollouts_per_batch=2, planner=PLANNER, return_weight=w)) for w in (1.0, 4.0)]
-    plain, weighted = (r["epochs"][0] for r in runs)
-    assert weighted["train_loss"] != pytest.approx(plain["train_loss"])  # the weight reaches the loss
-
-
-def test_training_with_soft_targets_reads_each_steps_ghost_distances(rollouts, tmp_path):
-    data, _ = rollouts
-    nav = NavMesh.from_scene(make_scene())
-    soft = [dict(r) for r in data]
-    for r in soft:
-        teacher = GeodesicTeacher(nav, r["goal_xy"])
-        r["ghost_goal_m"] = [ghost_goal_distances(teacher, rec, rec.heading_rad) if rec.label >= 0 else None
-                             for rec in r["records"]]
-    samples = StepSamples(soft, words())
-    d = samples.ghost_goal_m(range(len(samples)))
-    assert all(len(x) == len(soft[i]["records"][j].ghost_ids) for x, (i, j) in zip(d, samples.index))
-    runs = [train_planner(samples, samples, tmp_path / str(tau), progress=False, config=PlannerTrainConfig(
-        epochs=1, rollouts_per_batch=2, planner=PLANNER, soft_target_m=tau)) for tau in (0.0, 2.0)]
-    hard, smooth = (r["epochs"][0] for r in runs)
-    assert smooth["train_loss"] != pytest.approx(hard["train_loss"])  # the targets reach the loss
-
-
-def test_training_with_the_goal_head_learns_where_the_goal_is(rollouts, tmp_path):
-    data, _ = rollouts
-    placed = [dict(r) for r in data]
-    for r in placed:
-        r["goal_offset_m"] = [goal_offset_m(rec.position_xy, rec.heading_rad, r["goal_xy"]) if rec.label >= 0
-                              else None for rec in r["records"]]
-    samples = StepSamples(placed, words())
-    target = samples.goal_offsets(range(len(samples)))
-    assert not target.isnan().any()
-    first = placed[0]["records"][0]  # the goal seen from the start: its distance is the agent's from it
-    assert float(target[0].norm()) == pytest.approx(math.dist(first.position_xy, placed[0]["goal_xy"]), abs=1e-4)
-    samples.mirrored[0] = True  # a reflected rollout has its goal on the other side
-    assert samples.goal_offsets([0])[0].tolist() == pytest.approx([float(target[0, 0]), -float(target[0, 1])])
-    samples.mirrored[0] = False
-    cfg = PlannerTrainConfig(epochs=8, rollouts_per_batch=2, planner=replace(PLANNER, goal_head=True), lr=3e-3)
-    assert "goal_weight" in cfg.to_dict() and "goal_weight" not in PlannerTrainConfig(planner=PLANNER).to_dict()
-    history = train_planner(samples, samples, tmp_path / "goal", progress=False, config=cfg)
-    errors = [e["val_goal_error_m"] for e in history["epochs"]]
-    assert errors[-1] < 0.7 * errors[0]  # it learns the goals of its training rollouts
-    planner = load_planner(tmp_path / "goal" / "planner.pt")
-    assert planner.goal is not None and planner.config.goal_head
-    with pytest.raises(ConfigError, match="goal_weight"):
-        PlannerTrainConfig(goal_weight=-1.0)
-
-
-def test_the_start_frame_planner_trains_on_recorded_start_poses_and_drives(rollouts, tmp_path):
-    data, encoder = rollouts
-    for r in data:  # the recording teacher gave every record the episode's first pose
-        first = r["records"][0]
-        assert first.start_pose == pytest.approx((0.0, 0.0, 0.0), abs=1e-6)
-        assert all(rec.start_pose is not None for rec in r["records"])
-    relabelled = {"episode_id": "e1#relabel0", "views_of": 1, "records": [replace(data[1]["records"][-1])]}
-    copies = [dict(r, records=[replace(rec, start_pose=None) for rec in r["records"]]) for r in data] + [relabelled]
-    attach_start_poses(copies)  # the same poses from the records' positions and headings
-    for r, c in zip(data, copies):
-        assert [x.start_pose for x in c["records"]] == [pytest.approx(x.start_pose, abs=1e-5) for x in r["records"]]
-    assert relabelled["records"][0].start_pose == pytest.approx(data[1]["records"][-1].start_pose, abs=1e-5)
-    cfg = PlannerTrainConfig(epochs=1, rollouts_per_batch=2, planner=replace(PLANNER, start_frame=True))
-    train_planner(StepSamples(data, words()), StepSamples(data, words()), tmp_path, cfg, progress=False)
-    model = load_planner(tmp_path / "planner.pt")
-    assert model.start_proj is not None
-    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
-    policy = PlannerPolicy(model, encoder, words()["left"])
-    rec = run_episode(env, Episode(), FanWaypoints(), policy, MapAgentConfig(max_planning_steps=3),
-                      np.random.default_rng(0))
-    env.close()
-    assert rec.num_visited >= 1 and policy.start is not None
-    with pytest.raises(ValueError, match="start_pose"):
-        model(collate([replace(data[0]["records"][0], start_pose=None)], [data[0]["views"]], [words()["left"]])[0])
-
-
-def test_a_tagged_planner_trains_keeps_the_encoders_heads_and_drives(rollouts, tmp_path):
-    from dgnav.model.object_tags import TAG_NAMES
-
-    data, encoder = rollouts
-    names = torch.randn(len(TAG_NAMES), 384)
-    cfg = PlannerTrainConfig(epochs=1, rollouts_per_batch=2, planner=replace(PLANNER, object_tags=True))
-    train_planner(StepSamples(data, words()), StepSamples(data, words()), tmp_path, cfg, progress=False,
-                  tags_from=(encoder, names))
-    model = load_planner(tmp_path / "planner.pt")
-    heads = torch.cat([encoder.category_head.weight, encoder.color_head.weight])
-    assert torch.equal(model.tags.head_weight, heads)  # frozen through training, saved with the planner
-    assert torch.allclose(model.tags.name_words, torch.nn.functional.normalize(names, dim=-1))
-    assert model.tags.proj.weight.abs().sum() > 0  # trained from zero
-    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
-    rec = run_episode(env, Episode(), FanWaypoints(), PlannerPolicy(model, encoder, words()["left"]),
-                      MapAgentConfig(max_planning_steps=3), np.random.default_rng(0))
-    env.close()
-    assert rec.num_visited >= 1
 
 
 def test_augmented_paths_are_checked_and_left_out_of_saved_configs_at_zero():
@@ -344,83 +224,3 @@ def test_augmented_paths_are_checked_and_left_out_of_saved_configs_at_zero():
     assert PlannerTrainConfig(augment_paths=5).to_dict()["augment_paths"] == 5
     with pytest.raises(ConfigError, match="augment_paths must be >= 0"):
         PlannerTrainConfig(augment_paths=-1)
-
-
-def test_match_batch_pairs_each_routes_last_step_with_its_candidate_instructions(rollouts):
-    data, _ = rollouts
-    samples = StepSamples(data, words(), mirror=True)  # "right" and "left" are each other's mirror
-    inputs, valid = samples.match_batch(samples.rollout_steps([0, 1, 2]), others=2)
-    assert valid.shape == (3, 4) and bool(valid.all())  # own, swapped, two others: three paths
-    c = 4
-    assert inputs.node_type.shape[0] == 3 * c
-    for a, i in enumerate([0, 1, 2]):
-        last = data[i]["records"][-1]
-        rows = slice(a * c, (a + 1) * c)
-        assert (inputs.node_type[rows] != 3).sum(-1).tolist() == [last.num_tokens] * c  # the route's last step
-        own, swapped, *others = (inputs.words[inputs.step_group[a * c + n]] for n in range(c))
-        text = data[i]["instructions"][0]
-        assert torch.equal(own[:len(words()[text])], torch.from_numpy(words()[text]))
-        flip = "left" if text == "right" else "right"
-        assert torch.equal(swapped[:len(words()[flip])], torch.from_numpy(words()[flip]))
-        other = data[(a + 1) % 3]["instructions"][0]
-        assert torch.equal(others[0][:len(words()[other])], torch.from_numpy(words()[other]))
-    # two routes: a second other is the route itself, invalid; the same path is never a negative
-    same = [data[0], {**data[2], "trajectory_id": "p"}, {**data[1], "trajectory_id": "p"}]
-    _, valid = StepSamples(same, words(), mirror=True).match_batch(range(len(StepSamples(same, words()))), 2, 2)
-    assert valid.tolist() == [[True, True, True, False], [True, True, True, False]]
-    _, valid = StepSamples(same, words(), mirror=True).match_batch(
-        StepSamples(same, words()).rollout_steps([1, 2]), 2)
-    assert valid.tolist() == [[True, True, False, False], [True, True, False, False]]
-    # a mirrored rollout's own words are the swapped instruction, and its negative the original
-    samples.draw_instructions(seed=0, epoch=0, mirror_p=1.0)
-    inputs, _ = samples.match_batch(samples.rollout_steps([0]), others=0)
-    assert torch.equal(inputs.words[inputs.step_group[0]][:4], torch.from_numpy(words()["left"]))
-    assert torch.equal(inputs.words[inputs.step_group[1]][:3], torch.from_numpy(words()["right"]))
-    with pytest.raises(ConfigError, match="mirror=True"):
-        StepSamples(data, words()).match_batch([0])
-
-
-def test_a_matching_planner_trains_and_reports_how_often_its_own_instruction_wins(rollouts, tmp_path):
-    data, _ = rollouts
-    samples = StepSamples(data, words(), mirror=True)
-    cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=4, lr=1e-3, planner=replace(PLANNER, path_matching=True))
-    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
-    first, row = history["epochs"][0], history["epochs"][-1]
-    # it learns (2.47 -> 2.34 here; with a learning rate of 1e-12 both epochs give 2.4725)
-    assert math.isfinite(row["train_loss"]) and row["train_loss"] < 0.97 * first["train_loss"]
-    assert 0 <= row["val_match_accuracy"] <= 1 and 0 <= row["val_match_side_accuracy"] <= 1
-    assert load_planner(tmp_path / "planner.pt").matcher is not None
-    assert "match_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["match_weight"] == 0.5
-    with pytest.raises(ConfigError, match="match_weight"):
-        PlannerTrainConfig(match_weight=-1.0)
-
-
-def test_align_batch_takes_each_routes_last_step_and_marks_shared_paths(rollouts):
-    data, _ = rollouts
-    same = [data[0], {**data[1], "trajectory_id": "p"}, {**data[3], "trajectory_id": "p"},
-            {**data[2], "views_of": 0}]  # the last is a relabelled one-step rollout: no whole route
-    samples = StepSamples(same, words())
-    assert samples.route_rollouts() == [0, 1, 2]
-    inputs, shared = samples.align_batch([2, 0, 1])
-    assert [(inputs.node_type[k] != 3).sum().item() for k in range(3)] == \
-        [same[i]["records"][-1].num_tokens for i in (2, 0, 1)]
-    for k, i in enumerate((2, 0, 1)):  # each step reads its own rollout's words
-        text = same[i]["instructions"][0]
-        assert torch.equal(inputs.words[inputs.step_group[k]][:len(words()[text])], torch.from_numpy(words()[text]))
-    assert shared.tolist() == [[True, False, True], [False, True, False], [True, False, True]]
-
-
-def test_an_aligning_planner_trains_and_reports_how_often_its_own_instruction_wins(rollouts, tmp_path):
-    data, _ = rollouts
-    samples = StepSamples(data, words())
-    cfg = PlannerTrainConfig(epochs=2, rollouts_per_batch=2, lr=1e-3, planner=replace(PLANNER, route_alignment=True))
-    history = train_planner(samples, samples, tmp_path, cfg, progress=False)
-    first, row = history["epochs"][0], history["epochs"][-1]
-    assert math.isfinite(row["train_loss"]) and row["train_loss"] < 0.9 * first["train_loss"]  # it learns
-    assert 0 <= row["val_align_accuracy"] <= 1
-    assert load_planner(tmp_path / "planner.pt").aligner is not None
-    assert "align_weight" not in PlannerTrainConfig().to_dict() and cfg.to_dict()["align_weight"] == 0.25
-    again = train_planner(samples, samples, tmp_path / "again", cfg, progress=False)  # the routes drawn by the seed
-    assert again["epochs"][-1]["train_loss"] == row["train_loss"]
-    with pytest.raises(ConfigError, match="align_weight"):
-        PlannerTrainConfig(align_weight=-1.0)

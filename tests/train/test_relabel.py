@@ -1,3 +1,5 @@
+import gzip
+import json
 import math
 
 import numpy as np
@@ -6,7 +8,6 @@ import pytest
 from dgnav.agent.graph_inputs import label_of, step_record, token_positions
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.store import Benchmark
-from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim.navmesh import NavMesh
@@ -19,7 +20,6 @@ from dgnav.train.relabel import (
     recover_heading,
     relabel_goals,
     teacher_label,
-    walked_route,
 )
 from dgnav.train.relabel_units import PACK, with_relabelled
 from dgnav.train.step_samples import StepSamples
@@ -98,6 +98,11 @@ def test_relabelled_goals_are_labelled_for_their_goal_and_resume(train_rollouts,
     assert relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", cfg, folder / "collection.json",
                          progress=False) == steps
     assert chunks[0].stat().st_mtime_ns == kept and own_goal_agreement(tmp_path / "r") == (labelled, labelled)
+    old = json.loads(gzip.decompress(chunks[0].read_bytes()))  # a chunk written up to fa00987: with branch_from
+    old["steps"] = [s | {"branch_from": None} for s in old["steps"]]
+    chunks[0].write_bytes(gzip.compress(json.dumps(old).encode()))
+    assert relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", cfg, folder / "collection.json",
+                         progress=False) == steps
     with pytest.raises(ConfigError, match="another config"):
         relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", RelabelConfig(chunk_size=3),
                       folder / "collection.json", progress=False)
@@ -119,33 +124,6 @@ def test_rollouts_of_other_episodes_are_relabelled_from_those_episodes(train_rol
     assert steps and steps == same  # the same episodes under other ids: the same relabelled steps
 
 
-def test_branch_goals_leave_the_walked_route_before_the_state_and_resume(train_rollouts, tmp_path):
-    root, folder, rollouts = train_rollouts
-    bench = Benchmark(root)
-    episodes = {str(e.episode_id): e for e in bench.episodes("R2R_CE", "train")}
-    cfg = RelabelConfig(chunk_size=3, branch=True, off_route_m=0.75)
-    steps = relabel_goals(root, "R2R_CE", rollouts, tmp_path / "b", cfg, folder / "collection.json", progress=False)
-    assert steps and all(s.step >= 1 for s in steps)  # a branch needs an earlier decision
-    assert len({(s.rollout, s.step) for s in steps}) == len(steps)  # one goal per state
-    for s in steps:
-        r, rec = rollouts[s.rollout], rollouts[s.rollout]["records"][s.step]
-        nav = bench.navmesh(episodes[r["episode_id"]].scene_id)
-        ghosts = token_positions(rec, rec.position_xy, rec.heading_rad)[rec.num_visited:]
-        assert s.label == teacher_label(GeodesicTeacher(nav, s.goal_xy), rec, ghosts)
-        assert s.text and s.progress_m >= 0 and 0 <= s.branch_from < s.step
-        positions = np.array([x.position_xy for x in r["records"][:s.branch_from + 1]])
-        path = np.concatenate([walked_route(nav, positions), nav.shortest_path(positions[-1], s.goal_xy)[1:]])
-        assert distance_to_path_m(path, rec.position_xy) >= cfg.off_route_m  # the state is off the new path
-        assert s.progress_m == pytest.approx(along_path_m(path, positions[-1]))
-    assert relabel_goals(root, "R2R_CE", rollouts, tmp_path / "b", cfg, folder / "collection.json",
-                         progress=False) == steps  # reused from its chunks
-    assert RelabelConfig().to_dict() == {k: v for k, v in RelabelConfig().to_dict().items()
-                                         if k not in ("branch", "off_route_m", "branch_draws")}
-    assert cfg.to_dict()["branch"] is True
-    with pytest.raises(ConfigError, match="off_route_m"):
-        RelabelConfig(off_route_m=-1.0)
-
-
 def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     _, _, rollouts = train_rollouts
     steps = [RelabelledStep(k % len(rollouts), 0, (0.0, 0.0), f"go to place {k}", 0, (), 0.5) for k in range(19)]
@@ -161,10 +139,6 @@ def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     assert len(new["views"]) == src.num_visited and np.array_equal(new["records"][0].dist_m, src.dist_m)
     assert with_relabelled(rollouts, steps, share=1.0, seed=3)[1] == units  # the seed alone decides
     assert all(r["views_of"] == s.rollout for r, s in zip(joined[len(rollouts):], steps))
-    by_source = with_relabelled(rollouts, steps, share=1.0, packs="rollout")[1][len(rollouts):]
-    assert sorted(i for p in by_source for i in p) == list(range(len(rollouts), len(joined)))
-    assert all(len({steps[i - len(rollouts)].rollout for i in p}) == 1 and len(p) <= PACK for p in by_source)
-    assert len(by_source) == len({s.rollout for s in steps})  # 19 steps over 8 rollouts: one pack each
     half = with_relabelled(rollouts, steps, share=0.5, seed=3)[0]
     assert len(rollouts) < len(half) < len(joined)
     assert with_relabelled(rollouts, steps, share=0.0)[0] == rollouts
@@ -174,19 +148,15 @@ def test_relabelled_steps_join_as_one_step_rollouts_in_packs(train_rollouts):
     assert [int(r["instructions"][0].split()[-1]) for r in per_step[len(rollouts):]] == [k for k in place if k < 10]
     with pytest.raises(ConfigError, match="share"):
         with_relabelled(rollouts, steps, share=1.5)
-    with pytest.raises(ConfigError, match="packs"):
-        with_relabelled(rollouts, steps, share=1.0, packs="sorted")
     words = {t: np.ones((3, 384), np.float32) for r in joined for t in r["instructions"]}
     samples = StepSamples(joined, words, units=units)
     assert samples.unit_steps([len(rollouts)]) == [samples.steps_of[i][0] for i in packs[0]]
     inputs, labels = samples.batch(samples.unit_steps([len(rollouts) + 2]))
     assert inputs.words.shape[0] == 3 and labels.tolist() == [0, 0, 0]  # a pack: three steps, three instructions
-    joined, units = with_relabelled(rollouts, steps, share=1.0, packs="rollout")
-    samples = StepSamples(joined, words, units=units)
-    pack = units[len(rollouts)]  # steps 0, 8, 16: all from rollout 0, at its first record
-    inputs, _ = samples.batch(samples.unit_steps([len(rollouts)]))
-    assert len(pack) == 3 and inputs.words.shape[0] == 3 and len(inputs.views) == rollouts[0]["records"][0].num_visited
-    assert samples.describe_units([len(rollouts)]).count("#relabel") == 3
+    inputs, _ = samples.batch(samples.unit_steps([len(rollouts)]))  # a source's panoramas go in once
+    sources = {joined[i]["views_of"] for i in packs[0]}
+    assert len(sources) < PACK and len(inputs.views) == sum(rollouts[k]["records"][0].num_visited for k in sources)
+    assert samples.describe_units([len(rollouts)]).count("#relabel") == PACK
 
 
 def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off():
@@ -196,12 +166,5 @@ def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off()
         PlannerTrainConfig(relabel_share=1.2)
     with pytest.raises(ConfigError, match="relabel"):
         PlannerTrainConfig(relabel_goals_per_step=0)
-    with pytest.raises(ConfigError, match="relabel_packs"):
-        PlannerTrainConfig(relabel_packs="sorted")
-    assert "relabel_packs" not in PlannerTrainConfig(relabel_share=0.5).to_dict()
-    assert "relabel_branch_share" not in PlannerTrainConfig(relabel_share=0.5).to_dict()
-    assert PlannerTrainConfig(relabel_branch_share=0.5).to_dict()["relabel_branch_share"] == 0.5
-    with pytest.raises(ConfigError, match="relabel_branch_share"):
-        PlannerTrainConfig(relabel_branch_share=-0.1)
     with pytest.raises(ConfigError, match="min_goal_m"):
         RelabelConfig(min_goal_m=5.0, max_goal_m=2.0)

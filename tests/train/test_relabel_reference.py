@@ -1,7 +1,7 @@
 """Relabelling with prefixes walked leg by leg, a house's distance fields kept, and the faster
 navmesh and analyse_path (issue 50) against the original kept here (:func:`reference_relabel_chunk`,
 on :class:`ReferenceNavMesh` and :func:`reference_analyse_path`): the same steps, written to the same
-chunk bytes, for goals and branch goals."""
+chunk bytes."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.data.augment import STYLE
 from dgnav.data.instructions import generate_instruction
 from dgnav.data.store import Benchmark
-from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
+from dgnav.data.sub_instructions import along_path_m
 from dgnav.errors import SceneError
 from dgnav.io import dumps_json, gzip_bytes
 from dgnav.sim.navmesh import NavMesh
@@ -73,10 +73,7 @@ def reference_relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             ghosts = token_positions(rec, here, heading)[rec.num_visited:]
             agree += teacher_label(GeodesicTeacher(navmesh, e.goal_xy), rec, ghosts) == rec.label
             checked += 1
-            if cfg.branch and k == 0:
-                continue  # no earlier decision to branch at
-            b = int(rng.integers(0, k)) if cfg.branch else k  # where the new path leaves the walked route
-            origin = positions[b]
+            origin = here
             start = origin if navmesh.is_navigable(origin) else navmesh.snap(origin)
             if start is None:
                 continue
@@ -85,24 +82,17 @@ def reference_relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
             if not len(near):
                 continue
-            prefix = reference_walked_route(navmesh, positions[:b + 1])
-            draws = cfg.goals_per_step * (cfg.branch_draws if cfg.branch else 1)
-            kept = 0
-            for goal in nodes[rng.choice(near, size=min(draws, len(near)), replace=False)]:
-                if kept == cfg.goals_per_step:
-                    break
+            prefix = reference_walked_route(navmesh, positions[:k + 1])
+            for goal in nodes[rng.choice(near, size=min(cfg.goals_per_step, len(near)), replace=False)]:
                 try:
                     path = np.concatenate([prefix, navmesh.shortest_path(origin, goal)[1:]])
                 except SceneError:
                     continue
-                if cfg.branch and distance_to_path_m(path, here) < cfg.off_route_m:
-                    continue  # the new path passes by the agent: step k would not be off it
                 gen = generate_instruction(reference_analyse_path(spec, path, e.start_heading_rad), rng, STYLE[dataset])
                 label = teacher_label(GeodesicTeacher(navmesh, goal), rec, ghosts)
                 subs = tuple((int(s.start), int(s.end), float(s.at_m)) for s in gen.sub_instructions)
                 out.append(asdict(RelabelledStep(i, k, (float(goal[0]), float(goal[1])), gen.text, label, subs,
-                                                 float(along_path_m(path, origin)), b if cfg.branch else None)))
-                kept += 1
+                                                 float(along_path_m(path, origin)))))
     return out, (agree, checked)
 
 
@@ -119,8 +109,7 @@ def recorded(smoke_benchmark, models, tmp_path_factory):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("config", [RelabelConfig(goals_per_step=2), RelabelConfig(branch=True, seed=3)],
-                         ids=["goals", "branch"])
+@pytest.mark.parametrize("config", [RelabelConfig(goals_per_step=2), RelabelConfig(seed=3)], ids=["goals", "seed3"])
 def test_relabelled_chunks_are_the_originals_byte_for_byte(recorded, config):
     root, rollouts, episodes = recorded
     args = (str(root), "R2R_CE", rollouts, 5, config, {r["episode_id"]: episodes[r["episode_id"]] for r in rollouts})
@@ -130,8 +119,6 @@ def test_relabelled_chunks_are_the_originals_byte_for_byte(recorded, config):
     assert chunk(got) == chunk(want)  # what relabel_goals writes
     steps = [RelabelledStep(**s) for s in got[0]]
     assert len({(s.rollout, s.step) for s in steps}) > 10  # states of every rollout
-    if config.branch:
-        assert any(s.branch_from is not None and s.branch_from < s.step - 1 for s in steps)
 
 
 def test_walked_prefixes_are_the_walked_routes(recorded):

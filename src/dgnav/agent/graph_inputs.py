@@ -14,7 +14,6 @@ import numpy as np
 
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.model.batch import NUM_VIEWS, StepRecord
-from dgnav.sim.conventions import wrap_angle
 
 DIST_SCALE_M = 30.0
 MAX_DIST_M = 100.0  # unreachable pairs (should not happen on a connected map) are clipped here
@@ -62,14 +61,6 @@ def to_agent_frame(position, heading_rad: float, point_xy) -> np.ndarray:
     dx, dy = np.asarray(point_xy, float) - np.asarray(position, float)
     c, s = np.cos(heading_rad), np.sin(heading_rad)
     return np.array([c * dx + s * dy, -s * dx + c * dy], np.float32)
-
-
-def start_pose_in_agent_frame(position, heading_rad: float, start_xy, start_heading_rad: float) -> tuple:
-    """(x, y, dtheta): the episode's first planning pose seen from the agent's present one, for
-    :attr:`StepRecord.start_pose` (position in metres, x ahead and y left; heading difference in
-    radians, counter-clockwise)."""
-    x, y = to_agent_frame(position, heading_rad, start_xy)
-    return float(x), float(y), float(wrap_angle(start_heading_rad - heading_rad))
 
 
 def label_of(record: StepRecord, ghost_id: int | None) -> int:

@@ -10,8 +10,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from dgnav.agent.frontier_memory import FrontierMemory
-from dgnav.agent.graph_inputs import label_of, start_pose_in_agent_frame, step_record
+from dgnav.agent.graph_inputs import label_of, step_record
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import DgnavError
 from dgnav.mapping.topo_graph import TopoGraph
@@ -21,23 +20,13 @@ from dgnav.model.view_encoder import ViewEncoder
 
 
 class ViewMemory:
-    """View features (12, Dv) of each visited node, in visiting order, and the episode's first
-    planning pose (:meth:`with_start_pose`)."""
+    """View features (12, Dv) of each visited node, in visiting order."""
 
     needs_observation = True
 
     def __init__(self, view_encoder: ViewEncoder):
         self.view_encoder = view_encoder
         self.views: list[np.ndarray] = []
-        self.start: tuple | None = None  # (position, heading) at the first decision
-
-    def with_start_pose(self, record: StepRecord, position, heading_rad: float) -> StepRecord:
-        """``record`` with its :attr:`~dgnav.model.batch.StepRecord.start_pose`; the first call of an
-        episode (one memory per episode) fixes the start."""
-        if self.start is None:
-            self.start = ((float(position[0]), float(position[1])), float(heading_rad))
-        record.start_pose = start_pose_in_agent_frame(position, heading_rad, *self.start)
-        return record
 
     def on_visit(self, graph: TopoGraph, node: int, observation) -> None:
         if node != len(self.views):
@@ -53,17 +42,12 @@ class ViewMemory:
 class PlannerPolicy(ViewMemory):
     """The learned planner: greedy over STOP and ghosts; stop probability = softmax at STOP.
 
-    ``frontier_memory`` = w > 0 pools each ghost's present score with its first one
-    (:mod:`dgnav.agent.frontier_memory`; greedy only). :meth:`token_probs` gives the last
-    decision's probabilities of STOP and each ghost, for the teacher shadow."""
+    :meth:`token_probs` gives the last decision's probabilities of STOP and each ghost, for the
+    teacher shadow."""
 
     def __init__(self, planner: DGNavPlanner, view_encoder: ViewEncoder, words: np.ndarray,
-                 sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False,
-                 frontier_memory: float = 0.0):
+                 sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False):
         super().__init__(view_encoder)
-        if frontier_memory and sample:
-            raise DgnavError("PlannerPolicy: frontier_memory chooses greedily; it cannot be used with sample=True")
-        self.memory = FrontierMemory(frontier_memory) if frontier_memory else None
         self._last: tuple | None = None  # (ghost ids, STOP probability, ghost probabilities) of the last decision
         self.planner = planner.eval()
         self.words = np.asarray(words, np.float32)
@@ -88,7 +72,7 @@ class PlannerPolicy(ViewMemory):
         return dict(self._info)
 
     def decide(self, graph, current, position, heading_rad, observation=None):
-        record = self.with_start_pose(self._record(graph, current, position, heading_rad), position, heading_rad)
+        record = self._record(graph, current, position, heading_rad)
         return self._choose(record, self.scores(record))
 
     def _record(self, graph, current, position, heading_rad) -> StepRecord:
@@ -104,9 +88,6 @@ class PlannerPolicy(ViewMemory):
     def _choose(self, record: StepRecord, probs: np.ndarray):
         ghost_p = probs[1 + record.num_visited:]  # tokens: STOP, visited..., ghosts...
         self._last = (list(record.ghost_ids), float(probs[0]), ghost_p)  # token_probs() formats it on demand
-        if self.memory is not None:
-            ghost = self.memory.choose(record.ghost_ids, float(probs[0]), ghost_p)
-            return (None if ghost < 0 else ghost), float(probs[0])
         k = int(self.rng.choice(len(probs), p=probs / probs.sum())) if self.sample else int(np.argmax(probs))
         return token_to_action(record, k, record.num_visited), float(probs[0])
 
@@ -119,8 +100,7 @@ class PlannerPolicy(ViewMemory):
         planner = policies[0].planner
         if any(p.planner is not planner for p in policies):
             raise DgnavError("PlannerPolicy.decide_batch: the policies must share one planner")
-        records = [p.with_start_pose(p._record(r.graph, r.current, r.position, r.heading_rad), r.position,
-                                     r.heading_rad) for p, r in zip(policies, requests)]
+        records = [p._record(r.graph, r.current, r.position, r.heading_rad) for p, r in zip(policies, requests)]
         inputs, _ = collate(records, [p.stacked() for p in policies], [p.words for p in policies])
         out = planner(inputs, return_maps=any(p.keep_maps for p in policies))
         probs = torch.softmax(out["logits"], dim=-1).numpy()  # (B, N_max), 0 at padding
@@ -165,7 +145,7 @@ class RecordingTeacher(ViewMemory):
 
     def decide(self, graph, current, position, heading_rad, observation=None):
         choice, record = labelled_record(self.teacher, graph, current, position, heading_rad)
-        self.records.append(self.with_start_pose(record, position, heading_rad))
+        self.records.append(record)
         executed = choice
         if graph.num_ghosts and self.rng.random() < self.deviation_p:
             executed = graph.ghost_ids()[int(self.rng.integers(graph.num_ghosts))]

@@ -75,8 +75,7 @@ def _cmd_eval(args) -> None:
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
                                 args.waypoints, args.max_episodes, args.workers, args.tag, args.seed,
                                 lockstep=args.lockstep, teacher_first=args.teacher_first, teacher_mix=args.teacher_mix,
-                                teacher_shadow=shadow, frontier_memory=args.frontier_memory, device=device,
-                                precision=precision)
+                                teacher_shadow=shadow, device=device, precision=precision)
     print(f"{args.policy}: {format_summary(summary)} -> {out}")
     if shadow:
         from dgnav.eval.records import read_records
@@ -188,9 +187,6 @@ def add_commands(sub) -> None:
     ev.add_argument("--teacher-mix", type=float, default=0.0, metavar="Q",
                     help="what-if: execute the teacher's choice at each decision with probability Q "
                          "(implies --teacher-shadow)")
-    ev.add_argument("--frontier-memory", type=float, default=0.0, metavar="W",
-                    help="planner: pool each ghost's present score with its first one, weight W in [0, 1] "
-                         "(agent.frontier_memory; default 0, the planner alone)")
     _device_options(ev, "auto")
     ev.set_defaults(func=_cmd_eval)
 

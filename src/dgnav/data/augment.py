@@ -9,17 +9,10 @@ their three instructions and has to read what they say. Only train episodes are 
 (never a split that is evaluated).
 
 The paraphrases depend only on the benchmark, the episode and ``seed``.
-
-Mirror augmentation reflects a whole rollout left-to-right: :func:`mirror_instruction` swaps
-"left" and "right" in the words, :func:`dgnav.model.batch.mirror_record` and
-:func:`~dgnav.model.batch.mirror_views` negate every bearing the planner sees. In the reflected
-house the teacher's choice is the same token, so a side ("the second door on the left") can only
-be read from the words, never guessed from the house.
 """
 
 from __future__ import annotations
 
-import re
 import zlib
 
 import numpy as np
@@ -31,7 +24,6 @@ from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError
 
 STYLE = {"R2R_CE": "r2r", "RxR_CE": "rxr"}
-_SIDES = re.compile(r"\b(left|right)\b", re.IGNORECASE)
 
 
 def paraphrases(bench: Benchmark, dataset: str, episodes: list[Episode], k: int, seed: int = 0) -> dict[str, list[str]]:
@@ -52,12 +44,3 @@ def generated_paraphrases(bench: Benchmark, dataset: str, episodes: list[Episode
         rng = np.random.default_rng([seed, zlib.crc32(str(e.episode_id).encode())])
         out[str(e.episode_id)] = [generate_instruction(facts, rng, STYLE[dataset]) for _ in range(k)]
     return out
-
-
-def mirror_instruction(text: str) -> str:
-    """The instruction for the mirrored house: every "left" becomes "right" and back (case kept)."""
-    def swap(m: re.Match) -> str:
-        word = m.group(0)
-        other = "right" if word.lower() == "left" else "left"
-        return other.capitalize() if word[0].isupper() else other
-    return _SIDES.sub(swap, text)

@@ -50,7 +50,6 @@ class EvalConfig:
     teacher_shadow: bool = False  # note the teacher's choice and ghost distances at every step (eval.regret)
     teacher_first: int = 0  # with teacher_shadow: the teacher's choice is executed at the first K decisions
     teacher_mix: float = 0.0  # with teacher_shadow: ... and at each decision with this probability
-    frontier_memory: float = 0.0  # planner: weight w of each ghost's first score (agent.frontier_memory)
 
     def __post_init__(self):
         if self.policy not in POLICIES:
@@ -61,20 +60,16 @@ class EvalConfig:
         if not 0 <= self.teacher_mix <= 1 or (self.teacher_mix and not self.teacher_shadow):
             raise ConfigError(f"EvalConfig.teacher_mix must be in [0, 1] and needs teacher_shadow=True, "
                               f"got {self.teacher_mix}")
-        if not 0 <= self.frontier_memory <= 1 or (self.frontier_memory and self.policy != "planner"):
-            raise ConfigError(f"EvalConfig.frontier_memory must be in [0, 1] and needs policy='planner', "
-                              f"got {self.frontier_memory} with policy {self.policy!r}")
 
     @property
     def planning_steps(self) -> int:
         return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
 
     def to_dict(self) -> dict:
-        """The config as claimed in eval_config.json; ``teacher_shadow``, ``teacher_first``,
-        ``teacher_mix`` and ``frontier_memory`` are left out while off, so evaluations claimed before
-        they existed still match."""
+        """The config as claimed in eval_config.json; ``teacher_shadow``, ``teacher_first`` and
+        ``teacher_mix`` are left out while off, so evaluations claimed before they existed still match."""
         d = asdict(self)
-        for key in ("teacher_shadow", "teacher_first", "teacher_mix", "frontier_memory"):
+        for key in ("teacher_shadow", "teacher_first", "teacher_mix"):
             if not d[key]:
                 del d[key]
         return d
@@ -143,8 +138,7 @@ def episode_policy(config: EvalConfig, models: Models, bench: Benchmark, episode
         return RandomGhostPolicy(rng)
     from dgnav.agent.policies import PlannerPolicy
 
-    return PlannerPolicy(models.planner, models.view_encoder, words, keep_maps=keep_maps,
-                         frontier_memory=config.frontier_memory)
+    return PlannerPolicy(models.planner, models.view_encoder, words, keep_maps=keep_maps)
 
 
 def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: bool = True,

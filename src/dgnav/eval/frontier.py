@@ -1,15 +1,10 @@
 """Does the planner's first judgement of a ghost remember the way back? Read from shadow records.
 
 The teacher-shadow notes of a planner evaluation (:mod:`dgnav.eval.regret`) hold, at every
-decision, the planner's probability of STOP and of each ghost (``policy_p``). Two readings of
-them, both on the planner's own states:
-
-* :func:`backtrack_ranks`: off the route, where the teacher goes back to an earlier ghost g*, how
-  the planner ranks g* now, and how it ranked g* at the decision where g* first appeared.
-* :func:`memory_agreement`: the agreement with the teacher that frontier memory
-  (:mod:`dgnav.agent.frontier_memory`) with weight w would have had at those same decisions.
-  This is a first-order estimate only: executing the pooled choice changes the states that
-  follow. The evaluation with ``EvalConfig.frontier_memory`` measures the real effect.
+decision, the planner's probability of STOP and of each ghost (``policy_p``).
+:func:`backtrack_ranks` reads them on the planner's own states: off the route, where the teacher
+goes back to an earlier ghost g*, how the planner ranks g* now, and how it ranked g* at the
+decision where g* first appeared.
 
 Routes are the planner's own, as in :func:`~dgnav.eval.regret.regret_by_step`: "on route" while
 each earlier decision agreed with the teacher. Environment side: no torch.
@@ -19,7 +14,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from dgnav.agent.frontier_memory import FrontierMemory
 from dgnav.errors import DatasetError
 from dgnav.eval.regret import shadow_notes, target_kind
 
@@ -66,29 +60,3 @@ def backtrack_ranks(records: list[dict]) -> dict:
             "median_ghosts_now": float(np.median(ghosts_now)) if n else None,
             "median_ghosts_then": float(np.median(ghosts_then)) if n else None}
 
-
-def memory_agreement(records: list[dict], weights=(0.0, 0.25, 0.5, 0.75, 1.0)) -> list[dict]:
-    """Per weight w: the agreement (%) of frontier memory's choice with the teacher's at the
-    planner's own decisions, on route, off route, and off route where the teacher goes back to an
-    earlier ghost, with the step counts. w = 0 gives the planner's own agreement (up to the
-    rounding of the stored probabilities)."""
-    rows = []
-    for w in weights:
-        notes: dict[str, list[tuple[str, bool]]] = {"on": [], "off": []}  # (teacher's target kind, agreement)
-        for rec in records:
-            memory, on_route, previous = FrontierMemory(w), True, None
-            for step in shadow_notes(rec):
-                p = _policy_p(rec, step)
-                ids = [int(g) for g in p if g != "-1"]
-                pick = memory.choose(ids, p["-1"], [p[str(g)] for g in ids])
-                notes["on" if on_route else "off"].append((target_kind(step, previous, step["teacher"]),
-                                                           pick == step["teacher"]))
-                on_route &= step["choice"] == step["teacher"]
-                previous = step
-        back = [a for t, a in notes["off"] if t == "earlier ghost"]
-        rows.append({"weight": float(w),
-                     **{f"{r}_route": 100.0 * float(np.mean([a for _, a in n])) if n else None
-                        for r, n in notes.items()},
-                     "off_route_back": 100.0 * float(np.mean(back)) if back else None,
-                     "on_steps": len(notes["on"]), "off_steps": len(notes["off"]), "back_steps": len(back)})
-    return rows

@@ -5,8 +5,7 @@ whole episode: the view features (``views`` (V, 12, Dv), one panorama per visite
 visiting order) and the instruction words. Token order: [STOP, visited 0 .. P-1, ghosts by
 id]; ``ghost_sources`` lists, per ghost, the flattened indices node * 12 + view of the
 candidate views that produced it.
-The agent side builds records (:mod:`dgnav.agent.graph_inputs`); this module only pads, and
-reflects records for mirror augmentation (:func:`mirror_record`, :func:`mirror_views`).
+The agent side builds records (:mod:`dgnav.agent.graph_inputs`); this module only pads.
 """
 
 from __future__ import annotations
@@ -19,7 +18,6 @@ import torch
 from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, NODE_VISITED, POS_FEATURES, PlannerInputs
 
 NUM_VIEWS = 12
-MIRROR_VIEW = (-np.arange(NUM_VIEWS)) % NUM_VIEWS  # view k (heading + 30k deg) <-> view -k
 
 
 @dataclass
@@ -32,9 +30,6 @@ class StepRecord:
     label: int = -1  # teacher's token index (0 = STOP), -1 if none
     position_xy: tuple[float, float] | None = None  # the agent's position (world frame, m), recorded in Stage A
     heading_rad: float | None = None  # and its heading (world frame); None in collections made before it was kept
-    # the episode's first planning pose in this step's agent frame: (x ahead, y left) m, heading difference rad
-    # (dgnav.agent.graph_inputs.start_pose_in_agent_frame); for PlannerConfig.start_frame
-    start_pose: tuple[float, float, float] | None = None
 
     @property
     def num_tokens(self) -> int:
@@ -54,26 +49,13 @@ class StepRecord:
                 "ghost_sources": [list(s) for s in self.ghost_sources],
                 "pos_features": self.pos_features.astype(np.float32), "dist_m": self.dist_m.astype(np.float32),
                 "label": int(self.label)} | {k: v for k, v in (("position_xy", self.position_xy),
-                                                                ("heading_rad", self.heading_rad),
-                                                                ("start_pose", self.start_pose)) if v is not None}
+                                                                ("heading_rad", self.heading_rad)) if v is not None}
 
-
-def mirror_views(views: np.ndarray) -> np.ndarray:
-    """Panoramas (V, 12, Dv) of the house reflected about each pose's heading: view k looks at
-    heading + 30k deg, so the reflected view k is the original view -k (mod 12)."""
-    return np.asarray(views)[:, MIRROR_VIEW]
-
-
-def mirror_record(record: StepRecord) -> StepRecord:
-    """The step in the reflected house: every bearing is negated (sin of the relative heading,
-    position feature 0; the start pose's y and heading difference) and ghost sources point at the
-    reflected views; distances, the step id and the teacher's label are unchanged."""
-    pos = record.pos_features.copy()
-    pos[:, 0] = -pos[:, 0]
-    sources = [[s - s % NUM_VIEWS + int(MIRROR_VIEW[s % NUM_VIEWS]) for s in src] for src in record.ghost_sources]
-    start = None if record.start_pose is None else (record.start_pose[0], -record.start_pose[1], -record.start_pose[2])
-    return StepRecord(record.num_visited, list(record.ghost_ids), sources, pos, record.dist_m, record.label,
-                      record.position_xy, record.heading_rad, start)
+    @classmethod
+    def from_dict(cls, d: dict) -> StepRecord:
+        """The record :meth:`to_dict` wrote. Records written up to fa00987 may also hold ``start_pose``
+        (for the removed ``PlannerConfig.start_frame``); it is ignored."""
+        return cls(**{k: v for k, v in d.items() if k != "start_pose"})
 
 
 def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.ndarray], groups=None,
@@ -117,8 +99,6 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
     pos = np.zeros((b, n, POS_FEATURES), np.float32)
     dist = np.zeros((b, n, n), np.float32)
     labels = np.full(b, -100, np.int64)  # -100: ignored by cross_entropy
-    start_poses = None if any(r.start_pose is None for r in records) else \
-        np.array([r.start_pose for r in records], np.float32)  # (B, 3)
     for i, r in enumerate(records):
         pv, gv = r.num_visited, len(r.ghost_ids)
         base = offsets[step_group[i]]
@@ -139,7 +119,6 @@ def collate(records: list[StepRecord], views: list[np.ndarray], words: list[np.n
         words=out_words, word_valid=word_valid, step_group=step_group, views=out_views, visited_index=visited_index,
         ghost_sources=sources, ghost_source_valid=source_valid, node_type=node_type, pos_features=pos,
         dist_m=dist).items()}
-    t["start_pose"] = None if start_poses is None else torch.from_numpy(start_poses).to(device)
     return PlannerInputs(**t), torch.from_numpy(labels).to(device)
 
 

@@ -35,16 +35,6 @@ class PlannerInputs:
     node_type: torch.Tensor  # (B, 1 + P + G) long
     pos_features: torch.Tensor  # (B, 1 + P + G, 7)
     dist_m: torch.Tensor  # (B, 1 + P + G, 1 + P + G)
-    start_pose: torch.Tensor | None = None  # (B, 3) the first planning pose in each step's agent frame, if known
-
-
-def ghost_step_ids(x: PlannerInputs) -> torch.Tensor:
-    """(B, G) the step id (visiting order) of the visited node that first saw each ghost: the
-    earliest panorama among its candidate views, counted from its step's first panorama; 0 for
-    padding ghosts."""
-    first = x.ghost_sources.masked_fill(~x.ghost_source_valid, torch.iinfo(torch.long).max).amin(-1)  # (B, G)
-    node = torch.div(first, x.views.shape[1], rounding_mode="floor") - x.visited_index[:, :1]  # (B, G)
-    return node.masked_fill(~x.ghost_source_valid.any(-1), 0)
 
 
 def masked_mean(x: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:

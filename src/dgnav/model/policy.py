@@ -11,18 +11,12 @@ Tokens per sample: ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``
 3. Graph tokens = token + Linear(position features, 7) + type embedding, then LN. The position
    features p (docs/design.md 2.5): sin / cos of relative heading and elevation, Euclidean distance / 30,
    path distance / 30, step id / 10 -- computed on the agent side.
-   Options of ours, all off by default (a sentence on each in :class:`PlannerConfig`):
+   Options of ours, off by default (a sentence on each in :class:`PlannerConfig`):
    - ``metric_positions``: distances / 3 m and no bearing at the agent's own place
      (:func:`~dgnav.model.planner_inputs.metric_positions`);
-   - ``geo_text_attention``: g_i = CrossAttn(MLP(p_i), W, W) is added before the LN, so a ghost's
-     bearing can pick out the turn words without going through its panorama features;
-   - ``ghost_step_id``: a ghost's step-id feature (0 in docs/design.md 2.5) is that of the visited node
-     that first saw it (:func:`~dgnav.model.planner_inputs.ghost_step_ids`);
-   - ``sub_instruction_pointer`` (:mod:`dgnav.model.sub_instruction`), ``goal_head``
-     (:mod:`dgnav.model.goal_head`), ``start_frame`` (:mod:`dgnav.model.start_frame`),
-     ``object_tags`` (:mod:`dgnav.model.object_tags`) add to the tokens or their scores;
-   - ``path_matching`` (:mod:`dgnav.model.path_matching`) and ``route_alignment``
-     (:mod:`dgnav.model.route_alignment`) are training tasks on the same encoders.
+   - ``sub_instruction_pointer`` (:mod:`dgnav.model.sub_instruction`) adds to the tokens' scores.
+   Options that measured no better than off were removed (docs/findings.md, "Options removed from
+   the core").
 4. :class:`~dgnav.model.graph_transformer.DynamicGraphTransformer` with the distance matrix.
 5. A 2-layer head scores every token; visited and padding tokens are masked to -inf, so only
    STOP and ghosts can be chosen.
@@ -38,28 +32,20 @@ import torch
 from torch import nn
 
 from dgnav.errors import ConfigError
-from dgnav.model.goal_head import GoalHead
 from dgnav.model.graph_transformer import DynamicGraphTransformer
-from dgnav.model.object_tags import ObjectTags
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
-from dgnav.model.path_matching import PathMatchHead
 from dgnav.model.planner_inputs import (
     NODE_GHOST,
     NODE_PAD,
     NODE_STOP,
-    NODE_VISITED,
     POS_FEATURES,
     PlannerInputs,
-    ghost_step_ids,
     masked_mean,
     metric_positions,
 )
-from dgnav.model.route_alignment import RouteAlignment
-from dgnav.model.start_frame import START_FEATURES, start_frame_features
 from dgnav.model.sub_instruction import SubInstructionPointer
 
-OFF_BY_DEFAULT = ("metric_positions", "geo_text_attention", "sub_instruction_pointer", "ghost_step_id", "goal_head",
-                  "start_frame", "object_tags", "path_matching", "route_alignment")
+OFF_BY_DEFAULT = ("metric_positions", "sub_instruction_pointer")
 
 
 @dataclass(frozen=True)
@@ -80,14 +66,7 @@ class PlannerConfig:
     geo_dropout_p: float = 0.0
     esem_hidden: int | None = 64  # E_sem MLP width; None = hidden (the paper). Its cost grows as N^2 width^2
     metric_positions: bool = False  # distances / 3 m, no bearing at the own place (planner_inputs.metric_positions)
-    geo_text_attention: bool = False  # words read with a query from the position features alone (module doc)
     sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
-    ghost_step_id: bool = False  # a ghost's step id = that of the node that first saw it (module doc)
-    goal_head: bool = False  # predict the goal's place and score tokens by their distance from it (module doc)
-    start_frame: bool = False  # tokens also placed in the frame of the episode's first pose (module doc)
-    object_tags: bool = False  # tokens also get the view encoder's object / colour tags, matched to the words
-    path_matching: bool = False  # a head scoring instruction against route (dgnav.model.path_matching)
-    route_alignment: bool = False  # dual-encoder words-route alignment (dgnav.model.route_alignment)
 
     def __post_init__(self):
         if self.hidden % self.heads or self.hidden % 2:
@@ -125,22 +104,13 @@ class DGNavPlanner(nn.Module):
         self.stop_token = nn.Parameter(torch.zeros(c.hidden))
         self.pos_proj = nn.Linear(POS_FEATURES, c.hidden)
         self.type_emb = nn.Embedding(4, c.hidden)
-        self.start_proj = nn.Linear(START_FEATURES, c.hidden) if c.start_frame else None
-        self.tags = ObjectTags(c.view_dim, c.text_dim, c.hidden) if c.object_tags else None  # filled by tags.load
         self.token_norm = nn.LayerNorm(c.hidden)
-        if c.geo_text_attention:
-            self.geo_query = nn.Sequential(nn.Linear(POS_FEATURES, c.hidden), nn.ReLU(), nn.Linear(c.hidden, c.hidden))
-            self.geo_text = nn.MultiheadAttention(c.hidden, c.heads, dropout=c.dropout, batch_first=True)
         self.pointer = SubInstructionPointer(c.hidden) if c.sub_instruction_pointer else None
-        self.goal = GoalHead(c.hidden) if c.goal_head else None
         self.drop = nn.Dropout(c.dropout)
         self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
                                              c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
         self.head = nn.Sequential(nn.Linear(c.hidden, c.hidden), nn.ReLU(), nn.LayerNorm(c.hidden),
                                   nn.Linear(c.hidden, 1))
-        # made last, so the other weights start as a planner's without it (same seed)
-        self.matcher = PathMatchHead(c.hidden) if c.path_matching else None
-        self.aligner = RouteAlignment(c.hidden) if c.route_alignment else None
 
     def encode_text(self, words: torch.Tensor, word_valid: torch.Tensor):
         w = self.text_proj(words)
@@ -176,22 +146,7 @@ class DGNavPlanner(nn.Module):
         if tokens.shape[1] != x.node_type.shape[1]:
             raise ValueError(f"{tokens.shape[1]} tokens but node_type has {x.node_type.shape[1]}")
         pos = metric_positions(x.pos_features) if self.config.metric_positions else x.pos_features
-        if self.config.ghost_step_id:  # ghosts: the step id of the node that first saw them, / 10 as visited nodes'
-            g = x.ghost_sources.shape[1]
-            pos = pos.clone()
-            pos[:, -g:, 6] = ghost_step_ids(x).to(pos.dtype) / 10.0
         tokens = tokens + self.pos_proj(pos) + self.type_emb(x.node_type)
-        if self.start_proj is not None:
-            if x.start_pose is None:
-                raise ValueError("PlannerConfig.start_frame needs every step's start_pose (StepRecord.start_pose)")
-            tokens = tokens + self.start_proj(start_frame_features(x.pos_features, x.dist_m, x.start_pose))
-        if self.tags is not None:  # which tags each group's instruction names: (R, T) -> (B, T)
-            m, r = self.tags.named(x.words, x.word_valid)
-            tokens = tokens + self.tags(x.views, x.visited_index, x.ghost_sources, x.ghost_source_valid,
-                                        m[x.step_group], r[x.step_group])
-        if self.config.geo_text_attention:  # (B, N, D): each token's words, chosen by its position alone
-            tokens = tokens + self.geo_text(self.geo_query(pos), words, words,
-                                            key_padding_mask=~word_valid, need_weights=False)[0]
         return words, word_valid, pooled, self.drop(self.token_norm(tokens))
 
     def forward(self, x: PlannerInputs, return_maps: bool = False, cache: dict | None = None) -> dict:
@@ -206,24 +161,11 @@ class DGNavPlanner(nn.Module):
         if self.pointer is not None:
             out["pointer_logits"], match = self.pointer(v[:, 0], words, word_valid, v0)
             logits = logits + match
-        if self.goal is not None:  # the true position features: ghost_step_id only changes feature 6
-            out["goal_xy"], near = self.goal(v[:, 0], x.pos_features)
-            logits = logits + near
-        if self.matcher is not None:
-            out["match_logits"] = self.matcher(v[:, 0])
         choosable = (x.node_type == NODE_STOP) | (x.node_type == NODE_GHOST)
         out |= {"logits": logits.masked_fill(~choosable, float("-inf")), "tokens": v}
         if return_maps:
             out["maps"] = maps
         return out
-
-    def alignment_logits(self, x: PlannerInputs) -> torch.Tensor:
-        """(B routes, B instructions) alignment logits of B steps, each a route's last
-        (:mod:`dgnav.model.route_alignment`): its pooled words against the mean of its visited tokens."""
-        if self.aligner is None:
-            raise ValueError("alignment_logits needs PlannerConfig.route_alignment")
-        _, _, pooled, v0 = self.input_tokens(x)
-        return self.aligner(pooled, masked_mean(v0, x.node_type == NODE_VISITED))  # (B, D), (B, D) -> (B, B)
 
     def param_groups(self, lr: float, omega_lr: float) -> list[dict]:
         """Optimizer groups: the omegas get their own learning rate (docs/design.md 2.2)."""

@@ -45,7 +45,7 @@ def power_note_of(reference, others, metric: str = "SR") -> str:
 
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
              max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False,
-             teacher_first: int = 0, teacher_mix: float = 0.0, frontier_memory: float = 0.0) -> str:
+             teacher_first: int = 0, teacher_mix: float = 0.0) -> str:
     """The folder name of an evaluation under eval/<name>/, e.g. R2R_CE_val_unseen_fixed0.5_learned;
     a calibrated rule carries a short hash of its config, so a recalibration gets new folders."""
     import hashlib
@@ -58,8 +58,7 @@ def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffl
     return (f"{dataset}_{split}_{gamma.strategy}{fix}{mode}{calibrated}_{waypoints}{'_shuffled' if shuffle else ''}"
             f"{f'_n{max_episodes}' if max_episodes else ''}{f'_seed{seed}' if seed else ''}"
             f"{'_shadow' if teacher_shadow else ''}{f'_teacher_first{teacher_first}' if teacher_first else ''}"
-            f"{f'_teacher_mix{teacher_mix:g}' if teacher_mix else ''}"
-            f"{f'_memory{frontier_memory:g}' if frontier_memory else ''}")
+            f"{f'_teacher_mix{teacher_mix:g}' if teacher_mix else ''}")
 
 
 def sigma_stats_path(profile: str, dispersion_mode: str = "linear") -> Path:
@@ -81,14 +80,13 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
                  split: str = "val_unseen", shuffle: bool = False, waypoints: str = "learned",
                  max_episodes: int | None = None, workers: int = 1, tag: str | None = None, seed: int = 0,
                  progress: bool = True, lockstep: int = 1, teacher_shadow: bool = False,
-                 teacher_first: int = 0, teacher_mix: float = 0.0,
-                 frontier_memory: float = 0.0, device="auto", precision: str = "fp32") -> tuple[dict, Path]:
+                 teacher_first: int = 0, teacher_mix: float = 0.0, device="auto",
+                 precision: str = "fp32") -> tuple[dict, Path]:
     """Evaluate (or finish evaluating) one policy; returns (summary, its folder). ``lockstep``:
     episodes run at once per worker, the planner batched over them (:func:`~dgnav.eval.evaluate.evaluate`);
     ``teacher_shadow``: the records also hold the teacher's view of every step (:mod:`dgnav.eval.regret`);
     ``teacher_first`` / ``teacher_mix``: with it, the teacher's choice is executed at the first K
-    decisions / at each decision with probability q (what-ifs); ``frontier_memory``: the planner pools
-    each ghost's present score with its first one, with this weight (:mod:`dgnav.agent.frontier_memory`).
+    decisions / at each decision with probability q (what-ifs).
     ``device`` (a :mod:`dgnav.devices` setting) holds the models of every worker process, which render
     on the CPU; ``precision`` "bf16" runs the planner under autocast (CUDA only). Neither is part of
     the evaluation's claim (its records match to float rounding, as with ``lockstep``)."""
@@ -103,9 +101,9 @@ def evaluate_run(profile: str, name: str = "dgnav", policy: str = "planner", gam
     paths = RunPaths(profile)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma, shuffle_instructions=shuffle,
                         max_episodes=max_episodes, seed=seed, teacher_shadow=teacher_shadow,
-                        teacher_first=teacher_first, teacher_mix=teacher_mix, frontier_memory=frontier_memory)
+                        teacher_first=teacher_first, teacher_mix=teacher_mix)
     tag = tag or eval_tag(dataset, split, gamma, waypoints, shuffle, max_episodes, seed, teacher_shadow, teacher_first,
-                          teacher_mix, frontier_memory)
+                          teacher_mix)
     out = paths.eval_dir(name if policy == "planner" else policy, tag)
     spec = ModelSpec(profile, policy, name, waypoints, device=str(device), precision=precision)
     summary = evaluate_parallel(paths.benchmark, out, config, spec, workers=workers, progress=progress,
@@ -180,8 +178,7 @@ def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", sh
 
     paths = RunPaths(profile)
     planner = load_planner(paths.planner(name))
-    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer,
-                             start_poses=planner.config.start_frame)
+    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer)
     shuffled = with_shuffled_words(val, shuffle_seed)
     return {"true": teacher_agreement(planner, val), "shuffled": teacher_agreement(planner, shuffled),
             "rule": turn_rule_agreement(val), "repeat": turn_repeat_rate(planner, val),

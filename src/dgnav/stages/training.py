@@ -12,18 +12,15 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
-from dgnav.train.pipeline import SIZES, RunPaths, object_tag_sources
+from dgnav.train.pipeline import SIZES, RunPaths
 from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
 
 
 def stage_a_options(train_cfg) -> tuple:
     """The arguments of :func:`~dgnav.train.stage_a.stage_a_samples` after (paths, dataset, workers,
     seed, progress) that a :class:`~dgnav.train.planner.PlannerTrainConfig` asks for."""
-    return (train_cfg.planner.text_layer, train_cfg.paraphrases,
-            train_cfg.mirror_p > 0 or train_cfg.planner.path_matching,
-            train_cfg.planner.sub_instruction_pointer, train_cfg.relabel_share, train_cfg.relabel_goals_per_step,
-            train_cfg.relabel_packs, train_cfg.relabel_branch_share, train_cfg.soft_target_m > 0,
-            train_cfg.planner.goal_head, train_cfg.planner.start_frame, train_cfg.augment_paths)
+    return (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.planner.sub_instruction_pointer,
+            train_cfg.relabel_share, train_cfg.relabel_goals_per_step, train_cfg.augment_paths)
 
 
 def train_run(profile: str, config_path: str | Path, resume: bool = False, workers: int = 2,
@@ -75,9 +72,8 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     distributed.barrier()
     if not distributed.is_main():
         train, val = stage_a_samples(paths, run.dataset, workers, run.seed, False, *options, device=device)
-    tags_from = object_tag_sources(paths, train_cfg.planner.text_layer) if train_cfg.planner.object_tags else None
-    history = train_planner(train, val, out, train_cfg, progress=progress, data=data, tags_from=tags_from,
-                            device=device, precision=precision)
+    history = train_planner(train, val, out, train_cfg, progress=progress, data=data, device=device,
+                            precision=precision)
     result = {"name": run.name, "train_steps": len(train), "val_steps": len(val), **history["epochs"][-1]}
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark

@@ -28,7 +28,6 @@ import torch
 from tqdm.auto import tqdm
 
 from dgnav.agent.controller import ControllerConfig
-from dgnav.agent.graph_inputs import start_pose_in_agent_frame
 from dgnav.agent.map_agent import MapAgentConfig, run_episode
 from dgnav.agent.policies import RecordingTeacher
 from dgnav.agent.teacher import make_teacher
@@ -184,21 +183,6 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     return paths
 
 
-def attach_start_poses(rollouts: list[dict]) -> None:
-    """Give every record its :attr:`~dgnav.model.batch.StepRecord.start_pose`: its rollout's first
-    recorded pose (a relabelled one-step rollout's: its source's, ``views_of``) seen from its own,
-    as :class:`~dgnav.agent.policies.ViewMemory` gives it to the planner in an episode."""
-    for r in rollouts:
-        first = rollouts[r["views_of"]]["records"][0] if "views_of" in r else r["records"][0]
-        for rec in (first, *r["records"]):
-            if rec.position_xy is None or rec.heading_rad is None:
-                raise DatasetError(f"rollout {r['episode_id']}: recorded without the agent's poses; collect the "
-                                   f"rollouts again for the start frame")
-        for rec in r["records"]:
-            rec.start_pose = start_pose_in_agent_frame(rec.position_xy, rec.heading_rad, first.position_xy,
-                                                       first.heading_rad)
-
-
 def load_rollouts(paths) -> list[dict]:
     """All rollouts of the shards, records as :class:`StepRecord`, views float32."""
     out = []
@@ -208,7 +192,7 @@ def load_rollouts(paths) -> list[dict]:
             raise DatasetError(f"{p}: missing rollout shard (run the collection again to complete it)")
         data = torch.load(io.BytesIO(p.read_bytes()), weights_only=False)
         for r in data["rollouts"]:
-            r["records"] = [StepRecord(**d) for d in r["records"]]
+            r["records"] = [StepRecord.from_dict(d) for d in r["records"]]
             r["views"] = np.asarray(r["views"], np.float32)
             out.append(r)
     return out

@@ -110,15 +110,6 @@ def words_lookup(paths: RunPaths, layer: int, device="cpu"):
     return lambda texts: [e.words for e in cache.get_many(list(texts))]
 
 
-def object_tag_sources(paths: RunPaths, text_layer: int) -> tuple:
-    """(the run's view encoder, the tag names' word features from MiniLM's hidden state ``text_layer``):
-    what fills a planner's object tags (:mod:`dgnav.model.object_tags`)."""
-    from dgnav.model.object_tags import TAG_NAMES, name_words
-    from dgnav.model.view_encoder import load_view_encoder
-
-    return load_view_encoder(paths.view_encoder), name_words(words_lookup(paths, text_layer)(TAG_NAMES))
-
-
 @dataclass(frozen=True)
 class ModelSpec:
     """A picklable recipe for the evaluation models of a profile (built again in each worker), on

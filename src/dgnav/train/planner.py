@@ -14,10 +14,8 @@ Reported per epoch on held-out rollouts (val_seen): loss and teacher-agreement a
 ``select_best`` the planner kept is the epoch with the lowest val_seen loss (it overfits the
 quick profile's 12k steps within a few epochs); val_unseen is never used for selection.
 
-The loss, the cross-entropy with the teacher plus the options' terms, is
-:class:`~dgnav.train.stage_a_loss.StageALoss`. With ``align_pretrain_updates`` > 0 the
-instruction-route alignment is first trained alone (:mod:`dgnav.train.alignment_pretraining`) and
-Stage A starts from its weights.
+The loss, the cross-entropy with the teacher plus the sub-instruction pointer's term, is
+:class:`~dgnav.train.stage_a_loss.StageALoss`.
 
 With ``relabel_share`` > 0 the train steps also hold Stage A states relabelled for other goals,
 each with its own generated instruction (:mod:`dgnav.train.relabel`).
@@ -38,9 +36,7 @@ from dgnav.devices import check_precision, resolve_device
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
-from dgnav.train.alignment_pretraining import pretrain_alignment
 from dgnav.train.loop import FitSpec, check_schedule, fit
-from dgnav.train.relabel_units import PACKS
 from dgnav.train.stage_a_loss import StageALoss
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
@@ -59,9 +55,6 @@ class PlannerTrainConfig:
     geo_anneal: bool = False
     select_best: bool = False  # keep the epoch with the lowest val_seen loss instead of the last
     paraphrases: int = 20  # generated instructions per train path to draw from (dgnav.data.augment); 0 = none
-    # probability that a train rollout is reflected left-right in an epoch (dgnav.data.augment); off:
-    # 0.5 gave quick val_unseen SR 11.7 vs 16.3 (paired -4.6, p 0.08; one seed, within the seed spread)
-    mirror_p: float = 0.0
     # the sub-instruction pointer's loss (with planner.sub_instruction_pointer); quick, seed 0: 0.25 gave
     # val_seen agreement 49.5 %, 1.0 gave 43.5 % (docs/findings.md, "Reading the current sub-instruction")
     pointer_weight: float = 0.25
@@ -74,32 +67,6 @@ class PlannerTrainConfig:
     # relabel_goals_per_step new goals per recorded step; 0 = none (left out of saved configs)
     relabel_share: float = 0.0
     relabel_goals_per_step: int = 1
-    # the share of branch-goal relabelled steps (RelabelConfig.branch: states off the new instruction's
-    # path, labelled with the way back) added as well; 0 = none (left out of saved configs)
-    relabel_branch_share: float = 0.0
-    relabel_packs: str = "random"  # or "rollout": a unit packs relabelled steps of one source rollout
-    # the cross-entropy weight of the steps whose label goes back to a ghost an earlier node saw first
-    # (StepRecord.goes_back; ~11 % of quick Stage A's train steps); 1 = unweighted (left out of saved
-    # configs). Quick: 3 raised that agreement on the train states from 15.6 to 22.4 % (seed 0) and gave
-    # SR 7.9 / 8.75 with seeds 0 / 1 against 14.2 (seed 0 paired -6.25, p 0.01; docs/findings.md)
-    return_weight: float = 1.0
-    # soft targets over the ghosts by their geodesic distance to the goal, temperature in metres
-    # (module doc; dgnav.train.goal_distances); 0 = the teacher's choice only (left out of saved configs).
-    # Quick: 0.5 gave SR 9.6 / 15.4 with seeds 0 / 1 against 14.2 (docs/findings.md, "Soft targets")
-    soft_target_m: float = 0.0
-    # the goal head's loss (with planner.goal_head; dgnav.model.goal_head), per metre of Huber loss:
-    # 0.1 puts it near a tenth of the cross-entropy at the start (fixed before any run)
-    goal_weight: float = 0.1
-    # the instruction-path matching loss (with planner.path_matching; dgnav.model.path_matching): 0.5 puts it
-    # near half the cross-entropy at the start (log 4 against ~2; fixed before any run)
-    match_weight: float = 0.5
-    # the instruction-route alignment loss (with planner.route_alignment; dgnav.model.route_alignment) over
-    # ALIGN_ROUTES whole routes an update: 0.25 puts it near half the cross-entropy at the start (log 32
-    # against ~2; fixed before any run)
-    align_weight: float = 0.25
-    # updates of the alignment loss alone before Stage A (dgnav.train.alignment_pretraining; with
-    # planner.route_alignment); 0 = none (left out of saved configs)
-    align_pretrain_updates: int = 0
     # augmented paths per train house (dgnav.data.augment_paths: the benchmark's sampler and instruction
     # generator in the train houses), recorded as the train paths and added to them; 0 = none (left out
     # of saved configs)
@@ -112,52 +79,23 @@ class PlannerTrainConfig:
             raise ConfigError("PlannerTrainConfig needs epochs, rollouts_per_batch >= 1 and positive learning rates")
         if self.paraphrases < 0:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
-        if not 0 <= self.mirror_p <= 1:
-            raise ConfigError(f"PlannerTrainConfig.mirror_p must be in [0, 1], got {self.mirror_p}")
         if self.augment_paths < 0:
             raise ConfigError(f"PlannerTrainConfig.augment_paths must be >= 0, got {self.augment_paths}")
-        if self.goal_weight < 0:
-            raise ConfigError(f"PlannerTrainConfig.goal_weight must be >= 0, got {self.goal_weight}")
-        if self.match_weight < 0:
-            raise ConfigError(f"PlannerTrainConfig.match_weight must be >= 0, got {self.match_weight}")
-        if self.align_weight < 0:
-            raise ConfigError(f"PlannerTrainConfig.align_weight must be >= 0, got {self.align_weight}")
-        if self.align_pretrain_updates < 0 or (self.align_pretrain_updates and not self.planner.route_alignment):
-            raise ConfigError(f"PlannerTrainConfig.align_pretrain_updates must be >= 0 and needs "
-                              f"planner.route_alignment, got {self.align_pretrain_updates}")
         if self.pointer_weight < 0:
             raise ConfigError(f"PlannerTrainConfig.pointer_weight must be >= 0, got {self.pointer_weight}")
         check_schedule(self.lr_schedule, self.warmup_updates, "PlannerTrainConfig")
-        if not 0 <= self.relabel_share <= 1 or not 0 <= self.relabel_branch_share <= 1 \
-                or self.relabel_goals_per_step < 1:
-            raise ConfigError(f"PlannerTrainConfig needs relabel_share and relabel_branch_share in [0, 1] and "
-                              f"relabel_goals_per_step >= 1, got {self.relabel_share}, {self.relabel_branch_share}, "
-                              f"{self.relabel_goals_per_step}")
-        if self.soft_target_m < 0:
-            raise ConfigError(f"PlannerTrainConfig.soft_target_m must be >= 0 (0 = off), got {self.soft_target_m}")
-        if self.soft_target_m > 0 and self.return_weight != 1.0:
-            raise ConfigError("PlannerTrainConfig: soft_target_m and return_weight cannot be combined")
-        if not self.return_weight > 0:
-            raise ConfigError(f"PlannerTrainConfig.return_weight must be > 0, got {self.return_weight}")
-        if self.relabel_packs not in PACKS:
-            raise ConfigError(f"PlannerTrainConfig.relabel_packs must be one of {PACKS}, got {self.relabel_packs!r}")
+        if not 0 <= self.relabel_share <= 1 or self.relabel_goals_per_step < 1:
+            raise ConfigError(f"PlannerTrainConfig needs relabel_share in [0, 1] and relabel_goals_per_step >= 1, "
+                              f"got {self.relabel_share}, {self.relabel_goals_per_step}")
 
     def to_dict(self) -> dict:
+        """The config as saved; the options of ours are left out while off (``pointer_weight``
+        without the pointer), so runs trained before they existed still match."""
         d = asdict(self) | {"planner": self.planner.to_dict()}
-        if not d["mirror_p"]:  # off: left out, so runs trained before the option existed still match
-            del d["mirror_p"]
         if not self.planner.sub_instruction_pointer:
             del d["pointer_weight"]
-        if not self.planner.goal_head:
-            del d["goal_weight"]
-        if not self.planner.path_matching:
-            del d["match_weight"]
-        if not self.planner.route_alignment:
-            del d["align_weight"]
         for key, default in (("lr_schedule", "epoch"), ("warmup_updates", 0), ("relabel_share", 0.0),
-                             ("relabel_goals_per_step", 1), ("relabel_packs", "random"), ("relabel_branch_share", 0.0),
-                             ("return_weight", 1.0), ("soft_target_m", 0.0), ("augment_paths", 0),
-                             ("align_pretrain_updates", 0)):
+                             ("relabel_goals_per_step", 1), ("augment_paths", 0)):
             if d[key] == default:
                 del d[key]
         return d
@@ -165,11 +103,9 @@ class PlannerTrainConfig:
 
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                   config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None,
-                  tags_from: tuple | None = None, device="cpu", precision: str = "fp32") -> dict:
+                  device="cpu", precision: str = "fp32") -> dict:
     """Stage A training; ``data`` (e.g. :func:`~dgnav.train.stage_a.stage_a_fingerprint`) is kept
-    with the training config, so resuming or reusing a run on other data is refused. A planner with
-    ``object_tags`` needs ``tags_from`` = (the view encoder that made the cached view features, the
-    tag names' word features :func:`~dgnav.model.object_tags.name_words`). ``device``: a
+    with the training config, so resuming or reusing a run on other data is refused. ``device``: a
     :mod:`dgnav.devices` setting (``train`` and ``val`` are moved there); ``precision``: "fp32" or
     "bf16" (autocast, CUDA only)."""
     cfg = config or PlannerTrainConfig()
@@ -177,31 +113,16 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
     check_precision(precision, device)
     torch.manual_seed(cfg.seed)
     model = DGNavPlanner(cfg.planner)
-    if model.tags is not None:
-        if tags_from is None:
-            raise ConfigError("PlannerConfig.object_tags needs tags_from: the view encoder and the tag names' "
-                              "word features")
-        model.tags.load(*tags_from)
     model.to(device)
     train.to(device)
     val.to(device)
 
-    if cfg.align_pretrain_updates and not (Path(out_dir) / "last.pt").exists():  # a resumed run has its weights
-        pretrain_alignment(model, train, cfg.align_pretrain_updates, cfg.lr, cfg.seed, cfg.grad_clip,
-                           cfg.weight_decay, progress)
-    now = {"epoch": 0}
-
     def start_epoch(epoch: int) -> None:
-        now["epoch"] = epoch
-        train.draw_instructions(cfg.seed, epoch, cfg.mirror_p)
+        train.draw_instructions(cfg.seed, epoch)
         if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
             model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
 
-    objective = StageALoss(model, train, cfg)
-
-    def batch_loss(unit_ids):
-        return objective(unit_ids, now["epoch"])
-
+    batch_loss = StageALoss(model, train, cfg)
     train_config = cfg.to_dict() | ({"data": data} if data else {})
     spec = FitSpec(KIND, cfg.planner.to_dict(), train_config, cfg.epochs, cfg.rollouts_per_batch, cfg.lr,
                    cfg.weight_decay, cfg.seed, "planner.pt", grad_clip=cfg.grad_clip, optimizer="adamw",

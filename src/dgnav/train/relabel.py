@@ -19,17 +19,6 @@ the visited nodes (:func:`recover_heading`); the teacher's label for the rollout
 recomputed from those ghost positions, is counted against the recorded one as a check
 (quick: 13007 of 13015 agree).
 
-**Branch goals** (``RelabelConfig.branch``, for recovery): the new path leaves the walked route
-at an earlier decision b < k (drawn uniformly): it is the route walked up to step b, then the shortest
-path on from there to g', and it must pass no nearer than ``off_route_m`` to the agent at step k.
-Step k is then a state off the instruction's path, after a wrong move, as the planner's own
-mistakes leave it, and the teacher's label for g' there is mostly the way back (quick, one goal
-per step: 9916 branch steps from the 11566 train states after a first decision, 87.2 % of them
-labelled with a ghost left on the map at an earlier step). The pointer's progress is the branch
-point's (the clause to redo). On the quick val_unseen episodes two thirds of
-the teacher's off-route decisions go back to an earlier ghost, and the trained planners agree at
-5 % of them (docs/findings.md).
-
 Steps are written in chunks of ``chunk_size`` rollouts (``chunk_00000.json.gz``, atomically), so
 a killed relabelling resumes at the first missing chunk. R2R only: the RxR teacher follows a
 reference path, which a relabelled goal does not have.
@@ -61,27 +50,17 @@ class RelabelConfig:
     max_goal_m: float = 12.0
     seed: int = 0
     chunk_size: int = 40  # rollouts per chunk file
-    branch: bool = False  # the new path leaves the walked route at an earlier decision (module doc)
-    off_route_m: float = 1.0  # with branch: the least distance from the agent to the new path
-    branch_draws: int = 4  # with branch: goals drawn per wanted one (a goal whose path passes the agent is dropped)
 
     def __post_init__(self):
-        if self.goals_per_step < 1 or self.chunk_size < 1 or self.branch_draws < 1:
-            raise ConfigError("RelabelConfig needs goals_per_step, chunk_size and branch_draws >= 1")
+        if self.goals_per_step < 1 or self.chunk_size < 1:
+            raise ConfigError("RelabelConfig needs goals_per_step and chunk_size >= 1")
         if not 0 <= self.min_goal_m < self.max_goal_m:
             raise ConfigError(f"RelabelConfig needs 0 <= min_goal_m < max_goal_m, got {self.min_goal_m}, "
                               f"{self.max_goal_m}")
-        if self.off_route_m < 0:
-            raise ConfigError(f"RelabelConfig.off_route_m must be >= 0, got {self.off_route_m}")
 
     def to_dict(self) -> dict:
-        """The config as fingerprinted; the branch settings are left out while ``branch`` is off,
-        so relabellings made before they existed still match."""
-        d = asdict(self)
-        if not self.branch:
-            for key in ("branch", "off_route_m", "branch_draws"):
-                del d[key]
-        return d
+        """The config as fingerprinted in a relabelling's ``meta.json``."""
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -92,8 +71,7 @@ class RelabelledStep:
     text: str
     label: int  # the teacher's token index for the new goal (0 = STOP)
     subs: tuple[tuple[int, int, float], ...]  # sub-instructions: char [start, end), at_m along the new path
-    progress_m: float  # the agent's position along the new path (branch goals: the branch point's)
-    branch_from: int | None = None  # branch goals: the record index where the new path leaves the walked route
+    progress_m: float  # the agent's position along the new path
 
 
 def recover_heading(record: StepRecord, visited_xy: np.ndarray, start_heading_rad: float) -> float:
@@ -168,7 +146,7 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
     from dgnav.data.instructions import generate_instruction
     from dgnav.data.path_facts import analyse_path
     from dgnav.data.store import Benchmark
-    from dgnav.data.sub_instructions import along_path_m, distance_to_path_m
+    from dgnav.data.sub_instructions import along_path_m
 
     bench_root, dataset, rollouts, first, cfg, episodes = args  # episodes: id -> Episode of these rollouts
     bench = Benchmark(bench_root)
@@ -196,11 +174,7 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             ghosts = token_positions(rec, here, heading)[rec.num_visited:]
             agree += teacher_label(GeodesicTeacher(navmesh, e.goal_xy), rec, ghosts) == rec.label
             checked += 1
-            if cfg.branch and k == 0:
-                continue  # no earlier decision to branch at
-            b = int(rng.integers(0, k)) if cfg.branch else k  # where the new path leaves the walked route
-            origin = positions[b]
-            start = origin if navmesh.is_navigable(origin) else navmesh.snap(origin)
+            start = here if navmesh.is_navigable(here) else navmesh.snap(here)
             if start is None:
                 continue
             field = navmesh.distance_field(start)
@@ -208,24 +182,17 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
             if not len(near):
                 continue
-            prefix = walked.upto(b)
-            draws = cfg.goals_per_step * (cfg.branch_draws if cfg.branch else 1)
-            kept = 0
-            for goal in nodes[rng.choice(near, size=min(draws, len(near)), replace=False)]:
-                if kept == cfg.goals_per_step:
-                    break
+            prefix = walked.upto(k)
+            for goal in nodes[rng.choice(near, size=min(cfg.goals_per_step, len(near)), replace=False)]:
                 try:
-                    path = np.concatenate([prefix, navmesh.shortest_path(origin, goal)[1:]])
+                    path = np.concatenate([prefix, navmesh.shortest_path(here, goal)[1:]])
                 except SceneError:
                     continue
-                if cfg.branch and distance_to_path_m(path, here) < cfg.off_route_m:
-                    continue  # the new path passes by the agent: step k would not be off it
                 gen = generate_instruction(analyse_path(spec, path, e.start_heading_rad), rng, STYLE[dataset])
                 label = teacher_label(GeodesicTeacher(navmesh, goal), rec, ghosts)
                 subs = tuple((int(s.start), int(s.end), float(s.at_m)) for s in gen.sub_instructions)
                 out.append(asdict(RelabelledStep(i, k, (float(goal[0]), float(goal[1])), gen.text, label, subs,
-                                                 float(along_path_m(path, origin)), b if cfg.branch else None)))
-                kept += 1
+                                                 float(along_path_m(path, here)))))
     return out, (agree, checked)
 
 
@@ -279,7 +246,13 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
             if pool is not None:
                 pool.shutdown()
     return [RelabelledStep(**{**s, "goal_xy": tuple(s["goal_xy"]), "subs": tuple(map(tuple, s["subs"]))})
-            for p in paths for s in _read_chunk(p)["steps"]]
+            for p in paths for s in map(_without_branch, _read_chunk(p)["steps"])]
+
+
+def _without_branch(step: dict) -> dict:
+    """A stored step without ``branch_from``: chunks written up to fa00987 hold it (None but for the
+    removed branch goals)."""
+    return {k: v for k, v in step.items() if k != "branch_from"}
 
 
 def _read_chunk(path: Path) -> dict:

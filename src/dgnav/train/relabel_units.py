@@ -14,25 +14,21 @@ from dgnav.model.batch import StepRecord
 from dgnav.train.relabel import RelabelledStep
 
 PACK = 8  # relabelled steps per training unit (a Stage A rollout holds ~9 steps)
-PACKS = ("random", "rollout")  # how relabelled steps are packed into units (with_relabelled)
 
 
-def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: float | list[float], seed: int = 0,
-                    packs: str = "random") -> tuple[list[dict], list[list[int]]]:
+def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: float | list[float],
+                    seed: int = 0) -> tuple[list[dict], list[list[int]]]:
     """``rollouts`` followed by a share of ``steps`` as one-step rollouts (each with its own
     instruction, its new label and a prefix of its source rollout's panoramas, ``views_of`` naming
-    the source), and the training units: each rollout alone, then the relabelled steps in packs
-    of up to :data:`PACK`, at random (``packs="random"``) or by source rollout (``"rollout"``: a
-    batch then encodes each source's panoramas once). Which steps (each with probability
-    ``share``: one for all, or one per step) and the random packs depend on ``seed`` alone."""
+    the source), and the training units: each rollout alone, then the relabelled steps in random
+    packs of up to :data:`PACK`. Which steps (each with probability ``share``: one for all, or one
+    per step) and the packs depend on ``seed`` alone."""
     share = np.asarray(share, float)
     if ((share < 0) | (share > 1)).any():
         raise ConfigError(f"relabel share must be in [0, 1], got {sorted(set(share.ravel().tolist()))}")
     share = np.broadcast_to(share, (len(steps),))
-    if packs not in PACKS:
-        raise ConfigError(f"relabel packs must be one of {PACKS}, got {packs!r}")
     keep = np.random.default_rng(seed + 1).random(len(steps)) < share
-    new, by_source = [], {}
+    new = []
     first = len(rollouts)
     for n, s in enumerate(s for s, k in zip(steps, keep) if k):
         src = rollouts[s.rollout]
@@ -42,10 +38,6 @@ def with_relabelled(rollouts: list[dict], steps: list[RelabelledStep], share: fl
                     "goal_xy": s.goal_xy,
                     "records": [StepRecord(rec.num_visited, list(rec.ghost_ids), rec.ghost_sources, rec.pos_features,
                                            rec.dist_m, s.label, rec.position_xy, rec.heading_rad)]})
-        by_source.setdefault(s.rollout, []).append(first + n)
-    if packs == "random":
-        order = np.random.default_rng(seed).permutation(np.arange(first, first + len(new))).tolist()
-        packed = [order[k:k + PACK] for k in range(0, len(order), PACK)]
-    else:
-        packed = [ids[k:k + PACK] for _, ids in sorted(by_source.items()) for k in range(0, len(ids), PACK)]
+    order = np.random.default_rng(seed).permutation(np.arange(first, first + len(new))).tolist()
+    packed = [order[k:k + PACK] for k in range(0, len(order), PACK)]
     return rollouts + new, [[i] for i in range(first)] + packed

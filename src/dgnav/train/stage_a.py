@@ -52,27 +52,17 @@ def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0,
 
 
 def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, seed: int = 0, progress: bool = True,
-                    text_layer: int = 0, paraphrases: int = 0, mirror: bool = False, sub_instructions: bool = False,
-                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, relabel_packs: str = "random",
-                    relabel_branch_share: float = 0.0, goal_distances: bool = False,
-                    goal_offsets: bool = False, start_poses: bool = False, augment_paths: int = 0, device="cpu"):
+                    text_layer: int = 0, paraphrases: int = 0, sub_instructions: bool = False,
+                    relabel_share: float = 0.0, relabel_goals_per_step: int = 1, augment_paths: int = 0, device="cpu"):
     """Collect (or reuse) the teacher rollouts of train and val_seen; returns StepSamples for both,
     with word features from MiniLM's hidden state ``text_layer``. A train rollout draws one of its
     path's instructions and ``paraphrases`` generated ones (:mod:`dgnav.data.augment`) per epoch;
-    a val_seen rollout is paired with each of its path's instructions. ``mirror`` also encodes the
-    instructions' mirror images (:func:`~dgnav.data.augment.mirror_instruction`) for mirror
-    augmentation and instruction-path matching. ``sub_instructions`` gives the train samples the targets of the
-    sub-instruction pointer: the paraphrases' sub-instructions and each step's progress along
-    its reference path. ``relabel_share`` adds that share of the train steps relabelled for other
-    goals (:func:`~dgnav.train.relabel.relabel_goals`, ``relabel_goals_per_step`` new goals per
-    recorded step, cached beside the rollouts) as one-step rollouts, batched in packs
-    (``relabel_packs``, :func:`~dgnav.train.relabel_units.with_relabelled`); ``relabel_branch_share`` adds
-    that share of the branch-goal relabelled steps (``RelabelConfig.branch``) too. ``goal_distances``
-    gives every train step its ghosts' distances to the goal, for soft targets
-    (:func:`~dgnav.train.goal_distances.attach_goal_distances`); ``goal_offsets`` gives every train and
-    val_seen step the goal's place in the agent's frame, for the goal head
-    (:func:`~dgnav.train.goal_distances.attach_goal_offsets`); ``start_poses`` gives every step the
-    episode's first pose, for the start frame (:func:`~dgnav.train.offline.attach_start_poses`).
+    a val_seen rollout is paired with each of its path's instructions. ``sub_instructions`` gives the
+    train samples the targets of the sub-instruction pointer: the paraphrases' sub-instructions and
+    each step's progress along its reference path. ``relabel_share`` adds that share of the train
+    steps relabelled for other goals (:func:`~dgnav.train.relabel.relabel_goals`,
+    ``relabel_goals_per_step`` new goals per recorded step, cached beside the rollouts) as one-step
+    rollouts, batched in packs (:func:`~dgnav.train.relabel_units.with_relabelled`).
     ``augment_paths`` adds that many augmented paths per train house (:mod:`dgnav.data.augment_paths`),
     recorded as the train paths are, to the train rollouts. Instructions not in the cache yet are
     encoded on ``device``; the rollouts are recorded by CPU worker processes, and the samples hand
@@ -112,51 +102,27 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     subs = sub_instruction_targets(folder, bench, dataset, out["train"], generated, text_layer, train_episodes) \
         if sub_instructions else None
     train, units = out["train"], None
-    if relabel_share > 0 or relabel_branch_share > 0:
+    if relabel_share > 0:
         from dgnav.train.relabel import RelabelConfig, relabel_goals
         from dgnav.train.relabel_units import with_relabelled
 
-        steps, shares = [], []
-        for share, branch, name in ((relabel_share, False, "relabel"), (relabel_branch_share, True, "relabel_branch")):
-            if share == 0:
-                continue
-            offset = 0  # each collection's steps point at its rollouts' place in the train list
-            for rollouts, where in collections:
-                made = relabel_goals(paths.benchmark, dataset, rollouts, where / f"{name}_g{relabel_goals_per_step}",
-                                     RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed, branch=branch),
-                                     where / "collection.json", workers, progress, train_episodes)
-                steps += [replace(s, rollout=s.rollout + offset) for s in made]
-                shares += [share] * len(made)
-                offset += len(rollouts)
-        train, units = with_relabelled(train, steps, shares, seed, relabel_packs)
+        steps = []
+        offset = 0  # each collection's steps point at its rollouts' place in the train list
+        for rollouts, where in collections:
+            made = relabel_goals(paths.benchmark, dataset, rollouts, where / f"relabel_g{relabel_goals_per_step}",
+                                 RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
+                                 where / "collection.json", workers, progress, train_episodes)
+            steps += [replace(s, rollout=s.rollout + offset) for s in made]
+            offset += len(rollouts)
+        train, units = with_relabelled(train, steps, [relabel_share] * len(steps), seed)
         if sub_instructions:
             encoder = instruction_encoder(text_layer)
             subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}
-    if goal_distances:
-        from dgnav.train.goal_distances import attach_goal_distances
-
-        attach_goal_distances(bench, dataset, train, progress, train_episodes)
-    if start_poses:
-        from dgnav.train.offline import attach_start_poses
-
-        attach_start_poses(train)
-        attach_start_poses(out["val_seen"])
-    if goal_offsets:
-        from dgnav.train.goal_distances import attach_goal_offsets
-
-        attach_goal_offsets(bench, dataset, "train", train, progress, train_episodes)
-        attach_goal_offsets(bench, dataset, "val_seen", out["val_seen"], progress)
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
-    if mirror:
-        from dgnav.data.augment import mirror_instruction
-
-        texts |= {mirror_instruction(t) for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
-        texts |= {mirror_instruction(t) for v in alternatives.values() for t in v}
     texts = sorted(texts)
     words = dict(zip(texts, words_lookup(paths, text_layer, device)(texts)))
-    return (StepSamples(train, words, alternatives, mirror, subs, units=units),
-            StepSamples(out["val_seen"], words, mirror=mirror))
+    return (StepSamples(train, words, alternatives, subs, units=units), StepSamples(out["val_seen"], words))
 
 
 def augment_paths_config(train_config, per_scene: int):
