@@ -36,7 +36,7 @@ from dgnav.mapping.waypoints import WaypointPredictor, load_predictor
 from dgnav.model.policy import DGNavPlanner
 from dgnav.model.view_encoder import ViewEncoder, load_view_encoder
 from dgnav.sim.env import NavEnv
-from dgnav.train.planner import load_planner
+from dgnav.train.stage_a_training import load_planner
 
 TIMES: dict[str, float] = defaultdict(float)
 

@@ -207,7 +207,7 @@ def bench_recording(paths, house: str, count: int, out: Path) -> tuple[Phases, s
     from dgnav.data.store import Benchmark
     from dgnav.io import atomic_write_bytes
     from dgnav.train.offline import _collect_shard
-    from dgnav.train.stage_a import stage_a_configs
+    from dgnav.train.stage_a_data import stage_a_configs
 
     cfg = stage_a_configs(paths.profile)["train"]
     ids = house_paths(Benchmark(paths.benchmark), cfg, house, count)

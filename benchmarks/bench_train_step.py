@@ -28,7 +28,7 @@ from dgnav.model.policy import DGNavPlanner
 from dgnav.stages.training import stage_a_options
 from dgnav.train.loop import deterministic_algorithms
 from dgnav.train.pipeline import RunPaths
-from dgnav.train.stage_a import stage_a_samples
+from dgnav.train.stage_a_data import stage_a_samples
 from dgnav.train.stage_a_loss import StageALoss
 
 PARTS = ("collate", "forward+loss", "backward", "clip+step")

@@ -12,7 +12,7 @@ Nothing needs a built benchmark or trained models; every part drives the code ``
    (:mod:`dgnav.train.synthetic`), at ``configs/dgnav.yaml``'s planner and at
    ``PlannerConfig.preset("paper")``, on the CPU and on the device (fp32, and bf16 autocast on
    CUDA): the median time of an update;
-2. a short Stage A run (:func:`~dgnav.train.planner.train_planner`: the resumable loop, its
+2. a short Stage A run (:func:`~dgnav.train.stage_a_training.train_planner`: the resumable loop, its
    validation and checkpoints) on synthetic rollouts shaped like the full profile's, one epoch,
    and from it the full profile's Stage A epoch (estimated: its train rollouts / rollouts_per_batch
    updates at the measured rate);
@@ -59,8 +59,8 @@ from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_e
 from dgnav.train.checkpoint import save_checkpoint
 from dgnav.train.loop import deterministic_algorithms
 from dgnav.train.pipeline import SIZES as PROFILE_SIZES
-from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.stage_a_loss import StageALoss
+from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
 

@@ -32,9 +32,9 @@ def collect_shard(args):
     from dgnav.mapping.waypoints import load_predictor
     from dgnav.model.view_encoder import load_view_encoder
     from dgnav.sim.env import NavEnv
-    from dgnav.train.imitation import DAggerPolicy
     from dgnav.train.pipeline import RunPaths, words_lookup
-    from dgnav.train.planner import load_planner
+    from dgnav.train.stage_a_training import load_planner
+    from dgnav.train.stage_b import DAggerPolicy
 
     paths = RunPaths("quick")
     bench = Benchmark(paths.benchmark)

@@ -30,7 +30,7 @@ from dgnav.data.store import Benchmark
 from dgnav.model.batch import collate
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.train.pipeline import RunPaths
-from dgnav.train.stage_a import stage_a_samples
+from dgnav.train.stage_a_data import stage_a_samples
 from dgnav.train.step_samples import StepSamples
 
 PROFILE = os.environ.get("DGNAV_PROFILE", "quick")

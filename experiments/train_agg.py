@@ -20,7 +20,7 @@ from dgnav.config import load_run_config
 from dgnav.data.store import Benchmark
 from dgnav.stages import train_run
 from dgnav.train.pipeline import RunPaths
-from dgnav.train.stage_a import attach_progress
+from dgnav.train.stage_a_data import attach_progress
 
 LOAD_ROLLOUTS = offline.load_rollouts  # Stage A's loader, before main() wraps it
 

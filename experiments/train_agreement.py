@@ -12,8 +12,8 @@ import sys
 
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.train.pipeline import RunPaths
-from dgnav.train.planner import load_planner
-from dgnav.train.stage_a import stage_a_samples
+from dgnav.train.stage_a_data import stage_a_samples
+from dgnav.train.stage_a_training import load_planner
 
 
 def main():

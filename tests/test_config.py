@@ -75,7 +75,7 @@ def test_a_finished_planner_is_reused_only_for_the_same_config_and_data(tmp_path
     import json
 
     from dgnav.stages.training import _finished_history
-    from dgnav.train.planner import PlannerTrainConfig
+    from dgnav.train.stage_a_training import PlannerTrainConfig
 
     cfg = PlannerTrainConfig(epochs=2)
     data = {"train": "sha-a", "val_seen": "sha-b"}

@@ -29,8 +29,8 @@ import yaml
 from dgnav.devices import check_device, check_precision
 from dgnav.errors import ConfigError
 from dgnav.model.policy import PlannerConfig
-from dgnav.train.imitation import DAggerConfig
-from dgnav.train.planner import PlannerTrainConfig
+from dgnav.train.stage_a_training import PlannerTrainConfig
+from dgnav.train.stage_b import DAggerConfig
 
 
 @dataclass(frozen=True)

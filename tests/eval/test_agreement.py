@@ -16,7 +16,7 @@ from dgnav.model.batch import StepRecord
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
-from tests.train.test_planner_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
+from tests.train.test_stage_a_training import PLANNER, rollouts, words  # noqa: F401 (a fixture)
 
 
 def test_first_turn_reads_the_first_clause_only():

@@ -14,7 +14,7 @@ from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, 
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
 from dgnav.train.checkpoint import save_checkpoint
-from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts

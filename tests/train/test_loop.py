@@ -8,7 +8,7 @@ import torch
 
 from dgnav.errors import ConfigError
 from dgnav.train.loop import FitSpec, deterministic_algorithms, fit, update_lr_factor
-from dgnav.train.planner import PlannerTrainConfig
+from dgnav.train.stage_a_training import PlannerTrainConfig
 
 
 def test_update_factor_warms_up_linearly_then_decays_to_zero():

@@ -86,7 +86,7 @@ def test_a_collection_can_roll_out_the_episodes_of_a_file(smoke_benchmark, model
 
 def test_rollouts_keep_positions_for_thesub_instruction_targets(smoke_benchmark, models, tmp_path):
     from dgnav.data.augment import generated_paraphrases
-    from dgnav.train.stage_a import sub_instruction_targets
+    from dgnav.train.stage_a_data import sub_instruction_targets
 
     root = smoke_benchmark[0]
     bench = Benchmark(root)

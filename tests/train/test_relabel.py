@@ -12,7 +12,6 @@ from dgnav.errors import ConfigError, DatasetError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.sim.navmesh import NavMesh
 from dgnav.train.offline import CollectConfig, collect_rollouts, load_rollouts
-from dgnav.train.planner import PlannerTrainConfig
 from dgnav.train.relabel import (
     RelabelConfig,
     RelabelledStep,
@@ -22,6 +21,7 @@ from dgnav.train.relabel import (
     teacher_label,
 )
 from dgnav.train.relabel_units import PACK, with_relabelled
+from dgnav.train.stage_a_training import PlannerTrainConfig
 from dgnav.train.step_samples import StepSamples
 from tests.conftest import make_scene
 

@@ -13,12 +13,12 @@ import yaml
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
 from dgnav.train.pipeline import SIZES, RunPaths
-from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
+from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
 def stage_a_options(train_cfg) -> tuple:
-    """The arguments of :func:`~dgnav.train.stage_a.stage_a_samples` after (paths, dataset, workers,
-    seed, progress) that a :class:`~dgnav.train.planner.PlannerTrainConfig` asks for."""
+    """The arguments of :func:`~dgnav.train.stage_a_data.stage_a_samples` after (paths, dataset, workers,
+    seed, progress) that a :class:`~dgnav.train.stage_a_training.PlannerTrainConfig` asks for."""
     return (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.planner.sub_instruction_pointer,
             train_cfg.relabel_share, train_cfg.relabel_goals_per_step, train_cfg.augment_paths)
 
@@ -35,7 +35,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     torchrun each rank takes its own GPU. The Stage A recordings are made by CPU worker processes."""
     from dgnav.config import load_run_config
     from dgnav.devices import check_precision, resolve_device
-    from dgnav.train.planner import train_planner
+    from dgnav.train.stage_a_training import train_planner
 
     run = load_run_config(config_path)
     field = "--device" if device is not None else "RunConfig.device"
@@ -79,9 +79,9 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         from dgnav.data.store import Benchmark
         from dgnav.mapping.waypoints import load_predictor
         from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.imitation import dagger
         from dgnav.train.pipeline import words_lookup
-        from dgnav.train.planner import load_planner
+        from dgnav.train.stage_a_training import load_planner
+        from dgnav.train.stage_b import dagger
 
         bench = Benchmark(paths.benchmark)
         predictor = load_predictor(paths.predictor, device)

@@ -6,7 +6,7 @@ Layout under ``runs/<profile>/`` (each stage names the one that produces its inp
     waypoints/predictor.pt          dgnav train-waypoints        (notebook 02)
     view_encoder/view_encoder.pt    dgnav train-view-encoder     (notebook 02)
     instructions/                   the MiniLM cache (filled on demand)
-    rollouts/<dataset>/seed<k>/<split>/   Stage A teacher rollouts (dgnav train; dgnav.train.stage_a)
+    rollouts/<dataset>/seed<k>/<split>/   Stage A teacher rollouts (dgnav train; dgnav.train.stage_a_data)
     planners/<name>/planner.pt      a trained planner            (dgnav train --config configs/<name>.yaml)
     planners/<name>/dagger/planner.pt   after DAgger; evaluate it as name "<name>/dagger"
     eval/<name>/<tag>/records.jsonl evaluations                  (dgnav eval)
@@ -96,7 +96,7 @@ def _checkpoint(kind: str, path: str, sha256: str, device: str = "cpu"):
         from dgnav.model.view_encoder import load_view_encoder
 
         return load_view_encoder(path, device)
-    from dgnav.train.planner import load_planner
+    from dgnav.train.stage_a_training import load_planner
 
     return load_planner(path, device)
 

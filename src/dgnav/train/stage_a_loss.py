@@ -18,7 +18,7 @@ from dgnav.model.sub_instruction import pointer_loss
 from dgnav.train.step_samples import StepSamples
 
 if TYPE_CHECKING:
-    from dgnav.train.planner import PlannerTrainConfig
+    from dgnav.train.stage_a_training import PlannerTrainConfig
 
 
 class StageALoss:

@@ -15,7 +15,7 @@ from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints

@@ -5,10 +5,10 @@ import torch
 from dgnav.model.policy import DGNavPlanner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.train.checkpoint import load_checkpoint
-from dgnav.train.imitation import DAggerConfig, dagger
+from dgnav.train.stage_b import DAggerConfig, dagger
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene
-from tests.train.test_planner_training import PLANNER
+from tests.train.test_stage_a_training import PLANNER
 
 
 class Bench:

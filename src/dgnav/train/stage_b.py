@@ -39,8 +39,8 @@ from dgnav.model.batch import token_to_action
 from dgnav.sim.env import NavEnv
 from dgnav.train import checkpoint as ckpt_io
 from dgnav.train.loop import deterministic_algorithms
-from dgnav.train.planner import KIND
 from dgnav.train.run_log import RunLog
+from dgnav.train.stage_a_training import KIND
 from dgnav.train.step_samples import StepSamples
 
 

@@ -3,7 +3,7 @@ import shutil
 import pytest
 
 from dgnav.train.pipeline import RunPaths
-from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
+from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
 def smoke_run(root, smoke_benchmark, models) -> RunPaths:

@@ -104,7 +104,7 @@ class PlannerTrainConfig:
 def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                   config: PlannerTrainConfig | None = None, progress: bool = True, data: dict | None = None,
                   device="cpu", precision: str = "fp32") -> dict:
-    """Stage A training; ``data`` (e.g. :func:`~dgnav.train.stage_a.stage_a_fingerprint`) is kept
+    """Stage A training; ``data`` (e.g. :func:`~dgnav.train.stage_a_data.stage_a_fingerprint`) is kept
     with the training config, so resuming or reusing a run on other data is refused. ``device``: a
     :mod:`dgnav.devices` setting (``train`` and ``val`` are moved there); ``precision``: "fp32" or
     "bf16" (autocast, CUDA only)."""
