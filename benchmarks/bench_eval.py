@@ -33,10 +33,9 @@ from dgnav.agent.policies import PlannerPolicy
 from dgnav.data.store import Benchmark
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.mapping.waypoints import WaypointPredictor, load_predictor
-from dgnav.model.policy import DGNavPlanner
+from dgnav.model.policy import DGNavPlanner, load_planner
 from dgnav.model.view_encoder import ViewEncoder, load_view_encoder
 from dgnav.sim.env import NavEnv
-from dgnav.train.stage_a_training import load_planner
 
 TIMES: dict[str, float] = defaultdict(float)
 

@@ -248,7 +248,7 @@ def bench_relabelling(paths, house: str, count: int, collection: Path, out: Path
 
 def main():
     from dgnav.data.store import Benchmark
-    from dgnav.train.pipeline import RunPaths
+    from dgnav.run_paths import RunPaths
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--profile", default="smoke", choices=("smoke", "quick"))

@@ -25,9 +25,9 @@ import torch
 
 from dgnav.config import load_run_config
 from dgnav.model.policy import DGNavPlanner
+from dgnav.run_paths import RunPaths
 from dgnav.stages.training import stage_a_options
 from dgnav.train.loop import deterministic_algorithms
-from dgnav.train.pipeline import RunPaths
 from dgnav.train.stage_a_data import stage_a_samples
 from dgnav.train.stage_a_loss import StageALoss
 

@@ -49,18 +49,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from dgnav.checkpoint import save_checkpoint
 from dgnav.config import load_run_config
 from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
 from dgnav.devices import OnDevice, autocast, resolve_device
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate, evaluate_parallel
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
-from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
-from dgnav.train.checkpoint import save_checkpoint
 from dgnav.train.loop import deterministic_algorithms
 from dgnav.train.pipeline import SIZES as PROFILE_SIZES
 from dgnav.train.stage_a_loss import StageALoss
-from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_training import PlannerTrainConfig, train_planner
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
 

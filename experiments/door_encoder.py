@@ -13,16 +13,16 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from dgnav import checkpoint as ckpt_io
 from dgnav.data.scene_jobs import run_scene_jobs
 from dgnav.data.store import Benchmark
 from dgnav.data.view_labels import view_labels
 from dgnav.mapping.waypoint_data import sample_poses
 from dgnav.model.view_encoder import ViewEncoder, pretraining_loss
+from dgnav.run_paths import RunPaths
 from dgnav.sim import semantics
 from dgnav.sim.world import World, WorldConfig
-from dgnav.train import checkpoint as ckpt_io
 from dgnav.train.loop import FitSpec, fit
-from dgnav.train.pipeline import RunPaths
 from dgnav.train.view_encoder import ViewTrainConfig, average_precision, evaluate_view_encoder
 
 DOOR = semantics.CATEGORIES.index("door frame")

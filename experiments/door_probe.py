@@ -15,8 +15,8 @@ from door_encoder import DOOR, door_thirds  # experiments/ is on sys.path when t
 from dgnav.data.store import Benchmark
 from dgnav.mapping.waypoint_data import sample_poses
 from dgnav.model.view_encoder import load_view_encoder
+from dgnav.run_paths import RunPaths
 from dgnav.sim.world import World, WorldConfig
-from dgnav.train.pipeline import RunPaths
 from dgnav.train.view_encoder import average_precision
 
 

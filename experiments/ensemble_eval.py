@@ -17,8 +17,9 @@ from eval_pair import print_onpolicy_and_gap  # experiments/ is on sys.path when
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate_parallel
 from dgnav.eval.summary import format_summary
 from dgnav.mapping.adaptive import GammaConfig
+from dgnav.run_paths import RunPaths
 from dgnav.stages import eval_tag
-from dgnav.train.pipeline import ModelSpec, RunPaths, _checkpoint, words_lookup
+from dgnav.train.pipeline import ModelSpec, _checkpoint, words_lookup
 
 
 class PlannerEnsemble(torch.nn.Module):

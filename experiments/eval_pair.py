@@ -11,8 +11,8 @@ import sys
 
 from dgnav.eval.records import read_records
 from dgnav.eval.summary import compare_runs, format_summary
+from dgnav.run_paths import RunPaths
 from dgnav.stages import evaluate_run
-from dgnav.train.pipeline import RunPaths
 
 
 def print_paired(label, d_a, d_b):

@@ -12,8 +12,8 @@ import numpy as np
 
 from dgnav.agent.graph_inputs import token_positions
 from dgnav.data.store import Benchmark
+from dgnav.run_paths import RunPaths
 from dgnav.train.offline import load_rollouts
-from dgnav.train.pipeline import RunPaths
 
 SIGMAS_M = (0, 1, 2, 3, 5)
 

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 
 from dgnav.eval.agreement import with_shuffled_words
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
-from dgnav.train.pipeline import RunPaths
+from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_samples
 
 

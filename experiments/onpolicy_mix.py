@@ -30,10 +30,11 @@ def collect_shard(args):
     from dgnav.data.store import Benchmark
     from dgnav.mapping.adaptive import GammaConfig
     from dgnav.mapping.waypoints import load_predictor
+    from dgnav.model.policy import load_planner
     from dgnav.model.view_encoder import load_view_encoder
+    from dgnav.run_paths import RunPaths
     from dgnav.sim.env import NavEnv
-    from dgnav.train.pipeline import RunPaths, words_lookup
-    from dgnav.train.stage_a_training import load_planner
+    from dgnav.train.pipeline import words_lookup
     from dgnav.train.stage_b import DAggerPolicy
 
     paths = RunPaths("quick")
@@ -75,7 +76,7 @@ def main():
     from dgnav.data.episode import episodes_by_path
     from dgnav.data.store import Benchmark
     from dgnav.io import atomic_write_bytes
-    from dgnav.train.pipeline import RunPaths
+    from dgnav.run_paths import RunPaths
 
     name, beta, out = sys.argv[1], float(sys.argv[2]), Path(sys.argv[3])
     per_path = int(sys.argv[4]) if len(sys.argv) > 4 else 1

@@ -29,7 +29,7 @@ from feature_probe import SMALL, agreement_row  # experiments/ is on the path of
 from dgnav.data.store import Benchmark
 from dgnav.model.batch import collate
 from dgnav.model.policy import DGNavPlanner, PlannerConfig
-from dgnav.train.pipeline import RunPaths
+from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_samples
 from dgnav.train.step_samples import StepSamples
 

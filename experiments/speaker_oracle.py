@@ -15,7 +15,7 @@ import numpy as np
 
 from dgnav.eval.speaker_oracle import WORD_CLASSES, SpeakerOracleConfig, speaker_oracle
 from dgnav.eval.stats import bootstrap_ci
-from dgnav.train.pipeline import RunPaths
+from dgnav.run_paths import RunPaths
 
 
 def main():

@@ -18,8 +18,8 @@ import dgnav.train.offline as offline
 import dgnav.train.relabel_units as relabel_units
 from dgnav.config import load_run_config
 from dgnav.data.store import Benchmark
+from dgnav.run_paths import RunPaths
 from dgnav.stages import train_run
-from dgnav.train.pipeline import RunPaths
 from dgnav.train.stage_a_data import attach_progress
 
 LOAD_ROLLOUTS = offline.load_rollouts  # Stage A's loader, before main() wraps it

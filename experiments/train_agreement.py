@@ -11,9 +11,9 @@ states as on new ones is not overfitting them. Run from the folder holding runs/
 import sys
 
 from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
-from dgnav.train.pipeline import RunPaths
+from dgnav.model.policy import load_planner
+from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_samples
-from dgnav.train.stage_a_training import load_planner
 
 
 def main():

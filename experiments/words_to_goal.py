@@ -20,7 +20,8 @@ from torch import nn
 from dgnav.agent.graph_inputs import to_agent_frame
 from dgnav.data.augment import generated_paraphrases
 from dgnav.data.store import Benchmark
-from dgnav.train.pipeline import RunPaths, words_lookup
+from dgnav.run_paths import RunPaths
+from dgnav.train.pipeline import words_lookup
 
 
 class WordsToGoal(nn.Module):

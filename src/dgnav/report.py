@@ -52,8 +52,8 @@ def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> s
     from dgnav.eval.records import read_records
     from dgnav.eval.summary import compare_runs, counted
     from dgnav.mapping.adaptive import GammaConfig
+    from dgnav.run_paths import RunPaths
     from dgnav.stages import eval_tag
-    from dgnav.train.pipeline import RunPaths
 
     paths = RunPaths(profile)  # notebook 05's two evaluations (fixed gamma 0.5, learned waypoints)
     true, shuffled = (read_records(_need(paths.eval_dir(name, eval_tag("R2R_CE", "val_unseen", GammaConfig(),

@@ -1,9 +1,9 @@
 import pytest
 import torch
 
+from dgnav.checkpoint import save_checkpoint
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
-from dgnav.train.checkpoint import save_checkpoint
 
 
 @pytest.fixture(scope="module")

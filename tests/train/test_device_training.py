@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 import torch
 
+from dgnav.checkpoint import save_checkpoint
 from dgnav.devices import OnDevice, module_device
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate
 from dgnav.eval.records import read_records
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
-from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
-from dgnav.train.checkpoint import save_checkpoint
-from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_training import PlannerTrainConfig, train_planner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 import torch
 
+from dgnav.checkpoint import load_checkpoint
 from dgnav.data.scene_jobs import save_npz
 from dgnav.mapping.waypoints import WaypointPredictorConfig
-from dgnav.train.checkpoint import load_checkpoint
 from dgnav.train.waypoints import WaypointTrainConfig, train_waypoint_predictor
 from tests.train.test_waypoint_training import count_updates
 

@@ -2,7 +2,7 @@ import shutil
 
 import pytest
 
-from dgnav.train.pipeline import RunPaths
+from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 

@@ -10,12 +10,12 @@ from dgnav.agent.policies import PlannerPolicy, RandomGhostPolicy, RecordingTeac
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.batch import collate
-from dgnav.model.policy import PlannerConfig
+from dgnav.model.policy import PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.world import WorldConfig
-from dgnav.train.stage_a_training import PlannerTrainConfig, load_planner, train_planner
+from dgnav.train.stage_a_training import PlannerTrainConfig, train_planner
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
 from tests.agent.test_map_agent import Episode, FanWaypoints
@@ -160,8 +160,8 @@ def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(roll
 
 
 def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_path):
+    from dgnav.checkpoint import save_checkpoint
     from dgnav.model.policy import DGNavPlanner
-    from dgnav.train.checkpoint import save_checkpoint
 
     model = DGNavPlanner(PLANNER)
     old_config = {k: v for k, v in PLANNER.to_dict().items() if k != "text_layer"}
@@ -201,7 +201,7 @@ def test_select_best_keeps_the_lowest_validation_loss(rollouts, tmp_path):
     history = train_planner(samples, samples, tmp_path, cfg, progress=False)
     losses = [r["val_loss"] for r in history["epochs"]]
     assert history["best"]["epoch"] == 1 + losses.index(min(losses))
-    from dgnav.train.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint
 
     assert load_checkpoint(tmp_path / "planner.pt")["step"] == history["best"]["epoch"]
 

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import torch
 
+from dgnav.checkpoint import load_checkpoint
 from dgnav.model.policy import DGNavPlanner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
-from dgnav.train.checkpoint import load_checkpoint
 from dgnav.train.stage_b import DAggerConfig, dagger
 from tests.agent.test_map_agent import Episode, FanWaypoints
 from tests.conftest import make_scene
@@ -48,7 +48,7 @@ def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0, r
     cfg = DAggerConfig(iterations=iterations, episodes_per_iter=2, decay=1, updates_per_iter=2, batch_size=4,
                        max_planning_steps=5, val_every=val_every, val_episodes=2, rollout_envs=rollout_envs)
     if kill_after is not None:
-        import dgnav.train.checkpoint as ck
+        import dgnav.checkpoint as ck
 
         real, calls = ck.save_checkpoint, []
 

@@ -2,13 +2,13 @@ import numpy as np
 import pytest
 import torch
 
+from dgnav.checkpoint import load_checkpoint
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError, DgnavError
 from dgnav.mapping.heatmap import ground_truth_heatmap
 from dgnav.mapping.waypoint_data import WaypointDataConfig, generate_pairs, load_pairs, sample_poses
 from dgnav.mapping.waypoints import WaypointPredictorConfig, load_predictor
 from dgnav.sim.world import WorldConfig
-from dgnav.train.checkpoint import load_checkpoint
 from dgnav.train.waypoints import WaypointTrainConfig, train_waypoint_predictor
 
 TINY = WaypointDataConfig(poses_per_scene=6, input_px=8, world=WorldConfig(resolution_px=16))
@@ -113,7 +113,7 @@ def test_a_killed_run_resumes_to_the_same_model(pairs, tmp_path, monkeypatch):
     per_epoch = -(-len(load_pairs(train_path)["depth"]) // 4)
     assert counts == {"updates": 3 * per_epoch, "epochs": 3}
 
-    import dgnav.train.checkpoint as tw
+    import dgnav.checkpoint as tw
 
     real, calls = tw.save_checkpoint, []
 

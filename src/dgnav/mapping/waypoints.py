@@ -151,7 +151,7 @@ class WaypointPredictor(nn.Module):
 def load_predictor(path: str | Path, device="cpu") -> WaypointPredictor:
     """Rebuild a predictor from a checkpoint written by :mod:`dgnav.train.waypoints`, on ``device``
     (a :mod:`dgnav.devices` setting)."""
-    from dgnav.train.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint
 
     device = resolve_device(device)
     ckpt = load_checkpoint(path, kind="waypoint_predictor", map_location=device)

@@ -27,10 +27,12 @@ Tokens per sample: ``[STOP, visited_1 .. visited_P, ghost_1 .. ghost_G]``
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 import torch
 from torch import nn
 
+from dgnav.devices import resolve_device
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import DynamicGraphTransformer
 from dgnav.model.panorama import PanoramaEncoder, ghost_tokens, visited_tokens
@@ -46,6 +48,7 @@ from dgnav.model.planner_inputs import (
 from dgnav.model.sub_instruction import SubInstructionPointer
 
 OFF_BY_DEFAULT = ("metric_positions", "sub_instruction_pointer")
+KIND = "planner"  # the kind of its checkpoints (dgnav.checkpoint)
 
 
 @dataclass(frozen=True)
@@ -175,3 +178,15 @@ class DGNavPlanner(nn.Module):
 
     def num_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
+
+
+def load_planner(path: str | Path, device="cpu") -> DGNavPlanner:
+    """A trained planner from its checkpoint, on ``device`` (a :mod:`dgnav.devices` setting), in eval mode."""
+    from dgnav.checkpoint import load_checkpoint
+
+    device = resolve_device(device)
+    ckpt = load_checkpoint(path, KIND, map_location=device)
+    # planners saved before text_layer existed read MiniLM's last layer
+    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]})).to(device)
+    model.load_state_dict(ckpt["model"])
+    return model.eval()

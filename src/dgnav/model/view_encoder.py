@@ -97,7 +97,7 @@ def pretraining_loss(outputs: dict[str, torch.Tensor], categories, colors, room)
 def load_view_encoder(path, device="cpu") -> ViewEncoder:
     """A frozen encoder rebuilt from a checkpoint written by :mod:`dgnav.train.view_encoder`, on
     ``device`` (a :mod:`dgnav.devices` setting)."""
-    from dgnav.train.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint
 
     device = resolve_device(device)
     ckpt = load_checkpoint(path, "view_encoder", map_location=device)

@@ -1,7 +1,7 @@
 """The stages of the experiment, as the notebooks and the ``dgnav`` command call them; they live in
 :mod:`.pretrain`, :mod:`.training` and :mod:`.evaluation`, and are all importable from here.
 
-Each stage reads and writes under ``runs/<profile>/`` (:class:`~dgnav.train.pipeline.RunPaths`),
+Each stage reads and writes under ``runs/<profile>/`` (:class:`~dgnav.run_paths.RunPaths`),
 reuses what is already there when its config matches, and returns a small dict of results:
 
 * :func:`pretrain_waypoints`     -> waypoints/predictor.pt, metrics on val_unseen (+ oracle)

@@ -9,8 +9,9 @@ import math
 from pathlib import Path
 
 from dgnav.io import json_safe, write_json
+from dgnav.run_paths import RunPaths
 from dgnav.stages.training import training_seeds
-from dgnav.train.pipeline import ModelSpec, RunPaths
+from dgnav.train.pipeline import ModelSpec
 from dgnav.train.stage_a_data import stage_a_samples
 
 
@@ -174,7 +175,7 @@ def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", sh
     decision (:func:`~dgnav.eval.agreement.turn_repeat_rate`, true and shuffled words); returns
     {"true", "shuffled", "rule", "repeat", "repeat_shuffled"}."""
     from dgnav.eval.agreement import teacher_agreement, turn_repeat_rate, turn_rule_agreement, with_shuffled_words
-    from dgnav.train.stage_a_training import load_planner
+    from dgnav.model.policy import load_planner
 
     paths = RunPaths(profile)
     planner = load_planner(paths.planner(name))
@@ -231,7 +232,7 @@ def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64) -> d
 
     from dgnav.config import seed_run_name
     from dgnav.model.planner_inputs import NODE_PAD
-    from dgnav.train.stage_a_training import load_planner
+    from dgnav.model.policy import load_planner
 
     paths = RunPaths(profile)
     _, val = stage_a_samples(paths, "R2R_CE", progress=False)

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 from dgnav.devices import check_precision, resolve_device
 from dgnav.io import json_safe, write_json
+from dgnav.run_paths import RunPaths
 from dgnav.train import distributed
-from dgnav.train.pipeline import RunPaths
 
 # poses per scene (train, val_unseen); quick: 36 train houses x 70 (~2.5k pairs, as many as the
 # 12 x 200 it had before it had more houses), 16 val_unseen houses x 13 (about the 4 x 50 of

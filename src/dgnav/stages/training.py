@@ -12,7 +12,8 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
-from dgnav.train.pipeline import SIZES, RunPaths
+from dgnav.run_paths import RunPaths
+from dgnav.train.pipeline import SIZES
 from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
@@ -78,9 +79,9 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark
         from dgnav.mapping.waypoints import load_predictor
+        from dgnav.model.policy import load_planner
         from dgnav.model.view_encoder import load_view_encoder
         from dgnav.train.pipeline import words_lookup
-        from dgnav.train.stage_a_training import load_planner
         from dgnav.train.stage_b import dagger
 
         bench = Benchmark(paths.benchmark)

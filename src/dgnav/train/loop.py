@@ -36,10 +36,10 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
+from dgnav import checkpoint as ckpt_io
 from dgnav.devices import autocast, check_precision, module_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
-from dgnav.train import checkpoint as ckpt_io
 from dgnav.train import distributed
 from dgnav.train.run_log import RunLog
 

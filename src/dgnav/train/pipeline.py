@@ -1,16 +1,6 @@
-"""The planner pipeline of one profile: where each stage reads and writes, and the stages.
-
-Layout under ``runs/<profile>/`` (each stage names the one that produces its inputs)::
-
-    benchmark/                      dgnav build-benchmark        (notebook 01)
-    waypoints/predictor.pt          dgnav train-waypoints        (notebook 02)
-    view_encoder/view_encoder.pt    dgnav train-view-encoder     (notebook 02)
-    instructions/                   the MiniLM cache (filled on demand)
-    rollouts/<dataset>/seed<k>/<split>/   Stage A teacher rollouts (dgnav train; dgnav.train.stage_a_data)
-    planners/<name>/planner.pt      a trained planner            (dgnav train --config configs/<name>.yaml)
-    planners/<name>/dagger/planner.pt   after DAgger; evaluate it as name "<name>/dagger"
-    eval/<name>/<tag>/records.jsonl evaluations                  (dgnav eval)
-"""
+"""The frozen models of a run folder (:class:`~dgnav.run_paths.RunPaths`), loaded once per process:
+the MiniLM instruction encoder and its cache, the checkpoints, and :class:`ModelSpec`, the
+evaluation models of a profile; and the profiles' Stage A and planner sizes (``SIZES``)."""
 
 from __future__ import annotations
 
@@ -18,7 +8,7 @@ import functools
 from dataclasses import dataclass
 from pathlib import Path
 
-from dgnav.errors import DgnavError
+from dgnav.run_paths import RunPaths
 
 SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train, val_seen); episodes per
     # ablation evaluation (None = the whole split); the training seeds of every trained model in
@@ -32,49 +22,6 @@ SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train
 }  # smoke also caps the planner's epochs (train_run); quick and full use the run config's.
 # full caps the generated instructions per train path: its 3.6k paths x 20 would hold ~5 GB of word
 # features in memory (quick: 720 x 20, ~1 GB).
-
-
-@dataclass(frozen=True)
-class RunPaths:
-    profile: str
-    root: Path = Path("runs")
-
-    @property
-    def base(self) -> Path:
-        return self.root / self.profile
-
-    @property
-    def benchmark(self) -> Path:
-        return self._need(self.base / "benchmark" / "manifest.json", "dgnav build-benchmark").parent
-
-    @property
-    def predictor(self) -> Path:
-        return self._need(self.base / "waypoints" / "predictor.pt", "dgnav train-waypoints (notebook 02)")
-
-    @property
-    def view_encoder(self) -> Path:
-        return self._need(self.base / "view_encoder" / "view_encoder.pt", "dgnav train-view-encoder (notebook 02)")
-
-    def rollouts(self, dataset: str, split: str, seed: int = 0) -> Path:
-        return self.base / "rollouts" / dataset / f"seed{seed}" / split
-
-    def planner_dir(self, name: str) -> Path:
-        return self.base / "planners" / name
-
-    def planner(self, name: str) -> Path:
-        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config configs/{name}.yaml")
-
-    def eval_dir(self, name: str, tag: str) -> Path:
-        return self.base / "eval" / name / tag
-
-    @property
-    def instruction_cache(self) -> Path:
-        return self.base / "instructions"
-
-    def _need(self, path: Path, producer: str) -> Path:
-        if not path.exists():
-            raise DgnavError(f"{path} is missing: run `{producer} --profile {self.profile}` first")
-        return path
 
 
 @functools.lru_cache(maxsize=2)
@@ -96,7 +43,7 @@ def _checkpoint(kind: str, path: str, sha256: str, device: str = "cpu"):
         from dgnav.model.view_encoder import load_view_encoder
 
         return load_view_encoder(path, device)
-    from dgnav.train.stage_a_training import load_planner
+    from dgnav.model.policy import load_planner
 
     return load_planner(path, device)
 

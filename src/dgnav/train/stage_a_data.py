@@ -1,7 +1,7 @@
 """Stage A's data for a run folder (docs/design.md 2.4b): which teacher rollouts a profile records, what
 they depend on, and the training and validation samples built from them, with paraphrases,
 sub-instruction targets, relabelled goals and augmented paths (:mod:`dgnav.train.offline` records
-the rollouts; :mod:`dgnav.train.pipeline` says where they live)."""
+the rollouts; :mod:`dgnav.run_paths` says where they live)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.train.pipeline import SIZES, RunPaths, instruction_encoder, words_lookup
+from dgnav.run_paths import RunPaths
+from dgnav.train.pipeline import SIZES, instruction_encoder, words_lookup
 
 
 def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dict:

@@ -27,7 +27,7 @@ part of the training config, so a run may be resumed on another device.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import torch
@@ -35,13 +35,11 @@ import torch
 from dgnav.devices import check_precision, resolve_device
 from dgnav.errors import ConfigError
 from dgnav.model.graph_transformer import annealed_geo_dropout
-from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.policy import KIND, DGNavPlanner, PlannerConfig
 from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.stage_a_loss import StageALoss
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
-
-KIND = "planner"
 
 
 @dataclass(frozen=True)
@@ -140,14 +138,3 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                param_groups=model.param_groups(cfg.lr, cfg.omega_lr), describe_batch=train.describe_units,
                on_epoch_start=start_epoch, precision=precision)
 
-
-def load_planner(path: str | Path, device="cpu") -> DGNavPlanner:
-    """A trained planner from its checkpoint, on ``device`` (a :mod:`dgnav.devices` setting), in eval mode."""
-    from dgnav.train.checkpoint import load_checkpoint
-
-    device = resolve_device(device)
-    ckpt = load_checkpoint(path, KIND, map_location=device)
-    # planners saved before text_layer existed read MiniLM's last layer
-    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]})).to(device)
-    model.load_state_dict(ckpt["model"])
-    return model.eval()

@@ -28,6 +28,7 @@ import torch
 import torch.nn.functional as F
 from tqdm.auto import tqdm
 
+from dgnav import checkpoint as ckpt_io
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.policies import PlannerPolicy, labelled_record
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
@@ -36,11 +37,10 @@ from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import token_to_action
+from dgnav.model.policy import KIND
 from dgnav.sim.env import NavEnv
-from dgnav.train import checkpoint as ckpt_io
 from dgnav.train.loop import deterministic_algorithms
 from dgnav.train.run_log import RunLog
-from dgnav.train.stage_a_training import KIND
 from dgnav.train.step_samples import StepSamples
 
 
