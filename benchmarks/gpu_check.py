@@ -57,8 +57,8 @@ from dgnav.eval.evaluate import EvalConfig, Models, evaluate, evaluate_parallel
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
 from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
+from dgnav.profiles import get_profile
 from dgnav.train.loop import deterministic_algorithms
-from dgnav.train.pipeline import SIZES as PROFILE_SIZES
 from dgnav.train.stage_a_loss import StageALoss
 from dgnav.train.stage_a_training import PlannerTrainConfig, train_planner
 from dgnav.train.step_samples import StepSamples
@@ -238,8 +238,8 @@ def main() -> None:
         row("Stage A run, dgnav size, synthetic full-profile-shaped rollouts",
             f"{size['stage_a_rollouts']} rollouts, {updates} updates, 1 epoch", str(device),
             f"{fmt_s(seconds)} ({updates / seconds:.1f} updates/s)", peak_gib(device))
-        full = BenchmarkConfig.for_profile("full")
-        full_rollouts = full.train_scenes * full.r2r_train_paths * PROFILE_SIZES["full"]["rollouts_per_path"]
+        full = get_profile("full")
+        full_rollouts = full.benchmark.train_scenes * full.benchmark.r2r_train_paths * full.rollouts_per_path
         full_updates = math.ceil(full_rollouts / run.train.rollouts_per_batch)
         per_update = seconds / updates if not tiny else float("nan")
         row("Stage A epoch, full profile (estimated from the run above)",

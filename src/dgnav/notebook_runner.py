@@ -9,9 +9,6 @@ from pathlib import Path
 from dgnav.errors import DgnavError
 from dgnav.profiles import ENV_VAR, get_profile
 
-# default seconds per cell: one quick cell may collect Stage A and train a planner (~45 min on 2 cores)
-CELL_TIMEOUT_S = {"smoke": 600, "quick": 4 * 3600, "full": 48 * 3600}
-
 
 def run_notebooks(profile: str | None = None, notebooks_dir: str | Path = "notebooks",
                   runs_root: str | Path = "runs", cell_timeout_s: int | None = None,
@@ -40,7 +37,7 @@ def run_notebooks(profile: str | None = None, notebooks_dir: str | Path = "noteb
         start = time.perf_counter()
         print(f"[{prof.name}] executing {path.name} ...", flush=True)
         nb = nbformat.read(path, as_version=4)
-        executor = ExecutePreprocessor(timeout=cell_timeout_s or CELL_TIMEOUT_S[prof.name], kernel_name="python3")
+        executor = ExecutePreprocessor(timeout=cell_timeout_s or prof.cell_timeout_s, kernel_name="python3")
         try:
             executor.preprocess(nb, {"metadata": {"path": str(root)}})
         except CellExecutionError as exc:

@@ -41,6 +41,7 @@ from dgnav.data.scene_jobs import run_scene_jobs
 from dgnav.data.vocab import Vocab
 from dgnav.errors import ConfigError
 from dgnav.io import sha256_file, write_json
+from dgnav.profiles import get_profile
 from dgnav.sim.floorplan import generate_house
 from dgnav.sim.navgraph import build_navgraph
 from dgnav.sim.navmesh import NavMesh
@@ -55,7 +56,8 @@ SPLIT_SEED_OFFSET = {"train": 0, "val_unseen": 10_000, "test": 20_000}
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
-    """Sizes of a benchmark build. Path counts are per scene."""
+    """Sizes of a benchmark build. Path counts are per scene. The defaults are the quick profile's
+    (:mod:`dgnav.profiles` holds every profile's; :meth:`for_profile`)."""
 
     profile: str = "quick"
     seed: int = 0
@@ -92,19 +94,8 @@ class BenchmarkConfig:
 
     @classmethod
     def for_profile(cls, profile: str, **overrides) -> BenchmarkConfig:
-        sizes = {
-            "smoke": dict(train_scenes=2, val_unseen_scenes=1, test_scenes=1, r2r_train_paths=4,
-                          r2r_val_seen_paths=1, r2r_unseen_paths=4, rxr_train_paths=2, rxr_val_seen_paths=1,
-                          rxr_unseen_paths=2, r2r_unseen_instructions_per_path=3),
-            "quick": {},
-            # R2R-CE: 61 / 11 / 18 scenes, ~10.8k train, 778 val_seen, 1839 val_unseen episodes.
-            "full": dict(train_scenes=61, val_unseen_scenes=11, test_scenes=18, r2r_train_paths=59,
-                         r2r_val_seen_paths=4, r2r_unseen_paths=56, r2r_unseen_instructions_per_path=3,
-                         rxr_train_paths=30, rxr_val_seen_paths=2, rxr_unseen_paths=30),
-        }
-        if profile not in sizes:
-            raise ConfigError(f"unknown benchmark profile {profile!r}; choose from {sorted(sizes)}")
-        return cls(profile=profile, **{**sizes[profile], **overrides})
+        """The profile's build (its sizes: :class:`dgnav.profiles.BenchmarkSizes`), with ``overrides``."""
+        return cls(profile=profile, **{**asdict(get_profile(profile).benchmark), **overrides})
 
     def scene_seeds(self, split: str) -> list[int]:
         n = {"train": self.train_scenes, "val_unseen": self.val_unseen_scenes, "test": self.test_scenes}[split]

@@ -28,10 +28,10 @@ from dgnav.stages.evaluation import (
     sigma_stats_path,
     trace_episode,
 )
-from dgnav.stages.pretrain import VIEW_POSES, WAYPOINT_POSES, pretrain_view_encoder, pretrain_waypoints
+from dgnav.stages.pretrain import pretrain_view_encoder, pretrain_waypoints
 from dgnav.stages.training import train_run, train_seeds, training_seeds
 
-__all__ = ["VIEW_POSES", "WAYPOINT_POSES", "agreement_run", "calibrate_sigma", "differing_traces", "eval_tag",
+__all__ = ["agreement_run", "calibrate_sigma", "differing_traces", "eval_tag",
            "evaluate_many", "evaluate_run", "evaluate_seeds", "load_sigma_stats", "node_gate_means", "node_gate_note",
            "power_note_of", "pretrain_view_encoder", "pretrain_waypoints", "sigma_stats_path", "trace_episode",
            "train_run", "train_seeds", "training_seeds"]

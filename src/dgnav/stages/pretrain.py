@@ -9,14 +9,9 @@ from __future__ import annotations
 
 from dgnav.devices import check_precision, resolve_device
 from dgnav.io import json_safe, write_json
+from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
 from dgnav.train import distributed
-
-# poses per scene (train, val_unseen); quick: 36 train houses x 70 (~2.5k pairs, as many as the
-# 12 x 200 it had before it had more houses), 16 val_unseen houses x 13 (about the 4 x 50 of
-# benchmark version 1: validation only reports, it selects nothing)
-WAYPOINT_POSES = {"smoke": (16, 8), "quick": (70, 13), "full": (300, 75)}
-VIEW_POSES = {"smoke": (4, 2), "quick": (14, 3), "full": (60, 15)}  # panoramas of 12 views
 
 
 def _devices(device, precision: str):
@@ -45,7 +40,8 @@ def pretrain_waypoints(profile: str, seed: int = 0, poses: int | None = None, ep
     device, precision = _devices(device, precision)
     paths = RunPaths(profile)
     out = paths.base / "waypoints"
-    n = dict(zip(("train", "val_unseen"), (poses, max(poses // 4, 8)) if poses else WAYPOINT_POSES[profile]))
+    poses_per_split = (poses, max(poses // 4, 8)) if poses else get_profile(profile).waypoint_poses
+    n = dict(zip(("train", "val_unseen"), poses_per_split))
     pairs = _rank0_first(lambda: {split: generate_pairs(paths.benchmark, split, out / f"pairs_{split}.npz",
                                                         WaypointDataConfig(poses_per_scene=n[split], seed=seed),
                                                         workers=workers, progress=progress and distributed.is_main())
@@ -68,7 +64,8 @@ def pretrain_view_encoder(profile: str, seed: int = 0, poses: int | None = None,
     device, precision = _devices(device, precision)
     paths = RunPaths(profile)
     out = paths.base / "view_encoder"
-    n = dict(zip(("train", "val_unseen"), (poses, max(poses // 4, 2)) if poses else VIEW_POSES[profile]))
+    poses_per_split = (poses, max(poses // 4, 2)) if poses else get_profile(profile).view_poses
+    n = dict(zip(("train", "val_unseen"), poses_per_split))
     views = _rank0_first(lambda: {split: generate_views(paths.benchmark, split, out / f"views_{split}.npz",
                                                         ViewDataConfig(poses_per_scene=n[split], seed=seed),
                                                         workers=workers, progress=progress and distributed.is_main())

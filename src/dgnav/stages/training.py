@@ -12,8 +12,8 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
+from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
-from dgnav.train.pipeline import SIZES
 from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
@@ -50,11 +50,11 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     if (out / "last.pt").exists() and not resume and not (out / "planner.pt").exists():
         raise ConfigError(f"{out} holds an unfinished run; pass resume=True (--resume) to continue it, "
                           f"or delete the folder")
-    train_cfg = run.train
-    if profile == "smoke":  # CI-sized
-        train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
-    if train_cfg.paraphrases > SIZES[profile].get("max_paraphrases", train_cfg.paraphrases):
-        train_cfg = dataclasses.replace(train_cfg, paraphrases=SIZES[profile]["max_paraphrases"])
+    train_cfg, sizes = run.train, get_profile(profile)
+    if sizes.planner_epochs is not None:  # smoke: CI-sized
+        train_cfg = dataclasses.replace(train_cfg, epochs=sizes.planner_epochs)
+    if sizes.max_paraphrases is not None and train_cfg.paraphrases > sizes.max_paraphrases:
+        train_cfg = dataclasses.replace(train_cfg, paraphrases=sizes.max_paraphrases)
     data = stage_a_fingerprint(paths, run.dataset, run.seed, train_cfg.augment_paths)
     finished = _finished_history(out, train_cfg, data)
     if finished is not None and run.dagger is None:  # trained already, same config and data: reuse it
@@ -97,7 +97,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
 
 def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool = True, workers: int = 2,
                 progress: bool = True, device: str | None = None, precision: str | None = None) -> dict[int, dict]:
-    """:func:`train_run` once per training seed (default: the profile's ``SIZES[...]["training_seeds"]``);
+    """:func:`train_run` once per training seed (default: the profile's ``training_seeds``);
     returns seed -> its result."""
     seeds = training_seeds(profile) if seeds is None else seeds
     return {s: train_run(profile, config_path, resume, workers, progress, seed=s, device=device, precision=precision)
@@ -105,7 +105,7 @@ def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool 
 
 
 def training_seeds(profile: str) -> tuple[int, ...]:
-    return tuple(SIZES[profile]["training_seeds"])
+    return tuple(get_profile(profile).training_seeds)
 
 
 def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:

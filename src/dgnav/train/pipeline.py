@@ -1,6 +1,6 @@
 """The frozen models of a run folder (:class:`~dgnav.run_paths.RunPaths`), loaded once per process:
 the MiniLM instruction encoder and its cache, the checkpoints, and :class:`ModelSpec`, the
-evaluation models of a profile; and the profiles' Stage A and planner sizes (``SIZES``)."""
+evaluation models of a profile."""
 
 from __future__ import annotations
 
@@ -9,19 +9,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dgnav.run_paths import RunPaths
-
-SIZES = {  # per profile: Stage A rollouts per path and paths (None = all; train, val_seen); episodes per
-    # ablation evaluation (None = the whole split); the training seeds of every trained model in
-    # notebooks 03, 05, 07 and 08 (tables give mean +- std over them)
-    "smoke": {"rollouts_per_path": 1, "max_paths": None, "epochs": 1, "val_paths": 2, "ablation_episodes": 4,
-              "training_seeds": (0,)},
-    "quick": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": None,
-              "training_seeds": (0,)},
-    "full": {"rollouts_per_path": 2, "max_paths": None, "val_paths": None, "ablation_episodes": None,
-             "training_seeds": (0, 1, 2), "max_paraphrases": 4},
-}  # smoke also caps the planner's epochs (train_run); quick and full use the run config's.
-# full caps the generated instructions per train path: its 3.6k paths x 20 would hold ~5 GB of word
-# features in memory (quick: 720 x 20, ~1 GB).
 
 
 @functools.lru_cache(maxsize=2)

@@ -11,20 +11,21 @@ from pathlib import Path
 import numpy as np
 
 from dgnav.errors import ConfigError, DatasetError
+from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
-from dgnav.train.pipeline import SIZES, instruction_encoder, words_lookup
+from dgnav.train.pipeline import instruction_encoder, words_lookup
 
 
 def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dict:
     """The Stage A collections of a profile: split -> CollectConfig (train and val_seen)."""
     from dgnav.train.offline import CollectConfig
 
-    size = SIZES[profile]
+    size = get_profile(profile)
     steps = 25 if dataset == "RxR_CE" else 15
     return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_path=rollouts, max_paths=cap,
                                  max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
-            for split, rollouts, cap in (("train", size["rollouts_per_path"], size["max_paths"]),
-                                         ("val_seen", 1, size["val_paths"]))}
+            for split, rollouts, cap in (("train", size.rollouts_per_path, size.max_paths),
+                                         ("val_seen", 1, size.val_paths))}
 
 
 def stage_a_fingerprint(paths: RunPaths, dataset: str = "R2R_CE", seed: int = 0, augment_paths: int = 0) -> dict:

@@ -26,6 +26,7 @@ from dgnav.data.view_labels import load_views
 from dgnav.devices import module_device, resolve_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, pretraining_loss
+from dgnav.profiles import get_profile
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "view_encoder"
@@ -46,10 +47,8 @@ class ViewTrainConfig:
 
     @classmethod
     def for_profile(cls, profile: str, **overrides) -> ViewTrainConfig:
-        epochs = {"smoke": 1, "quick": 12, "full": 20}
-        if profile not in epochs:
-            raise ConfigError(f"unknown profile {profile!r}")
-        return cls(**{"epochs": epochs[profile], **overrides})
+        """The profile's epochs (:mod:`dgnav.profiles`), with ``overrides``."""
+        return cls(**{"epochs": get_profile(profile).view_encoder_epochs, **overrides})
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -22,6 +22,7 @@ from dgnav.errors import ConfigError, DgnavError
 from dgnav.mapping.heatmap import HeatmapConfig
 from dgnav.mapping.waypoint_data import heatmap_metrics, load_pairs
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig
+from dgnav.profiles import get_profile
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "waypoint_predictor"
@@ -45,10 +46,8 @@ class WaypointTrainConfig:
 
     @classmethod
     def for_profile(cls, profile: str, **overrides) -> WaypointTrainConfig:
-        epochs = {"smoke": 2, "quick": 30, "full": 40}
-        if profile not in epochs:
-            raise ConfigError(f"unknown profile {profile!r}")
-        return cls(**{"epochs": epochs[profile], **overrides})
+        """The profile's epochs (:mod:`dgnav.profiles`), with ``overrides``."""
+        return cls(**{"epochs": get_profile(profile).waypoint_epochs, **overrides})
 
     def to_dict(self) -> dict:
         return asdict(self)
