@@ -19,7 +19,7 @@ from dgnav.eval.summary import format_summary
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.run_paths import RunPaths
 from dgnav.stages import eval_tag
-from dgnav.train.pipeline import ModelSpec, _checkpoint, words_lookup
+from dgnav.train.run_models import ModelSpec, _checkpoint, words_lookup
 
 
 class PlannerEnsemble(torch.nn.Module):

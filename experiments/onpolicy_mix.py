@@ -34,7 +34,7 @@ def collect_shard(args):
     from dgnav.model.view_encoder import load_view_encoder
     from dgnav.run_paths import RunPaths
     from dgnav.sim.env import NavEnv
-    from dgnav.train.pipeline import words_lookup
+    from dgnav.train.run_models import words_lookup
     from dgnav.train.stage_b import DAggerPolicy
 
     paths = RunPaths("quick")

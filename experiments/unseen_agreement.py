@@ -15,7 +15,7 @@ from dgnav.eval.agreement import teacher_agreement, with_shuffled_words
 from dgnav.model.policy import load_planner
 from dgnav.run_paths import RunPaths
 from dgnav.train.offline import collect_rollouts, load_rollouts, one_per_instruction
-from dgnav.train.pipeline import words_lookup
+from dgnav.train.run_models import words_lookup
 from dgnav.train.stage_a_data import stage_a_configs, stage_a_samples
 from dgnav.train.step_samples import StepSamples
 

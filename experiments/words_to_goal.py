@@ -21,7 +21,7 @@ from dgnav.agent.graph_inputs import to_agent_frame
 from dgnav.data.augment import generated_paraphrases
 from dgnav.data.store import Benchmark
 from dgnav.run_paths import RunPaths
-from dgnav.train.pipeline import words_lookup
+from dgnav.train.run_models import words_lookup
 
 
 class WordsToGoal(nn.Module):

@@ -11,7 +11,7 @@ from pathlib import Path
 from dgnav.io import json_safe, write_json
 from dgnav.run_paths import RunPaths
 from dgnav.stages.training import training_seeds
-from dgnav.train.pipeline import ModelSpec
+from dgnav.train.run_models import ModelSpec
 from dgnav.train.stage_a_data import stage_a_samples
 
 

@@ -81,7 +81,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         from dgnav.mapping.waypoints import load_predictor
         from dgnav.model.policy import load_planner
         from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.pipeline import words_lookup
+        from dgnav.train.run_models import words_lookup
         from dgnav.train.stage_b import dagger
 
         bench = Benchmark(paths.benchmark)

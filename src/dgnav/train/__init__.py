@@ -1,1 +1,2 @@
-"""Training: checkpoints, the waypoint predictor, (later) the planner and DAgger loop."""
+"""Training: pretraining (waypoint predictor, view encoder), Stage A data and training, Stage B (DAgger),
+the resumable loop."""

@@ -13,7 +13,7 @@ import numpy as np
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
-from dgnav.train.pipeline import instruction_encoder, words_lookup
+from dgnav.train.run_models import instruction_encoder, words_lookup
 
 
 def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dict:
