@@ -12,7 +12,7 @@ Nothing needs a built benchmark or trained models; every part drives the code ``
    (:mod:`dgnav.train.synthetic`), at ``configs/dgnav.yaml``'s planner and at
    ``PlannerConfig.preset("paper")``, on the CPU and on the device (fp32, and bf16 autocast on
    CUDA): the median time of an update;
-2. a short Stage A run (:func:`~dgnav.train.planner.train_planner`: the resumable loop, its
+2. a short Stage A run (:func:`~dgnav.train.stage_a_training.train_planner`: the resumable loop, its
    validation and checkpoints) on synthetic rollouts shaped like the full profile's, one epoch,
    and from it the full profile's Stage A epoch (estimated: its train rollouts / rollouts_per_batch
    updates at the measured rate);
@@ -49,18 +49,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from dgnav.checkpoint import save_checkpoint
 from dgnav.config import load_run_config
 from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
 from dgnav.devices import OnDevice, autocast, resolve_device
 from dgnav.eval.evaluate import EvalConfig, Models, evaluate, evaluate_parallel
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig, load_predictor
-from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, load_view_encoder
-from dgnav.train.checkpoint import save_checkpoint
+from dgnav.profiles import get_profile
 from dgnav.train.loop import deterministic_algorithms
-from dgnav.train.pipeline import SIZES as PROFILE_SIZES
-from dgnav.train.planner import PlannerTrainConfig, load_planner, train_planner
 from dgnav.train.stage_a_loss import StageALoss
+from dgnav.train.stage_a_training import PlannerTrainConfig, train_planner
 from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
 
@@ -238,8 +238,8 @@ def main() -> None:
         row("Stage A run, dgnav size, synthetic full-profile-shaped rollouts",
             f"{size['stage_a_rollouts']} rollouts, {updates} updates, 1 epoch", str(device),
             f"{fmt_s(seconds)} ({updates / seconds:.1f} updates/s)", peak_gib(device))
-        full = BenchmarkConfig.for_profile("full")
-        full_rollouts = full.train_scenes * full.r2r_train_paths * PROFILE_SIZES["full"]["rollouts_per_path"]
+        full = get_profile("full")
+        full_rollouts = full.benchmark.train_scenes * full.benchmark.r2r_train_paths * full.rollouts_per_path
         full_updates = math.ceil(full_rollouts / run.train.rollouts_per_batch)
         per_update = seconds / updates if not tiny else float("nan")
         row("Stage A epoch, full profile (estimated from the run above)",

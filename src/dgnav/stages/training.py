@@ -12,13 +12,14 @@ import yaml
 
 from dgnav.errors import ConfigError
 from dgnav.io import json_safe
-from dgnav.train.pipeline import SIZES, RunPaths
-from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
+from dgnav.profiles import get_profile
+from dgnav.run_paths import RunPaths
+from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
 def stage_a_options(train_cfg) -> tuple:
-    """The arguments of :func:`~dgnav.train.stage_a.stage_a_samples` after (paths, dataset, workers,
-    seed, progress) that a :class:`~dgnav.train.planner.PlannerTrainConfig` asks for."""
+    """The arguments of :func:`~dgnav.train.stage_a_data.stage_a_samples` after (paths, dataset, workers,
+    seed, progress) that a :class:`~dgnav.train.stage_a_training.PlannerTrainConfig` asks for."""
     return (train_cfg.planner.text_layer, train_cfg.paraphrases, train_cfg.planner.sub_instruction_pointer,
             train_cfg.relabel_share, train_cfg.relabel_goals_per_step, train_cfg.augment_paths)
 
@@ -35,7 +36,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     torchrun each rank takes its own GPU. The Stage A recordings are made by CPU worker processes."""
     from dgnav.config import load_run_config
     from dgnav.devices import check_precision, resolve_device
-    from dgnav.train.planner import train_planner
+    from dgnav.train.stage_a_training import train_planner
 
     run = load_run_config(config_path)
     field = "--device" if device is not None else "RunConfig.device"
@@ -49,11 +50,11 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     if (out / "last.pt").exists() and not resume and not (out / "planner.pt").exists():
         raise ConfigError(f"{out} holds an unfinished run; pass resume=True (--resume) to continue it, "
                           f"or delete the folder")
-    train_cfg = run.train
-    if profile == "smoke":  # CI-sized
-        train_cfg = dataclasses.replace(train_cfg, epochs=SIZES["smoke"]["epochs"])
-    if train_cfg.paraphrases > SIZES[profile].get("max_paraphrases", train_cfg.paraphrases):
-        train_cfg = dataclasses.replace(train_cfg, paraphrases=SIZES[profile]["max_paraphrases"])
+    train_cfg, sizes = run.train, get_profile(profile)
+    if sizes.planner_epochs is not None:  # smoke: CI-sized
+        train_cfg = dataclasses.replace(train_cfg, epochs=sizes.planner_epochs)
+    if sizes.max_paraphrases is not None and train_cfg.paraphrases > sizes.max_paraphrases:
+        train_cfg = dataclasses.replace(train_cfg, paraphrases=sizes.max_paraphrases)
     data = stage_a_fingerprint(paths, run.dataset, run.seed, train_cfg.augment_paths)
     finished = _finished_history(out, train_cfg, data)
     if finished is not None and run.dagger is None:  # trained already, same config and data: reuse it
@@ -78,10 +79,10 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     if run.dagger is not None and distributed.is_main():  # DAgger runs on one process
         from dgnav.data.store import Benchmark
         from dgnav.mapping.waypoints import load_predictor
+        from dgnav.model.policy import load_planner
         from dgnav.model.view_encoder import load_view_encoder
-        from dgnav.train.imitation import dagger
-        from dgnav.train.pipeline import words_lookup
-        from dgnav.train.planner import load_planner
+        from dgnav.train.run_models import words_lookup
+        from dgnav.train.stage_b import dagger
 
         bench = Benchmark(paths.benchmark)
         predictor = load_predictor(paths.predictor, device)
@@ -96,7 +97,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
 
 def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool = True, workers: int = 2,
                 progress: bool = True, device: str | None = None, precision: str | None = None) -> dict[int, dict]:
-    """:func:`train_run` once per training seed (default: the profile's ``SIZES[...]["training_seeds"]``);
+    """:func:`train_run` once per training seed (default: the profile's ``training_seeds``);
     returns seed -> its result."""
     seeds = training_seeds(profile) if seeds is None else seeds
     return {s: train_run(profile, config_path, resume, workers, progress, seed=s, device=device, precision=precision)
@@ -104,7 +105,7 @@ def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool 
 
 
 def training_seeds(profile: str) -> tuple[int, ...]:
-    return tuple(SIZES[profile]["training_seeds"])
+    return tuple(get_profile(profile).training_seeds)
 
 
 def _finished_history(out: Path, train_cfg, data: dict) -> dict | None:

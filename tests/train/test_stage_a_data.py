@@ -2,8 +2,8 @@ import shutil
 
 import pytest
 
-from dgnav.train.pipeline import RunPaths
-from dgnav.train.stage_a import stage_a_fingerprint, stage_a_samples
+from dgnav.run_paths import RunPaths
+from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
 
 def smoke_run(root, smoke_benchmark, models) -> RunPaths:
