@@ -1,4 +1,4 @@
-"""Stage A data (DESIGN.md 2.4b): teacher rollouts recorded once with cached features.
+"""Stage A data (docs/design.md 2.4b): teacher rollouts recorded once with cached features.
 
 Rollouts are recorded per *path* (the episodes sharing a ``trajectory_id``): the teacher
 heads for the path's goal whatever the instruction says, so the three R2R instructions of a
