@@ -8,5 +8,5 @@
 # cores it trains ~17.5 min a seed (3 epochs of 1539 updates), after a first run's recording of the 720
 # augmented paths (~7 min) and relabelling of both collections (~2 x 8-12 min) that later runs reuse.
 name: dgnav_reading
-planner: {preset: dgnav, sub_instruction_pointer: true, hidden: 128, graph_layers: 2, text_layers: 1, pano_layers: 1}
+planner: {preset: dgnav, sub_instruction_pointer: true}
 train: {pointer_weight: 0.25, lr_schedule: update, warmup_updates: 100, relabel_share: 1.0, augment_paths: 20}

@@ -40,7 +40,7 @@ def main():
     train, _ = stage_a_samples(RunPaths("quick"), "R2R_CE", progress=False)
     steps = train.rollout_steps(range(n_rollouts))
     torch.manual_seed(0)
-    model = DGNavPlanner(PlannerConfig.preset("dgnav"))
+    model = DGNavPlanner(PlannerConfig.preset("medium"))
     opt = torch.optim.AdamW(model.param_groups(lr, 10 * lr), weight_decay=0.01)
     rng = np.random.default_rng(0)
     shuffled = with_shuffled_words(train, 0)

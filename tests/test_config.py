@@ -5,6 +5,7 @@ import pytest
 
 from dgnav.config import load_run_config
 from dgnav.errors import ConfigError
+from dgnav.model.policy import PlannerConfig
 
 CONFIG_DIR = Path(__file__).parent.parent / "configs"
 CONFIGS = sorted(CONFIG_DIR.glob("*.yaml"))
@@ -31,9 +32,10 @@ def test_there_are_the_seven_models_of_the_ablations_and_the_reading_recipe():
     small = dict(hidden=128, graph_layers=2, text_layers=1, pano_layers=1)
     assert reading.planner == replace(aug.planner, **small)
     assert reading.train == replace(aug.train, planner=reading.planner)
-    # and the plain recipe on that planner
-    assert load_run_config(experiments / "dgnav_small.yaml").planner == replace(
-        load_run_config(CONFIG_DIR / "dgnav.yaml").planner, **small)
+    # the plain recipe is on that planner too (the defaults); the experiments above ran at "medium"
+    plain = load_run_config(CONFIG_DIR / "dgnav.yaml").planner
+    assert plain == replace(PlannerConfig(), **small) and relabel.planner == replace(
+        plain, sub_instruction_pointer=True, hidden=256, graph_layers=4, text_layers=2, pano_layers=2)
 
 
 def test_presets_and_overrides():

@@ -7,5 +7,5 @@
 # 21.25 against 20.42 % (+0.83 [-4.58, +6.25]), seed 1 22.08 against 23.33 % (-1.25 [-7.08, +4.58]);
 # not adopted (docs/findings.md, "Metre-scale positions trained to SR").
 name: dgnav_reading_metric
-planner: {preset: dgnav, sub_instruction_pointer: true, metric_positions: true, hidden: 128, graph_layers: 2, text_layers: 1, pano_layers: 1}
+planner: {preset: dgnav, sub_instruction_pointer: true, metric_positions: true}
 train: {pointer_weight: 0.25, lr_schedule: update, warmup_updates: 100, relabel_share: 1.0, augment_paths: 20}

@@ -7,5 +7,5 @@
 # recipe on a quarter-size planner, and trains in ~17.5 min:
 #   dgnav train --profile quick --config experiments/configs/dgnav_relabel_aug20.yaml --workers 2 [--seed S]
 name: dgnav_relabel_aug20
-planner: {preset: dgnav, sub_instruction_pointer: true}
+planner: {preset: medium, sub_instruction_pointer: true}
 train: {pointer_weight: 0.25, lr_schedule: update, warmup_updates: 100, relabel_share: 1.0, augment_paths: 20}

@@ -4,7 +4,7 @@ import torch
 
 from dgnav.data.view_labels import view_labels
 from dgnav.errors import ConfigError
-from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, pretraining_loss
+from dgnav.model.view_encoder import EncodeMemo, ViewEncoder, ViewEncoderConfig, pretraining_loss
 from dgnav.sim import semantics
 from dgnav.sim.world import World, WorldConfig
 from tests.conftest import make_box_object, make_scene
@@ -42,3 +42,17 @@ def test_config_validation():
     with pytest.raises(ConfigError):
         ViewEncoderConfig(channels=())
     assert ViewEncoderConfig.from_dict(ViewEncoderConfig().to_dict()) == ViewEncoderConfig()
+
+
+def test_the_encode_memo_gives_the_encoders_features_and_encodes_a_panorama_once():
+    encoder = ViewEncoder(ViewEncoderConfig(channels=(4, 8), feature_dim=6)).eval()
+    rng = np.random.default_rng(0)
+    rgb = rng.integers(0, 256, (3, 2, 12, 12, 3), dtype=np.uint8)  # three panoramas of 2 views
+    depth = rng.uniform(0, 5, (3, 2, 12, 12)).astype(np.float32)
+    memo = EncodeMemo(encoder, size=2)
+    for k in (0, 1, 0, 2, 1):  # 1 is evicted by 2 (two kept), then encoded again
+        out = memo.encode(rgb[k], depth[k])
+        assert np.array_equal(out, encoder.encode(rgb[k], depth[k]))
+        out[:] = 0  # a copy: the memo is untouched
+    assert memo.hits == 1
+    assert EncodeMemo(encoder, size=0).encode(rgb[0], depth[0]).shape == (2, 6)

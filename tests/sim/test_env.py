@@ -116,3 +116,22 @@ def test_config_validation():
     assert EnvConfig(world=WorldConfig(agent_radius_m=0.2)).agent_radius_m == 0.2
     with pytest.raises(ConfigError, match="max_steps"):
         EnvConfig(max_steps=0)
+
+
+def test_the_panorama_cache_returns_a_seen_pose_without_rendering_it_again():
+    cached, plain = NavEnv(make_scene(), SMALL, panorama_cache=2), NavEnv(make_scene(), SMALL)
+    try:
+        poses = [((1.0, 2.0), 0.0), ((1.0, 2.0), 0.5), ((1.0, 2.0), 0.0), ((1.25, 2.0), 0.0), ((1.0, 2.5), 0.0),
+                 ((1.0, 2.0), 0.0)]
+        for xy, heading in poses:
+            a, _ = start(cached, xy, heading)
+            b, _ = start(plain, xy, heading)
+            assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+            a["rgb"][:] = 0  # a copy: the cached panorama is untouched
+        # the third pose is the first again; the last was evicted (two kept) and is rendered anew
+        assert cached.panoramas_rendered == 5 and plain.panoramas_rendered == 6
+    finally:
+        cached.close()
+        plain.close()
+    with pytest.raises(ConfigError, match="panorama_cache"):
+        NavEnv(make_scene(), SMALL, panorama_cache=-1)

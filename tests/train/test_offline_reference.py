@@ -1,6 +1,7 @@
-"""Teacher recording with the teacher on the environment's navmesh and the faster navmesh (issue 50)
-against the original set-up, the teacher on a navmesh of its own and both navmeshes the original
-(:class:`~tests.sim.test_navmesh_reference.ReferenceNavMesh`): the same shard, byte for byte."""
+"""Teacher recording with the teacher on the environment's navmesh, the faster navmesh and the
+panorama memo (issue 50) against the original set-up, the teacher on a navmesh of its own, both
+navmeshes the original (:class:`~tests.sim.test_navmesh_reference.ReferenceNavMesh`) and every
+panorama rendered and encoded anew: the same shard, byte for byte."""
 
 from __future__ import annotations
 
@@ -25,6 +26,7 @@ def test_a_recorded_shard_is_the_originals_byte_for_byte(smoke_benchmark, models
     args = (str(root), ids, 0, cfg, *map(str, models))
     got = _collect_shard(args)
     make_teacher = offline.make_teacher
+    monkeypatch.setattr(offline, "PANORAMA_MEMO", 0)
     monkeypatch.setattr(env_module, "NavMesh", ReferenceNavMesh)  # the environment's navmesh
     monkeypatch.setattr(offline, "make_teacher", lambda policy, navmesh, episode, reference=None: make_teacher(
         policy, ReferenceNavMesh.from_scene(bench.scene(episode.scene_id)), episode, reference))

@@ -53,11 +53,11 @@ KIND = "planner"  # the kind of its checkpoints (dgnav.checkpoint)
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    hidden: int = 256
+    hidden: int = 128  # the CPU size of the quick profile (docs/design.md 2.2, "Sizes")
     heads: int = 4
-    graph_layers: int = 4
-    text_layers: int = 2
-    pano_layers: int = 2
+    graph_layers: int = 2
+    text_layers: int = 1
+    pano_layers: int = 1
     text_dim: int = 384  # MiniLM
     text_layer: int = 0  # MiniLM hidden state of the word features (0 = embeddings, -1 = last layer)
     view_dim: int = 256  # the view encoder's feature_dim
@@ -83,9 +83,13 @@ class PlannerConfig:
 
     @classmethod
     def preset(cls, name: str, **overrides) -> PlannerConfig:
-        """"dgnav" (CPU size), "baseline" (ETPNav: no E_sem / E_inst), "paper" (hidden 768, for GPUs)."""
+        """"dgnav" (the defaults: the CPU size, 1.2M parameters), "baseline" (ETPNav: no E_sem / E_inst),
+        "medium" (hidden 256, 4 graph / 2 text / 2 panorama layers, 8.5M: the CPU size until
+        2026-12-23, kept for the experiments measured at it), "paper" (hidden 768, for GPUs)."""
         presets = {"dgnav": {}, "baseline": {"use_esem": False, "use_einst": False},
-                   "paper": {"hidden": 768, "heads": 12, "text_layers": 3, "esem_hidden": None}}
+                   "medium": {"hidden": 256, "graph_layers": 4, "text_layers": 2, "pano_layers": 2},
+                   "paper": {"hidden": 768, "heads": 12, "graph_layers": 4, "text_layers": 3, "pano_layers": 2,
+                             "esem_hidden": None}}
         if name not in presets:
             raise ConfigError(f"unknown planner preset {name!r}; choose from {sorted(presets)}")
         return replace(cls(), **{**presets[name], **overrides})

@@ -12,6 +12,8 @@ encoder is frozen and its features are cached per rendered view.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -86,6 +88,33 @@ class ViewEncoder(nn.Module):
                for i in range(0, len(rgb), batch_size)]
         self.train(was)
         return np.concatenate(out) if out else np.zeros((0, self.config.feature_dim), np.float32)
+
+
+class EncodeMemo:
+    """A frozen :class:`ViewEncoder`'s :meth:`~ViewEncoder.encode` that remembers its last ``size``
+    answers, keyed by the SHA-1 of the views' bytes: the same panorama (a Stage A path's second
+    rollout repeats its first until it deviates, :class:`dgnav.sim.env.NavEnv`'s ``panorama_cache``)
+    is encoded once. Returns copies, equal to what the encoder gives (it is deterministic)."""
+
+    def __init__(self, encoder: ViewEncoder, size: int = 64):
+        self.encoder, self.size = encoder, size
+        self._memo: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self.hits = 0
+
+    def encode(self, rgb, depth_m) -> np.ndarray:
+        rgb, depth_m = np.ascontiguousarray(rgb), np.ascontiguousarray(depth_m, np.float32)
+        key = hashlib.sha1(rgb.tobytes() + depth_m.tobytes()).digest() + repr((rgb.shape, depth_m.shape)).encode()
+        features = self._memo.get(key)
+        if features is not None:
+            self.hits += 1
+            self._memo.move_to_end(key)
+            return features.copy()
+        features = self.encoder.encode(rgb, depth_m)
+        if self.size:
+            self._memo[key] = features.copy()
+            if len(self._memo) > self.size:
+                self._memo.popitem(last=False)
+        return features
 
 
 def pretraining_loss(outputs: dict[str, torch.Tensor], categories, colors, room) -> torch.Tensor:

@@ -12,11 +12,17 @@ imitation learners in dgnav do not use it.
 For controllers that execute many atomic actions between observations, :meth:`NavEnv.act`
 moves the agent without rendering and :meth:`NavEnv.observe` renders on demand;
 ``step`` is ``act`` followed by ``observe``.
+
+``panorama_cache=N`` keeps the last N panoramas, keyed by scene and the exact pose (the bits of x,
+y and heading). Rendering a static house is deterministic, so a pose seen again returns copies of
+the same arrays without rendering: a Stage A path's second rollout repeats its first until the
+first deviation (23 % of quick's recorded panoramas).
 """
 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -71,8 +77,13 @@ class NavEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
     def __init__(self, scenes: SceneSpec | Mapping[str, SceneSpec], config: EnvConfig | None = None,
-                 render_mode: str | None = None):
+                 render_mode: str | None = None, panorama_cache: int = 0):
         self.config = config or EnvConfig()
+        if panorama_cache < 0:
+            raise ConfigError(f"NavEnv panorama_cache must be >= 0, got {panorama_cache}")
+        self.panorama_cache = panorama_cache
+        self._panoramas: OrderedDict[tuple, dict[str, np.ndarray]] = OrderedDict()  # pose key -> rgb, depth, semantic
+        self.panoramas_rendered = 0
         self.scenes = {scenes.scene_id: scenes} if isinstance(scenes, SceneSpec) else dict(scenes)
         if not self.scenes:
             raise ConfigError("NavEnv needs at least one scene")
@@ -199,10 +210,23 @@ class NavEnv(gym.Env):
         return collided, terminated, truncated
 
     def observe(self) -> dict[str, np.ndarray]:
-        """Render the panorama at the current pose."""
-        views = self.world.render_panorama(self.position, self.heading_rad)
+        """Render the panorama at the current pose (or copy it from the panorama cache)."""
         pose = np.array([self.position[0], self.position[1], self.heading_rad], np.float32)
-        return {"rgb": views.rgb, "depth": views.depth, "semantic": views.category, "pose": pose}
+        key = (self.task.scene_id, np.asarray(self.position, float).tobytes(), float(self.heading_rad))
+        images = self._panoramas.get(key) if self.panorama_cache else None
+        if images is None:
+            views = self.world.render_panorama(self.position, self.heading_rad)
+            self.panoramas_rendered += 1
+            images = {"rgb": views.rgb, "depth": views.depth, "semantic": views.category}
+            if self.panorama_cache:
+                self._panoramas[key] = images
+                if len(self._panoramas) > self.panorama_cache:
+                    self._panoramas.popitem(last=False)
+                images = {k: v.copy() for k, v in images.items()}
+        else:
+            self._panoramas.move_to_end(key)
+            images = {k: v.copy() for k, v in images.items()}
+        return images | {"pose": pose}
 
     def distance_to_goal(self) -> float:
         """Geodesic distance to the goal (fast-marching estimate, exact in line of sight)."""

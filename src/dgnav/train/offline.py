@@ -92,19 +92,22 @@ class CollectConfig:
         return [bench.split_path(self.dataset, self.split), bench.gt_path(self.dataset, self.split)]
 
 
+PANORAMA_MEMO = 64  # panoramas (rendered and encoded) a shard keeps: a path's rollouts follow each other
+
+
 def _collect_shard(args) -> bytes:
     root, paths, shard, cfg, waypoints_path, view_encoder_path = args  # paths: trajectory ids
     from dgnav.mapping.waypoints import load_predictor
-    from dgnav.model.view_encoder import load_view_encoder
+    from dgnav.model.view_encoder import EncodeMemo, load_view_encoder
 
     torch.set_num_threads(1)
     bench = Benchmark(root)
     by_path = episodes_by_path(cfg.episodes(bench))
     groups = [by_path[t] for t in paths]
     episodes = [g[0] for g in groups]  # the rollouts start and end where every episode of the path does
-    predictor, encoder = load_predictor(waypoints_path), load_view_encoder(view_encoder_path)
+    predictor, encoder = load_predictor(waypoints_path), EncodeMemo(load_view_encoder(view_encoder_path), PANORAMA_MEMO)
     agent = MapAgentConfig(max_planning_steps=cfg.max_planning_steps, gamma=GammaConfig(gamma_fix=cfg.gamma_fix))
-    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})))
+    env = NavEnv(bench.scenes(sorted({e.scene_id for e in episodes})), panorama_cache=PANORAMA_MEMO)
     gt = bench.gt_locations(cfg.dataset, cfg.split) if cfg.teacher == "ndtw" else {}
     rollouts = []
     try:
