@@ -9,8 +9,7 @@ val_seen to the planner's final states (eval mode, true words) of the STOP token
 current node (the visited token at the agent's place), standardised, L2 1e-2. Printed on
 val_unseen: the average precision (AP) and ROC AUC of the planner's own p(STOP) and of the
 probe's, the share of STOPs each ranks first within its rollout, and the probe with shuffled words
-(fitted and tested shuffled); and for STOP rules (argmax, thresholds on p(STOP)) the share of
-rollouts each would end exactly at the teacher's STOP or before it, on val_seen and val_unseen.
+(fitted and tested shuffled); where rules acting on p(STOP) would stop: ``experiments/landmark_stop.py``.
 A probe far above p(STOP) says the state knows where to stop and the score does not use it; a
 probe near p(STOP) says the inputs do not carry it. Run from the folder holding runs/ (profile:
 $DGNAV_PROFILE, default quick).
@@ -30,14 +29,12 @@ from dgnav.train.run_models import words_lookup
 from dgnav.train.step_samples import StepSamples
 
 HERE_M = 0.05
-THRESHOLDS = (0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 
 
 @torch.inference_mode()
 def states(model, samples: StepSamples, per_batch: int = 16):
-    """(features (S, 2D), p(STOP) (S,), STOP scored highest (S,), is STOP (S,), rollout index (S,)) over
-    every labelled step."""
-    feats, p_stop, argmax_stop, y, owner = [], [], [], [], []
+    """(features (S, 2D), p(STOP) (S,), is STOP (S,), rollout index (S,)) over every labelled step."""
+    feats, p_stop, y, owner = [], [], [], []
     for i in range(0, len(samples.rollouts), per_batch):
         chunk = list(range(i, min(i + per_batch, len(samples.rollouts))))
         x, labels = samples.rollout_batch(chunk)
@@ -48,11 +45,9 @@ def states(model, samples: StepSamples, per_batch: int = 16):
         node = torch.where(has[:, None], (v * here[..., None]).sum(1) / here.sum(1, keepdim=True).clamp(min=1), 0.0)
         feats.append(torch.cat([v[:, 0], node], -1).numpy())
         p_stop.append(torch.softmax(out["logits"], -1)[:, 0].numpy())
-        argmax_stop.append((out["logits"].argmax(-1) == 0).numpy())
         y.append((labels == 0).numpy())
         owner += [samples.index[k][0] for r in chunk for k in samples.steps_of[r]]
-    return (np.concatenate(feats), np.concatenate(p_stop), np.concatenate(argmax_stop), np.concatenate(y),
-            np.asarray(owner))
+    return np.concatenate(feats), np.concatenate(p_stop), np.concatenate(y), np.asarray(owner)
 
 
 def fit_probe(x, y, l2: float = 1e-2, steps: int = 500):
@@ -99,27 +94,6 @@ def first_in_rollout(score, y, owner) -> float:
     return 100.0 * hits / max(total, 1)
 
 
-def stop_rules(p_stop, argmax_stop, y, owner) -> str:
-    """% of teacher rollouts that a STOP rule would end exactly at the teacher's STOP (no earlier step
-    stops, the STOP step does), and % it would end early: the argmax rule (STOP when it scores
-    highest of all tokens) and thresholds (STOP when p(STOP) >= t)."""
-    rules = {"argmax": argmax_stop} | {f">= {t:.2f}": p_stop >= t for t in THRESHOLDS}
-    out = []
-    for label, stop in rules.items():
-        exact = early = total = 0
-        for r in np.unique(owner):
-            m = owner == r
-            if not y[m].any():
-                continue
-            total += 1
-            first_stop = int(np.argmax(y[m]))  # the teacher's (last) step
-            stops = np.flatnonzero(stop[m])
-            early += bool(len(stops)) and stops[0] < first_stop
-            exact += bool(len(stops)) and stops[0] == first_stop
-        out.append(f"{label}: exact {100 * exact / total:.1f} / early {100 * early / total:.1f}")
-    return "; ".join(out)
-
-
 def row(label, score, y, owner) -> str:
     return (f"{label:<22} AP {average_precision(score, y):.3f}  AUC {roc_auc(score, y):.3f}  "
             f"STOP ranked first in its rollout {first_in_rollout(score, y, owner):.1f} %")
@@ -136,13 +110,11 @@ def main():
         print(f"{name}: fit on {len(seen)} val_seen steps, tested on {len(unseen)} val_unseen steps", flush=True)
         for words, (fit, test) in (("true", (seen, unseen)),
                                    ("shuffled", (with_shuffled_words(seen, 0), with_shuffled_words(unseen, 0)))):
-            x_fit, p_fit, a_fit, y_fit, o_fit = states(model, fit)
-            x_test, p_test, a_test, y_test, owner = states(model, test)
+            x_fit, _, y_fit, _ = states(model, fit)
+            x_test, p_test, y_test, owner = states(model, test)
             probe = fit_probe(x_fit, y_fit)
             if words == "true":
                 print("  " + row("p(STOP)", p_test, y_test, owner))
-                print(f"  STOP rules on val_seen:   {stop_rules(p_fit, a_fit, y_fit, o_fit)}")
-                print(f"  STOP rules on val_unseen: {stop_rules(p_test, a_test, y_test, owner)}")
             print("  " + row(f"probe, {words} words", probe(x_test), y_test, owner), flush=True)
 
 
