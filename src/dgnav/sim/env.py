@@ -218,15 +218,14 @@ class NavEnv(gym.Env):
             views = self.world.render_panorama(self.position, self.heading_rad)
             self.panoramas_rendered += 1
             images = {"rgb": views.rgb, "depth": views.depth, "semantic": views.category}
-            if self.panorama_cache:
-                self._panoramas[key] = images
-                if len(self._panoramas) > self.panorama_cache:
-                    self._panoramas.popitem(last=False)
-                images = {k: v.copy() for k, v in images.items()}
+            if not self.panorama_cache:
+                return images | {"pose": pose}
+            self._panoramas[key] = images
+            if len(self._panoramas) > self.panorama_cache:
+                self._panoramas.popitem(last=False)
         else:
             self._panoramas.move_to_end(key)
-            images = {k: v.copy() for k, v in images.items()}
-        return images | {"pose": pose}
+        return {k: v.copy() for k, v in images.items()} | {"pose": pose}  # copies: the cache stays as rendered
 
     def distance_to_goal(self) -> float:
         """Geodesic distance to the goal (fast-marching estimate, exact in line of sight)."""
