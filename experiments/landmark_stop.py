@@ -23,12 +23,15 @@ from feature_probe import PROFILE, unseen_samples  # experiments/ is on the path
 
 from dgnav.data.instructions import ROOM_WORDS
 from dgnav.data.store import Benchmark
+from dgnav.data.sub_instructions import along_path_m
 from dgnav.model.policy import load_planner
 from dgnav.run_paths import RunPaths
 from dgnav.sim.semantics import COLORS, OBJECT_CATEGORIES, ROOM_TYPES
 
 RADII_M = (1.5, 2.0, 2.5, 3.0, 4.0)
 SUCCESS_M = 3.0
+LANDMARK_M = 2.0  # the landmark radius of the combined rule
+SLACKS_M = (3.0, 5.0, 8.0)  # the combined rule's progress: at most this far from the reference path's end
 ROOM_NAMES = {ROOM_WORDS.get(t, t): t for t in ROOM_TYPES}  # the instruction's word -> room type
 
 
@@ -90,6 +93,7 @@ def main():
     samples = unseen_samples(paths)
     models = {name: load_planner(paths.planner(name)) for name in sys.argv[1:]}
     kinds, rule, plans = {"object": 0, "room": 0, None: 0}, {r: [] for r in RADII_M}, {}
+    progress_rule = {(k, m): [] for k in ("progress", "landmark and progress") for m in SLACKS_M}
     for i, rollout in enumerate(samples.rollouts):
         records = rollout["records"]
         stop_step = next((j for j, rec in enumerate(records) if rec.label == 0), None)
@@ -101,8 +105,15 @@ def main():
         spec, navmesh = bench.scene(episode.scene_id), bench.navmesh(episode.scene_id)
         xy = np.array([rec.position_xy for rec in records], float)
         near = np.array([navmesh.distance_to_goal(p, episode.goal_xy) <= SUCCESS_M for p in xy])
+        landmark = {radius: np.array([fires(spec, target, p, radius) for p in xy]) for radius in RADII_M}
         for radius in RADII_M:
-            rule[radius].append(outcome(np.array([fires(spec, target, p, radius) for p in xy]), stop_step, near))
+            rule[radius].append(outcome(landmark[radius], stop_step, near))
+        ref = episode.reference_path_xy
+        left_m = along_path_m(ref, ref[-1]) - np.array([along_path_m(ref, p) for p in xy])  # to the path's end
+        for slack in SLACKS_M:
+            progress_rule[("progress", slack)].append(outcome(left_m <= slack, stop_step, near))
+            progress_rule[("landmark and progress", slack)].append(
+                outcome(landmark[LANDMARK_M] & (left_m <= slack), stop_step, near))
         for name, model in models.items():
             argmax, p_stop = planner_flags(model, samples, i)
             plans.setdefault(name, ([], []))
@@ -113,6 +124,9 @@ def main():
           f"a room in {kinds['room']}, neither in {kinds[None]}; {n} scored (share of rollouts, %)")
     for radius in RADII_M:
         print(f"  landmark rule, within {radius:.1f} m: {shares(rule[radius])}")
+    for (kind, slack), outcomes in progress_rule.items():
+        label = kind if kind == "progress" else f"landmark within {LANDMARK_M:.1f} m and progress"
+        print(f"  {label}, at most {slack:.0f} m of the path left: {shares(outcomes)}")
     for name, (argmax, thresholded) in plans.items():
         print(f"  {name} argmax: {shares(argmax)};  p(STOP) >= 0.5: {shares(thresholded)}")
 
