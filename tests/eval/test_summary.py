@@ -60,5 +60,10 @@ def test_the_power_note_gives_the_detectable_difference_of_the_comparisons():
     assert f"about {mde:.1f} points" in note and "40 episodes, 40 paths, 4 houses" in note
     assert "never below 15.0 points" in note  # 6 discordant paths of 40
     assert power_note([]) == ""
+    # rows that differ on 2 of 240 paths: the normal approximation says ~1 point, the sign-flip floor 2.5
+    many = [record(str(k), str(k), f"h{k % 16}", 0.0) for k in range(240)]
+    few = [record(str(k), str(k), f"h{k % 16}", float(k < 2)) for k in range(240)]
+    close = compare_runs(many, few)
+    assert close["SR"]["detectable"] < 2.5 and "about 2.5 points" in power_note([close])
     same = power_note([compare_runs(a, a)])  # rows that never disagree give no estimate, only the floor
     assert "agree on every path" in same and "under 15.0 points" in same and "about 0.0" not in same

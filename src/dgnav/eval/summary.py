@@ -105,12 +105,13 @@ def power_note(comparisons: list[dict], metric: str = "SR") -> str:
     (two-sided, paired, paths as clusters), as the range over the comparisons whose rows disagree
     somewhere. Rows that agree on every path give no estimate; the note then says so, with the floor
     any such test has: a sign-flip test on paths reaches p < 0.05 only with 6 or more discordant
-    paths (2 x 0.5^6 = 0.031), so no difference under 6 / paths can be detected."""
+    paths (2 x 0.5^6 = 0.031), so no difference under 6 / paths can be detected, and a smaller
+    normal-approximation estimate (rows that differ on a few paths only) is reported as that floor."""
     found = [c for c in comparisons if c and metric in c]
     if not found:
         return ""
     floor = 100.0 * 6 / max(found[0]["paths"], 1)
-    mde = sorted(c[metric]["detectable"] for c in found if c[metric]["se"] > 0)
+    mde = sorted(max(c[metric]["detectable"], floor) for c in found if c[metric]["se"] > 0)  # none below the floor
     where = f"on these {counted(found[0])}"
     if not mde:
         return (f"Power: the rows compared agree on every path {where}, so their discordance gives no estimate "
