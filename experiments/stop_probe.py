@@ -21,14 +21,13 @@ import torch
 from feature_probe import PROFILE, unseen_samples  # experiments/ is on the path of a script run from it
 
 from dgnav.eval.agreement import with_shuffled_words
-from dgnav.model.planner_inputs import NODE_VISITED
+from dgnav.model.edge_fusion import DIST_SCALE_M
+from dgnav.model.planner_inputs import HERE_M, NODE_VISITED
 from dgnav.model.policy import load_planner
 from dgnav.run_paths import RunPaths
 from dgnav.train.offline import load_rollouts, one_per_instruction
 from dgnav.train.run_models import words_lookup
 from dgnav.train.step_samples import StepSamples
-
-HERE_M = 0.05
 
 
 @torch.inference_mode()
@@ -40,7 +39,7 @@ def states(model, samples: StepSamples, per_batch: int = 16):
         x, labels = samples.rollout_batch(chunk)
         out = model(x)
         v = out["tokens"]  # (B, N, D)
-        here = (x.node_type == NODE_VISITED) & (x.pos_features[..., 4] * 30.0 < HERE_M)  # (B, N)
+        here = (x.node_type == NODE_VISITED) & (x.pos_features[..., 4] * DIST_SCALE_M < HERE_M)  # (B, N)
         has = here.any(1)
         node = torch.where(has[:, None], (v * here[..., None]).sum(1) / here.sum(1, keepdim=True).clamp(min=1), 0.0)
         feats.append(torch.cat([v[:, 0], node], -1).numpy())
