@@ -2,7 +2,7 @@ import json
 from pathlib import Path
 
 from dgnav.mapping.adaptive import GammaConfig
-from dgnav.report import PAGE_RUNS, _training_commits, language_check
+from dgnav.report import PAGE_RUNS, _training_commits, language_check, row_comparison
 from dgnav.stages import eval_tag
 
 
@@ -31,6 +31,17 @@ def test_language_check_reads_notebook_05s_evaluations_and_states_a_verdict(tmp_
     write_records(reading / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [0] * 40)
     text = language_check("smoke", "dgnav_reading", "the reading recipe")
     assert text.startswith("the reading recipe with") and "SR +50.00" in text
+
+
+def test_row_comparisons_pair_two_planners_on_the_same_episodes(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    tag = eval_tag("R2R_CE", "val_unseen", GammaConfig())
+    write_records(tmp_path / "runs" / "smoke" / "eval" / "baseline" / tag, [1] * 10 + [0] * 30)
+    write_records(tmp_path / "runs" / "smoke" / "eval" / "dgnav" / tag, [1] * 30 + [0] * 10)
+    text = row_comparison("smoke", "baseline", "dgnav", "DGNav minus the baseline")
+    assert text.startswith("DGNav minus the baseline, on the same val_unseen (40 episodes, 40 paths, 4 houses): "
+                           "SR +50.00")
+    assert "sign-flip p = " in text and "SPL +25.00" in text
 
 
 def test_training_commits_name_only_the_pages_planners(tmp_path):

@@ -47,27 +47,47 @@ PAGE_RUNS = ("baseline", "dgnav", "dgnav_reading", "einst", "esem", "gating", "g
 LANGUAGE_CHECKS = (("dgnav", "DGNav"), ("dgnav_reading", "DGNav, reading recipe (configs/dgnav_reading.yaml)"))
 
 
-def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
-    """The paired comparison of planner ``name`` (true instructions) vs the same checkpoint with shuffled ones."""
+#: (planner A, planner B, how the page names B minus A) of the paired comparisons between Table I's rows
+ROW_COMPARISONS = (("dgnav", "dgnav_reading", "The reading recipe minus plain DGNav"),
+                   ("baseline", "dgnav", "DGNav minus the ETPNav baseline"))
+
+
+def _table1_records(profile: str, name: str, shuffle: bool = False) -> list[dict]:
+    """Records of notebook 05's evaluation of planner ``name`` (val_unseen, fixed gamma 0.5, learned waypoints)."""
     from dgnav.eval.records import read_records
-    from dgnav.eval.summary import compare_runs, counted
     from dgnav.mapping.adaptive import GammaConfig
     from dgnav.run_paths import RunPaths
     from dgnav.stages import eval_tag
 
-    paths = RunPaths(profile)  # notebook 05's two evaluations (fixed gamma 0.5, learned waypoints)
-    true, shuffled = (read_records(_need(paths.eval_dir(name, eval_tag("R2R_CE", "val_unseen", GammaConfig(),
-                                                                          shuffle=s)) / "records.jsonl", "05", profile))
-                      for s in (False, True))
-    c = compare_runs(shuffled, true)
-    sr = c["SR"]
-    verdict = ("the planner uses the instruction" if sr["low"] > 0 else
+    folder = RunPaths(profile).eval_dir(name, eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=shuffle))
+    return read_records(_need(folder / "records.jsonl", "05", profile))
+
+
+def _paired(c: dict) -> str:
+    """SR and SPL of a :func:`~dgnav.eval.summary.compare_runs` result, as the page words them."""
+    sr, spl = c["SR"], c["SPL"]
+    return (f"SR {sr['diff']:+.2f} points [{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 % over "
+            f"paths), sign-flip p = {sr['p_value']:.4f} (smallest difference detectable at 80 % power: "
+            f"{sr['detectable']:.1f}); SPL {spl['diff']:+.2f} [{spl['low']:+.2f}, {spl['high']:+.2f}]")
+
+
+def language_check(profile: str, name: str = "dgnav", label: str = "DGNav") -> str:
+    """The paired comparison of planner ``name`` (true instructions) vs the same checkpoint with shuffled ones."""
+    from dgnav.eval.summary import compare_runs, counted
+
+    c = compare_runs(_table1_records(profile, name, shuffle=True), _table1_records(profile, name))
+    verdict = ("the planner uses the instruction" if c["SR"]["low"] > 0 else
                "no evidence that the planner uses the instruction (the interval includes 0)")
     return (f"{label} with its true instructions minus the same checkpoint with instructions shuffled across "
-            f"paths, on the same val_unseen ({counted(c)}): SR {sr['diff']:+.2f} points "
-            f"[{sr['low']:+.2f}, {sr['high']:+.2f}] (paired bootstrap 95 % over paths), sign-flip p = "
-            f"{sr['p_value']:.4f} (smallest difference detectable at 80 % power: {sr['detectable']:.1f}); "
-            f"SPL {c['SPL']['diff']:+.2f} [{c['SPL']['low']:+.2f}, {c['SPL']['high']:+.2f}]. So: {verdict}.")
+            f"paths, on the same val_unseen ({counted(c)}): {_paired(c)}. So: {verdict}.")
+
+
+def row_comparison(profile: str, a: str, b: str, label: str) -> str:
+    """Planner ``b`` minus planner ``a`` on the same val_unseen episodes of Table I (true instructions)."""
+    from dgnav.eval.summary import compare_runs, counted
+
+    c = compare_runs(_table1_records(profile, a), _table1_records(profile, b))
+    return f"{label}, on the same val_unseen ({counted(c)}): {_paired(c)}."
 
 
 def _training_commits(run: Path, profile: str) -> str:
@@ -94,9 +114,11 @@ def _training_commits(run: Path, profile: str) -> str:
 def _spread_note(profile: str) -> str:
     from dgnav.stages import training_seeds
 
-    seeds = training_seeds(profile)
+    seeds, full = training_seeds(profile), training_seeds("full")
     if len(seeds) == 1:
-        return f"Intervals are bootstrap 95 % over paths (one training seed, {seeds[0]})."
+        return (f"Intervals are bootstrap 95 % over paths, with one training seed ({seeds[0]}; the full profile "
+                f"trains {len(full)}: {', '.join(map(str, full))}). They leave out the training seed's own "
+                "variance: a paired difference between two trained rows includes what another seed would change.")
     return (f"Trained models are run with {len(seeds)} training seeds ({', '.join(map(str, seeds))}): their cells "
             "give the mean ± std across seeds; other cells and the language check (first seed) give bootstrap "
             "95 % intervals over paths.")
@@ -132,6 +154,8 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
         "## Does the planner use the instruction?", "",
     ]
     lines += [f"- {language_check(profile, name, label)}" for name, label in LANGUAGE_CHECKS] + [""]
+    lines += ["## Table I's rows against each other", ""]
+    lines += [f"- {row_comparison(profile, a, b, label)}" for a, b, label in ROW_COMPARISONS] + [""]
     for stem, notebook in TABLES:
         lines += [_need(run / "tables" / f"{stem}.md", notebook, profile).read_text(), ""]
     lines += ["## Figures", ""]

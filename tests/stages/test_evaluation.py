@@ -41,3 +41,24 @@ def test_the_power_note_reads_folders_and_takes_a_trained_rows_first_seed(tmp_pa
     note = power_note_of(ref, [ref, other])  # the reference row itself is left out
     assert "20 episodes, 20 paths, 2 houses" in note and "points" in note
     assert note == power_note_of(ref[0], [other])
+
+
+def test_the_paired_note_compares_each_row_with_the_reference_within_each_seed(tmp_path):
+    import json
+
+    from dgnav.stages import paired_note
+
+    def folder(name, srs):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "records.jsonl").write_text("".join(
+            json.dumps({"episode_id": str(k), "trajectory_id": str(k), "scene_id": f"h{k % 2}",
+                        "metrics": {"SR": s, "SPL": s, "nDTW": 0.5, "NE": 3 - s}}) + "\n" for k, s in enumerate(srs)))
+        return tmp_path / name
+
+    ref = [folder("ref0", [0] * 20), folder("ref1", [1] * 20)]
+    better = [folder("b0", [1] * 10 + [0] * 10), folder("b1", [1] * 20)]
+    note = paired_note(("the reference", ref), {"better": better}, (0, 1))
+    assert note.startswith("SR minus the reference, paired over paths (each training seed;")
+    assert "better +50.00 [" in note and "(seed 0)" in note  # seed 0: 10 of 20 won
+    assert "better +0.00 [+0.00, +0.00], p 1.0000 (seed 1)" in note  # seed 1: identical
+    assert "(seed" not in paired_note(("the reference", ref[:1]), {"better": better[:1]}, (0,))

@@ -44,6 +44,26 @@ def power_note_of(reference, others, metric: str = "SR") -> str:
                        for f in others if first(f) != base_dir], metric)
 
 
+def paired_note(reference: tuple[str, list[Path]], others: dict[str, list[Path]], seeds) -> str:
+    """A table's note on each trained row against the ``reference`` row, paired over paths within each
+    training seed (:func:`~dgnav.eval.summary.compare_runs`): ``reference`` is (label, folders by seed),
+    ``others`` label -> folders by seed, as :func:`evaluate_seeds` returns them."""
+    from dgnav.eval.records import read_records
+    from dgnav.eval.summary import compare_runs
+
+    ref_label, ref_folders = reference
+    parts = []
+    for label, folders in others.items():
+        for seed, ref_dir, other_dir in zip(seeds, ref_folders, folders):
+            sr = compare_runs(read_records(Path(ref_dir) / "records.jsonl"),
+                              read_records(Path(other_dir) / "records.jsonl"))["SR"]
+            parts.append(f"{label} {sr['diff']:+.2f} [{sr['low']:+.2f}, {sr['high']:+.2f}], p {sr['p_value']:.4f}"
+                         + (f" (seed {seed})" if len(seeds) > 1 else ""))
+    seed_words = f"training seed {seeds[0]}" if len(seeds) == 1 else "each training seed"
+    return (f"SR minus {ref_label}, paired over paths ({seed_words}; bootstrap 95 % and sign-flip p): "
+            + "; ".join(parts) + ".")
+
+
 def eval_tag(dataset: str, split: str, gamma, waypoints: str = "learned", shuffle: bool = False,
              max_episodes: int | None = None, seed: int = 0, teacher_shadow: bool = False,
              teacher_first: int = 0, teacher_mix: float = 0.0) -> str:
