@@ -1,6 +1,6 @@
 """Do the planner's position features hold it back? Offline checks of the planner issue's leads 2 and 5.
 
-    python experiments/feature_probe.py memorize [--lr LR] VARIANT...
+    python experiments/feature_probe.py memorize [--lr LR] [--per-update K] VARIANT...
     python experiments/feature_probe.py train SEED EPOCHS VARIANT...
 
 Variants rewrite every recorded step's position features (``dgnav.agent.graph_inputs.step_record``)
@@ -13,6 +13,12 @@ before batching, nothing else:
 * ``metres``: the Euclidean and path distances divided by 3 m instead of 30 m, so the 0.5-3 m that
   separate ghosts are 0.17-1 rather than 0.017-0.1 (lead 2).
 * ``both``: ``no_abs`` and ``metres``.
+* ``metres_mlp``: ``metres``, and the planner embeds the position features with a two-layer MLP
+  (7 -> hidden -> hidden, GELU) instead of one linear map: can a richer embedding of where a token
+  lies tell apart the ghosts that share a view?
+* ``fourier``: no records rewritten; the planner embeds Fourier features of the position instead:
+  sin / cos of k x bearing (k = 1..4) and, for the Euclidean and the path distance in metres, d / 3,
+  log(1 + d) and sin / cos of 2 pi d / lambda (lambda = 1, 2, 4, 8 m), then one linear map.
 * ``no_view_angle``: no records rewritten; the panorama encoder's view-angle features are zeroed
   instead. A view's angle is its offset from the heading at the pose that saw it, so an old
   ghost's token carries an old heading that contradicts its current-frame bearing (lead 4); without
@@ -20,9 +26,9 @@ before batching, nothing else:
 
 ``memorize`` trains a fresh planner of the notebooks' size (configs/dgnav_reading.yaml's:
 hidden 128, 2 graph layers, 1 text and 1 panorama layer) on the first 64 Stage A train rollouts
-(their first instruction), 4 rollouts an update, and prints its agreement with the teacher on
-those very steps after 1, 2, 3, 5, 10 and 25 passes (the issue's target: 90 % within 5), at AdamW's
-learning rate LR (default 3e-4; the omegas' is ten times it).
+(their first instruction), K rollouts an update (default 4: 16 updates a pass), and prints its
+agreement with the teacher on those very steps after 1, 2, 3, 5, 10 and 25 passes (the issue's
+target: 90 % within 5), at AdamW's learning rate LR (default 3e-4; the omegas' is ten times it).
 
 ``train`` trains that planner for EPOCHS passes over all Stage A train rollouts (each rollout one of
 its path's instructions per epoch, drawn by seed), then prints its agreement with the teacher on
@@ -53,10 +59,33 @@ SMALL = dict(hidden=128, graph_layers=2, text_layers=1, pano_layers=1)
 DIST_FEATURES = (4, 5)  # Euclidean distance / 30, path distance / 30
 
 
+class FourierPositions(torch.nn.Module):
+    """The ``fourier`` variant's position embedding: (..., 7) recorded features -> (..., hidden)."""
+
+    WAVELENGTHS_M = (1.0, 2.0, 4.0, 8.0)
+
+    def __init__(self, hidden: int):
+        super().__init__()
+        self.proj = torch.nn.Linear(8 + 2 * (2 + 2 * len(self.WAVELENGTHS_M)) + 3, hidden)
+
+    def forward(self, pos: torch.Tensor) -> torch.Tensor:
+        theta = torch.atan2(pos[..., 0], pos[..., 1])  # bearing (recorded as sin, cos)
+        k = torch.arange(1, 5, dtype=pos.dtype)
+        parts = [torch.sin(theta[..., None] * k), torch.cos(theta[..., None] * k)]
+        lam = torch.tensor(self.WAVELENGTHS_M, dtype=pos.dtype)
+        for f in DIST_FEATURES:
+            d = pos[..., f:f + 1] * 30.0  # metres
+            parts += [d / 3.0, torch.log1p(d), torch.sin(2 * torch.pi * d / lam), torch.cos(2 * torch.pi * d / lam)]
+        parts.append(pos[..., [2, 3, 6]])  # the other recorded features as they are
+        return self.proj(torch.cat(parts, -1))
+
+
 def rewrite(samples: StepSamples, variant: str) -> StepSamples:
     """``samples`` with every record's position features rewritten by ``variant`` (a copy of the records)."""
-    if variant in ("base", "no_view_angle"):
+    if variant in ("base", "no_view_angle", "fourier"):
         return samples
+    if variant == "metres_mlp":
+        variant = "metres"
     rollouts = []
     for r in samples.rollouts:
         records = []
@@ -81,6 +110,12 @@ def planner(seed: int, variant: str) -> DGNavPlanner:
     model = DGNavPlanner(PlannerConfig.preset("dgnav", **SMALL))
     if variant == "no_view_angle":
         model.panorama.angle_features.zero_()
+    hidden = model.config.hidden
+    if variant == "metres_mlp":
+        model.pos_proj = torch.nn.Sequential(torch.nn.Linear(7, hidden), torch.nn.GELU(),
+                                             torch.nn.Linear(hidden, hidden))
+    if variant == "fourier":
+        model.pos_proj = FourierPositions(hidden)
     return model
 
 
@@ -98,9 +133,9 @@ def optimizer(model, lr: float = 3e-4):
     return torch.optim.AdamW(model.param_groups(lr, 10 * lr), weight_decay=0.01)
 
 
-def memorize(variants, lr: float = 3e-4):
+def memorize(variants, lr: float = 3e-4, per_update: int = 4):
     train, _ = stage_a_samples(RunPaths(PROFILE), "R2R_CE", progress=False)
-    n, per_update, checkpoints = min(64, len(train.rollouts)), 4, (1, 2, 3, 5, 10, 25)
+    n, checkpoints = min(64, len(train.rollouts)), (1, 2, 3, 5, 10, 25)
     for variant in variants:
         s = rewrite(train, variant)
         seen = restrict(s, n)
@@ -113,7 +148,8 @@ def memorize(variants, lr: float = 3e-4):
             if p in checkpoints:
                 a = teacher_agreement(model, seen)
                 row.append(f"pass {p}: {a['all']['agreement']:.1f}")
-        print(f"memorize {variant}, lr {lr:g}: {'; '.join(row)} ({time.time() - t0:.0f} s)", flush=True)
+        print(f"memorize {variant}, lr {lr:g}, {per_update} rollouts an update: {'; '.join(row)} "
+              f"({time.time() - t0:.0f} s)", flush=True)
 
 
 def restrict(samples: StepSamples, n: int) -> StepSamples:
@@ -167,10 +203,13 @@ def train(seed: int, epochs: int, variants):
 
 if __name__ == "__main__":
     if sys.argv[1] == "memorize":
-        args = sys.argv[2:]
-        lr = float(args[args.index("--lr") + 1]) if "--lr" in args else 3e-4
-        names = [a for i, a in enumerate(args) if a != "--lr" and (i == 0 or args[i - 1] != "--lr")]
-        memorize(names or ["base"], lr)
+        args, options = sys.argv[2:], {"--lr": 3e-4, "--per-update": 4}
+        for flag, default in list(options.items()):
+            if flag in args:
+                k = args.index(flag)
+                options[flag] = type(default)(args[k + 1])
+                del args[k:k + 2]
+        memorize(args or ["base"], options["--lr"], options["--per-update"])
     elif sys.argv[1] == "train":
         train(int(sys.argv[2]), int(sys.argv[3]), sys.argv[4:] or ["base"])
     else:
