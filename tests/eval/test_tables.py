@@ -62,3 +62,9 @@ def test_rows_over_several_training_seeds_print_mean_and_std():
     assert "| a | 50.00 ± 10.00 |" in t.markdown() and "| b | 40.00 [0.00, 100.00] |" in t.markdown()
     assert "mean ± std across training seeds" in t.markdown()
     assert "50.00 $\\pm$ 10.00" in t.latex()
+
+
+def test_each_note_is_its_own_paragraph_under_the_table():
+    t = ResultTable("T", ("Model",), (ColumnGroup("val", ("SR",)),)).add(("a",), {"SR": 0.5})
+    t.note("Power: first.").note("").note("SR minus a: second.")  # an empty note is dropped
+    assert t.markdown().endswith("| a | 0.50 |\n\nPower: first.\n\nSR minus a: second.\n")

@@ -113,8 +113,8 @@ class ResultTable:
         else:
             sets = "; ".join(f"{g.title}: {n}" for g, n in zip(self.groups, counts) if n)
             lines.insert(1, f"({sets + '; ' if sets else ''}{spread})")
-        if self.notes:
-            lines += [""] + self.notes
+        for note in self.notes:  # a paragraph each
+            lines += ["", note]
         return "\n".join(lines) + "\n"
 
     def _episodes(self, group: int) -> str:
