@@ -9,9 +9,12 @@ the end would be the progress signal the stop decision lacks. Here each planner 
 recorded val_seen rollouts (train houses, paths it was not trained on), one instruction generated
 for the rollout's path by the benchmark's generator (so its sub-instructions are known; seed 0).
 Printed: the share of steps whose pointer argmax lies in the current sub-instruction, by position
-(the first sub-instruction, middle ones, the last); the pointer's mass on the last sub-instruction
-at the teacher's STOP steps and elsewhere, and its AP as a score for STOP against p(STOP)'s. Run
-from the folder holding runs/ (profile: $DGNAV_PROFILE, default quick).
+(the first sub-instruction, middle ones, the last); where the wrong ones point (an earlier
+sub-instruction or a later one); the same shares when the pointed sub-instruction is read
+monotonically (along a rollout, never before the one pointed at the step before: what a pointer
+carried forward would give without retraining); the pointer's mass on the last sub-instruction at
+the teacher's STOP steps and elsewhere, and its AP as a score for STOP against p(STOP)'s. Run from
+the folder holding runs/ (profile: $DGNAV_PROFILE, default quick).
 """
 import sys
 
@@ -48,6 +51,8 @@ def generated_val(paths: RunPaths) -> tuple[StepSamples, dict]:
 @torch.inference_mode()
 def probe(model, samples: StepSamples, subs: dict) -> str:
     hits = {"first": [], "middle": [], "last": []}
+    held = {"first": [], "middle": [], "last": []}  # the monotonic reading
+    early = late = 0
     last_mass, p_stop, is_stop = [], [], []
     for i, r in enumerate(samples.rollouts):
         steps = samples.rollout_steps([i])
@@ -57,18 +62,27 @@ def probe(model, samples: StepSamples, subs: dict) -> str:
         out = model(inputs)
         pointer = torch.softmax(out["pointer_logits"], -1).numpy()  # (S, L)
         spans = subs[r["instructions"][0]]
+        mass = np.stack([pointer[:, int(a):int(b)].sum(1) for a, b in spans[:, :2]], 1)  # (S, K) per clause
+        furthest = 0
         for row, k in enumerate(steps):
             j = samples.index[k][1]
             cur = current_sub_instruction(spans[:, 2], r["progress_m"][j])
             start, end = int(spans[cur, 0]), int(spans[cur, 1])
             where = "first" if cur == 0 else "last" if cur == len(spans) - 1 else "middle"
             hits[where].append(start <= int(pointer[row].argmax()) < end)
-            last_mass.append(pointer[row, int(spans[-1, 0]):int(spans[-1, 1])].sum())
+            pointed = int(mass[row].argmax())
+            early, late = early + (pointed < cur), late + (pointed > cur)
+            furthest = max(furthest, pointed)
+            held[where].append(furthest == cur)
+            last_mass.append(mass[row, -1])
         p_stop.append(torch.softmax(out["logits"], -1)[:, 0].numpy())
         is_stop.append((labels == 0).numpy())
     last_mass, p_stop, is_stop = np.asarray(last_mass), np.concatenate(p_stop), np.concatenate(is_stop)
     parts = [f"{k} {100 * np.mean(v):.1f} % ({len(v)})" for k, v in hits.items() if v]
-    return (f"pointer argmax in the current sub-instruction: {', '.join(parts)}; mass on the last one at "
+    kept = [f"{k} {100 * np.mean(v):.1f} %" for k, v in held.items() if v]
+    return (f"pointer argmax in the current sub-instruction: {', '.join(parts)}; the clause with most mass is "
+            f"an earlier one at {early}, a later one at {late} steps; read monotonically: {', '.join(kept)}; "
+            f"mass on the last one at "
             f"STOP steps {last_mass[is_stop].mean():.2f}, elsewhere {last_mass[~is_stop].mean():.2f}; "
             f"STOP AP of that mass {average_precision(last_mass, is_stop):.3f}, of p(STOP) "
             f"{average_precision(p_stop, is_stop):.3f} ({int(is_stop.sum())} STOPs of {len(is_stop)} steps)")
