@@ -1,6 +1,6 @@
 """A sub-instruction pointer that is told where it was: an offline check of the progress lead.
 
-    python experiments/pointer_carry.py SEED EPOCHS
+    python experiments/pointer_carry.py SEED EPOCHS [VARIANT...]
 
 ``experiments/pointer_probe.py`` finds the reading recipe's pointer right about the clause to
 follow at 90 % of first-clause steps but 54-71 % later on: each Stage A step is seen alone, so the
@@ -12,7 +12,12 @@ sub-instructions known), with the same seed and draws:
 * ``plain``: the pointer as in the core;
 * ``carry``: the pointer's query also gets the mean word feature of the sub-instruction of the
   previous step (through a linear map that starts at zero; none at a rollout's first step): in
-  training the true one, on a rollout the one it pointed at itself the step before.
+  training the true one, on a rollout the one it pointed at itself the step before;
+* ``carry_own``: as ``carry``, but in training each step is fed, with probability 1/2, the clause
+  the pointer itself pointed at the step before (from a first, teacher-fed pass over the batch)
+  instead of the true one: one step of scheduled sampling, so that it learns to advance on its own.
+
+Default variants: plain, carry.
 
 Printed for each, on the val_seen rollouts reading one generated instruction each (as
 ``pointer_probe.py``): the share of steps whose pointed clause (most pointer mass) is the one to
@@ -64,11 +69,29 @@ def previous(targets: torch.Tensor, steps, samples) -> torch.Tensor:
     return out
 
 
+def own_previous(pointer_logits: torch.Tensor, steps, samples) -> torch.Tensor:
+    """Each step's previous step's clause as the pointer pointed at it (most mass), as word-piece
+    spans (B, 2); (-1, -1) at a rollout's first step or where the drawn text's clauses are unknown."""
+    p = torch.softmax(pointer_logits.detach(), -1)
+    pointed = torch.full((len(steps), 2), -1, dtype=torch.long)
+    for row, k in enumerate(steps):
+        i = samples.index[k][0]
+        spans = samples.sub_instructions.get(samples.texts[i][samples.drawn[i]])
+        if spans is not None:
+            mass = torch.stack([p[row, int(a):int(b)].sum() for a, b in spans[:, :2]])
+            pointed[row] = torch.as_tensor(spans[int(mass.argmax()), :2].astype(np.int64))
+    out = torch.full_like(pointed, -1)
+    for row in range(1, len(steps)):
+        if samples.index[steps[row]][0] == samples.index[steps[row - 1]][0]:
+            out[row] = pointed[row - 1]
+    return out
+
+
 def train(seed: int, epochs: int, variant: str, samples):
     torch.manual_seed(seed)
     model = DGNavPlanner(PlannerConfig.preset("dgnav", **SMALL, sub_instruction_pointer=True))
     carry = None
-    if variant == "carry":
+    if variant in ("carry", "carry_own"):
         carry = torch.nn.Linear(model.config.hidden, model.config.hidden, bias=False)
         torch.nn.init.zeros_(carry.weight)
     opt = optimizer(model)
@@ -83,7 +106,12 @@ def train(seed: int, epochs: int, variant: str, samples):
             steps = samples.rollout_steps(order[k:k + 4])
             x, labels = samples.batch(steps)
             spans = samples.pointer_targets(steps)
-            logits, pointer_logits = forward(model, carry, x, previous(spans, steps, samples))
+            prev = previous(spans, steps, samples)
+            if variant == "carry_own":  # half the steps fed the pointer's own previous clause (a teacher-fed pass)
+                with torch.no_grad():
+                    own = own_previous(forward(model, carry, x, prev)[1], steps, samples)
+                prev = torch.where(torch.rand(len(steps), 1) < 0.5, own, prev)
+            logits, pointer_logits = forward(model, carry, x, prev)
             loss = F.cross_entropy(logits, labels) + 0.25 * pointer_loss(pointer_logits, spans)
             opt.zero_grad()
             loss.backward()
@@ -131,12 +159,12 @@ def main():
     paths = RunPaths(PROFILE)
     train_samples, _ = stage_a_samples(paths, "R2R_CE", paraphrases=20, sub_instructions=True, progress=False)
     val, subs = generated_val(paths)
-    for variant in ("plain", "carry"):
+    for variant in sys.argv[3:] or ("plain", "carry"):
         t0 = time.time()
         model, carry = train(seed, epochs, variant, train_samples)
         print(f"{variant}, seed {seed}, {epochs} epochs ({time.time() - t0:.0f} s)", flush=True)
-        for feed in (("true", "own") if variant == "carry" else ("true",)):
-            label = f"fed the {feed} previous clause" if variant == "carry" else "no previous clause"
+        for feed in (("true", "own") if carry is not None else ("true",)):
+            label = f"fed the {feed} previous clause" if carry is not None else "no previous clause"
             print(f"  val_seen, {label}: {score(model, carry, val, subs, feed)}", flush=True)
 
 
