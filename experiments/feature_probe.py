@@ -129,6 +129,17 @@ def update(model, opt, samples: StepSamples, rollout_ids) -> float:
     return loss.item()
 
 
+def batches(samples: StepSamples, seed: int, epochs: int, rng, per_update: int = 4):
+    """Per epoch, the instructions drawn (``seed``, epoch), then the steps of ``per_update`` rollouts at a
+    time, in an order drawn from ``rng``."""
+    n = len(samples.rollouts)
+    for epoch in range(epochs):
+        samples.draw_instructions(seed, epoch)
+        order = rng.permutation(n)
+        for k in range(0, n, per_update):
+            yield samples.rollout_steps(order[k:k + per_update])
+
+
 def optimizer(model, lr: float = 3e-4):
     return torch.optim.AdamW(model.param_groups(lr, 10 * lr), weight_decay=0.01)
 

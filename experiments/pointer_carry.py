@@ -30,7 +30,7 @@ import time
 import numpy as np
 import torch
 import torch.nn.functional as F
-from feature_probe import PROFILE, SMALL, optimizer  # experiments/ is on the path
+from feature_probe import PROFILE, SMALL, batches, optimizer  # experiments/ is on the path
 from pointer_probe import generated_val
 
 from dgnav.data.sub_instructions import current_sub_instruction
@@ -97,27 +97,23 @@ def train(seed: int, epochs: int, variant: str, samples):
     opt = optimizer(model)
     if carry is not None:
         opt.add_param_group({"params": carry.parameters(), "lr": 3e-4})
-    rng, n = np.random.default_rng(seed), len(samples.rollouts)
+    rng = np.random.default_rng(seed)
     torch.manual_seed(seed + 1000)
-    for epoch in range(epochs):
-        samples.draw_instructions(seed, epoch)
-        order = rng.permutation(n)
-        for k in range(0, n, 4):
-            steps = samples.rollout_steps(order[k:k + 4])
-            x, labels = samples.batch(steps)
-            spans = samples.pointer_targets(steps)
-            prev = previous(spans, steps, samples)
-            if variant == "carry_own":  # half the steps fed the pointer's own previous clause (a teacher-fed pass)
-                with torch.no_grad():
-                    own = own_previous(forward(model, carry, x, prev)[1], steps, samples)
-                prev = torch.where(torch.rand(len(steps), 1) < 0.5, own, prev)
-            logits, pointer_logits = forward(model, carry, x, prev)
-            loss = F.cross_entropy(logits, labels) + 0.25 * pointer_loss(pointer_logits, spans)
-            opt.zero_grad()
-            loss.backward()
-            params = list(model.parameters()) + ([] if carry is None else list(carry.parameters()))
-            torch.nn.utils.clip_grad_norm_(params, 1.0)
-            opt.step()
+    for steps in batches(samples, seed, epochs, rng):
+        x, labels = samples.batch(steps)
+        spans = samples.pointer_targets(steps)
+        prev = previous(spans, steps, samples)
+        if variant == "carry_own":  # half the steps fed the pointer's own previous clause (a teacher-fed pass)
+            with torch.no_grad():
+                own = own_previous(forward(model, carry, x, prev)[1], steps, samples)
+            prev = torch.where(torch.rand(len(steps), 1) < 0.5, own, prev)
+        logits, pointer_logits = forward(model, carry, x, prev)
+        loss = F.cross_entropy(logits, labels) + 0.25 * pointer_loss(pointer_logits, spans)
+        opt.zero_grad()
+        loss.backward()
+        params = list(model.parameters()) + ([] if carry is None else list(carry.parameters()))
+        torch.nn.utils.clip_grad_norm_(params, 1.0)
+        opt.step()
     model.eval()
     return model, carry
 

@@ -24,7 +24,7 @@ import time
 import numpy as np
 import torch
 import torch.nn.functional as F
-from feature_probe import PROFILE, optimizer, planner, unseen_samples  # experiments/ is on the path
+from feature_probe import PROFILE, batches, optimizer, planner, unseen_samples  # experiments/ is on the path
 from stop_probe import average_precision
 
 from dgnav.data.store import Benchmark
@@ -61,22 +61,17 @@ def train(seed: int, epochs: int, weight: float, samples: StepSamples, left: dic
     head = torch.nn.Linear(model.config.hidden, 1)
     opt = optimizer(model)
     opt.add_param_group({"params": head.parameters(), "lr": 3e-4})
-    n = len(samples.rollouts)
-    for epoch in range(epochs):
-        samples.draw_instructions(seed, epoch)
-        order = rng.permutation(n)
-        for k in range(0, n, 4):
-            steps = samples.rollout_steps(order[k:k + 4])
-            inputs, labels = samples.batch(steps)
-            out = model(inputs)
-            loss = F.cross_entropy(out["logits"], labels)
-            if weight > 0:
-                pred = head(out["tokens"][:, 0]).squeeze(-1)  # (B,)
-                loss = loss + weight * F.smooth_l1_loss(pred, targets(samples, left, steps), beta=0.1)
-            opt.zero_grad()
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(list(model.parameters()) + list(head.parameters()), 1.0)
-            opt.step()
+    for steps in batches(samples, seed, epochs, rng):
+        inputs, labels = samples.batch(steps)
+        out = model(inputs)
+        loss = F.cross_entropy(out["logits"], labels)
+        if weight > 0:
+            pred = head(out["tokens"][:, 0]).squeeze(-1)  # (B,)
+            loss = loss + weight * F.smooth_l1_loss(pred, targets(samples, left, steps), beta=0.1)
+        opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(list(model.parameters()) + list(head.parameters()), 1.0)
+        opt.step()
     return model.eval(), head.eval()
 
 
