@@ -13,8 +13,8 @@ Printed: the share of steps whose pointer argmax lies in the current sub-instruc
 sub-instruction or a later one); the same shares when the pointed sub-instruction is read
 monotonically (along a rollout, never before the one pointed at the step before: what a pointer
 carried forward would give without retraining); the pointer's mass on the last sub-instruction at
-the teacher's STOP steps and elsewhere, and its AP as a score for STOP against p(STOP)'s. Run from
-the folder holding runs/ (profile: $DGNAV_PROFILE, default quick).
+the teacher's STOP steps and elsewhere, and its AP as a score for STOP against p(STOP)'s and their
+product's. Run from the folder holding runs/ (profile: $DGNAV_PROFILE, default quick).
 """
 import sys
 
@@ -85,7 +85,9 @@ def probe(model, samples: StepSamples, subs: dict) -> str:
             f"mass on the last one at "
             f"STOP steps {last_mass[is_stop].mean():.2f}, elsewhere {last_mass[~is_stop].mean():.2f}; "
             f"STOP AP of that mass {average_precision(last_mass, is_stop):.3f}, of p(STOP) "
-            f"{average_precision(p_stop, is_stop):.3f} ({int(is_stop.sum())} STOPs of {len(is_stop)} steps)")
+            f"{average_precision(p_stop, is_stop):.3f}, of their product "
+            f"{average_precision(p_stop * last_mass, is_stop):.3f} "
+            f"({int(is_stop.sum())} STOPs of {len(is_stop)} steps)")
 
 
 def main():
