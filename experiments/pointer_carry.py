@@ -13,6 +13,7 @@ sub-instructions known), with the same seed and draws:
 * ``carry``: the pointer's query also gets the mean word feature of the sub-instruction of the
   previous step (through a linear map that starts at zero; none at a rollout's first step): in
   training the true one, on a rollout the one it pointed at itself the step before;
+* ``plain_w1``: ``plain`` with the pointer loss weighted 1 instead of 0.25;
 * ``carry_own``: as ``carry``, but in training each step is fed, with probability 1/2, the clause
   the pointer itself pointed at the step before (from a first, teacher-fed pass over the batch)
   instead of the true one: one step of scheduled sampling, so that it learns to advance on its own.
@@ -97,7 +98,7 @@ def train(seed: int, epochs: int, variant: str, samples):
     opt = optimizer(model)
     if carry is not None:
         opt.add_param_group({"params": carry.parameters(), "lr": 3e-4})
-    rng = np.random.default_rng(seed)
+    rng, weight = np.random.default_rng(seed), 1.0 if variant.endswith("_w1") else 0.25
     torch.manual_seed(seed + 1000)
     for steps in batches(samples, seed, epochs, rng):
         x, labels = samples.batch(steps)
@@ -108,7 +109,7 @@ def train(seed: int, epochs: int, variant: str, samples):
                 own = own_previous(forward(model, carry, x, prev)[1], steps, samples)
             prev = torch.where(torch.rand(len(steps), 1) < 0.5, own, prev)
         logits, pointer_logits = forward(model, carry, x, prev)
-        loss = F.cross_entropy(logits, labels) + 0.25 * pointer_loss(pointer_logits, spans)
+        loss = F.cross_entropy(logits, labels) + weight * pointer_loss(pointer_logits, spans)
         opt.zero_grad()
         loss.backward()
         params = list(model.parameters()) + ([] if carry is None else list(carry.parameters()))
