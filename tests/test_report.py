@@ -56,3 +56,34 @@ def test_training_commits_name_only_the_pages_planners(tmp_path):
 def test_page_runs_are_the_configs_the_notebooks_train():
     configs = Path(__file__).parents[1] / "configs"
     assert sorted(PAGE_RUNS) == sorted(p.stem for p in configs.glob("*.yaml"))
+
+
+TABLE1 = """**Table I**
+(val_unseen, 2 episodes)
+
+| method | TL | NE ↓ | OSR ↑ | SR ↑ | SPL ↑ | N_node | Steps |
+|---|---|---|---|---|---|---|---|
+| DGNav | 1.00 [0.50, 1.50] | 2.00 | 3.00 | 4.00 | 5.00 | 6.00 | 7.00 |
+| DGNav (paper) | 11.64 | 4.66 | 65.00 | 59.00 | 50.00 | - | - |
+
+Power: a note.
+"""
+
+
+def test_the_readme_block_is_rewritten_from_table_1_and_only_between_its_markers(tmp_path):
+    from dgnav.report import readme_table, update_readme
+
+    assert readme_table(TABLE1).splitlines() == [
+        "| method | TL | NE ↓ | OSR ↑ | SR ↑ | SPL ↑ |", "|---|---|---|---|---|---|",
+        "| DGNav | 1.00 [0.50, 1.50] | 2.00 | 3.00 | 4.00 | 5.00 |",
+        "| DGNav (paper) | 11.64 | 4.66 | 65.00 | 59.00 | 50.00 |"]
+    readme = tmp_path / "README.md"
+    readme.write_text("intro\n<!-- results: table1 -->\n| old | table |\n<!-- /results -->\nafter\n")
+    assert update_readme(readme, TABLE1)
+    text = readme.read_text()
+    assert text.startswith("intro\n<!-- results: table1 -->\n| method | TL |") and "old" not in text
+    assert text.endswith("| 50.00 |\n<!-- /results -->\nafter\n")
+    assert update_readme(readme, TABLE1) and readme.read_text() == text  # idempotent
+    plain = tmp_path / "PLAIN.md"
+    plain.write_text("no markers\n")
+    assert not update_readme(plain, TABLE1) and plain.read_text() == "no markers\n"

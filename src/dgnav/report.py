@@ -90,6 +90,36 @@ def row_comparison(profile: str, a: str, b: str, label: str) -> str:
     return f"{label}, on the same val_unseen ({counted(c)}): {_paired(c)}."
 
 
+#: the README's block that :func:`update_readme` rewrites, and the Table I columns it shows
+README_MARKERS = ("<!-- results: table1 -->", "<!-- /results -->")
+README_COLUMNS = ("TL", "NE ↓", "OSR ↑", "SR ↑", "SPL ↑")
+
+
+def readme_table(table1_md: str, columns=README_COLUMNS) -> str:
+    """Table I's markdown table (notebook 05's ``table1.md``) cut to its first column and ``columns``."""
+    rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table1_md.splitlines()
+            if line.startswith("|")]
+    if len(rows) < 3 or any(c not in rows[0] for c in columns):
+        raise DgnavError(f"Table I has no table with the columns {list(columns)}")
+    keep = [0] + [rows[0].index(c) for c in columns]
+    lines = ["| " + " | ".join(row[i] for i in keep) + " |" for row in rows]
+    lines[1] = "|" + "---|" * len(keep)
+    return "\n".join(lines)
+
+
+def update_readme(readme: str | Path, table1_md: str) -> bool:
+    """Rewrite the table between :data:`README_MARKERS` in ``readme`` from Table I (so the front page
+    shows the run the results page shows); False, and nothing written, where the markers are missing."""
+    readme = Path(readme)
+    text = readme.read_text() if readme.exists() else ""
+    start, end = (text.find(m) for m in README_MARKERS)
+    if start < 0 or end < start:
+        return False
+    block = f"{README_MARKERS[0]}\n{readme_table(table1_md)}\n"
+    atomic_write_bytes(readme, (text[:start] + block + text[end:]).encode())
+    return True
+
+
 def _training_commits(run: Path, profile: str) -> str:
     """Which commit trained which of the page's planners (:data:`PAGE_RUNS`, each training seed), from each
     run's config.yaml (e.g. "planners trained at d603aba: a, b"); other planners in the run folder
@@ -124,8 +154,10 @@ def _spread_note(profile: str) -> str:
             "95 % intervals over paths.")
 
 
-def write_results(profile: str = "quick", out: str | Path = "docs/results.md", runs_root: str | Path = "runs") -> Path:
-    """Assemble the results page of ``profile``; figures go to ``<out dir>/figures/``."""
+def write_results(profile: str = "quick", out: str | Path = "docs/results.md", runs_root: str | Path = "runs",
+                  readme: str | Path | None = None) -> Path:
+    """Assemble the results page of ``profile``; figures go to ``<out dir>/figures/``. ``readme``: a
+    README whose Table I block (:func:`update_readme`) is rewritten from the same run."""
     run = Path(runs_root) / profile
     out = Path(out)
     fig_dir = out.parent / "figures"
@@ -165,4 +197,6 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
             shutil.copyfile(src, fig_dir / name)
         lines += [f"**{caption}**", "", f"![{caption}](figures/{name})", ""]
     atomic_write_bytes(out, "\n".join(lines).encode())
+    if readme is not None and not update_readme(readme, (run / "tables" / "table1.md").read_text()):
+        raise DgnavError(f"{readme}: no {README_MARKERS[0]} ... {README_MARKERS[1]} block to write Table I into")
     return out

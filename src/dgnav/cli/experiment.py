@@ -120,7 +120,10 @@ def _cmd_notebooks(args) -> None:
 def _cmd_results(args) -> None:
     from dgnav.report import write_results
 
-    print(f"wrote {write_results(args.profile, args.out)}")
+    readme = args.readme if args.readme is not None else (
+        "README.md" if args.profile == "quick" and Path(args.out) == Path("docs/results.md") else None)
+    print(f"wrote {write_results(args.profile, args.out, readme=readme or None)}"
+          + (f" and the Table I block of {readme}" if readme else ""))
 
 
 
@@ -206,4 +209,7 @@ def add_commands(sub) -> None:
     res = sub.add_parser("results", help="assemble the results page from a profile's notebook outputs")
     res.add_argument("--profile", default="quick", choices=PROFILES)
     res.add_argument("--out", default="docs/results.md")
+    res.add_argument("--readme", default=None,
+                     help="a README whose Table I block to rewrite from the same run (default: README.md for "
+                          "the quick profile written to docs/results.md; '' for none)")
     res.set_defaults(func=_cmd_results)
