@@ -118,10 +118,12 @@ def _cmd_notebooks(args) -> None:
 
 
 def _cmd_results(args) -> None:
-    from dgnav.report import write_results
+    from dgnav.report import README_MARKERS, write_results
 
+    ours = Path("README.md")  # the repository's, when run from its root
     readme = args.readme if args.readme is not None else (
-        "README.md" if args.profile == "quick" and Path(args.out) == Path("docs/results.md") else None)
+        str(ours) if args.profile == "quick" and Path(args.out) == Path("docs/results.md") and ours.exists()
+        and README_MARKERS[0] in ours.read_text() else None)
     print(f"wrote {write_results(args.profile, args.out, readme=readme or None)}"
           + (f" and the Table I block of {readme}" if readme else ""))
 
@@ -210,6 +212,6 @@ def add_commands(sub) -> None:
     res.add_argument("--profile", default="quick", choices=PROFILES)
     res.add_argument("--out", default="docs/results.md")
     res.add_argument("--readme", default=None,
-                     help="a README whose Table I block to rewrite from the same run (default: README.md for "
-                          "the quick profile written to docs/results.md; '' for none)")
+                     help="a README whose Table I block to rewrite from the same run (default: ./README.md, if "
+                          "it has the block, for the quick profile written to docs/results.md; '' for none)")
     res.set_defaults(func=_cmd_results)
