@@ -32,7 +32,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 from feature_probe import PROFILE, SMALL, batches, optimizer  # experiments/ is on the path
-from pointer_probe import generated_val
+from pointer_probe import clause_mass, generated_val
 
 from dgnav.data.sub_instructions import current_sub_instruction
 from dgnav.model.planner_inputs import NODE_GHOST, NODE_PAD, NODE_STOP, masked_mean
@@ -61,31 +61,26 @@ def forward(model, carry, x, prev_spans):
     return (logits + match).masked_fill(~choosable, float("-inf")), pointer_logits
 
 
-def previous(targets: torch.Tensor, steps, samples) -> torch.Tensor:
-    """Each step's previous step's target span in its rollout (-1, -1 at a rollout's first step)."""
-    out = torch.full_like(targets, -1)
+def previous(spans: torch.Tensor, steps, samples) -> torch.Tensor:
+    """Each step's previous step's span (B, 2) in its rollout (-1, -1 at a rollout's first step)."""
+    out = torch.full_like(spans, -1)
     for row in range(1, len(steps)):
         if samples.index[steps[row]][0] == samples.index[steps[row - 1]][0]:
-            out[row] = targets[row - 1]
+            out[row] = spans[row - 1]
     return out
 
 
 def own_previous(pointer_logits: torch.Tensor, steps, samples) -> torch.Tensor:
     """Each step's previous step's clause as the pointer pointed at it (most mass), as word-piece
     spans (B, 2); (-1, -1) at a rollout's first step or where the drawn text's clauses are unknown."""
-    p = torch.softmax(pointer_logits.detach(), -1)
+    p = torch.softmax(pointer_logits.detach(), -1).numpy()
     pointed = torch.full((len(steps), 2), -1, dtype=torch.long)
     for row, k in enumerate(steps):
         i = samples.index[k][0]
         spans = samples.sub_instructions.get(samples.texts[i][samples.drawn[i]])
         if spans is not None:
-            mass = torch.stack([p[row, int(a):int(b)].sum() for a, b in spans[:, :2]])
-            pointed[row] = torch.as_tensor(spans[int(mass.argmax()), :2].astype(np.int64))
-    out = torch.full_like(pointed, -1)
-    for row in range(1, len(steps)):
-        if samples.index[steps[row]][0] == samples.index[steps[row - 1]][0]:
-            out[row] = pointed[row - 1]
-    return out
+            pointed[row] = torch.as_tensor(spans[int(clause_mass(p[row], spans).argmax()), :2].astype(np.int64))
+    return previous(pointed, steps, samples)
 
 
 def train(seed: int, epochs: int, variant: str, samples):
@@ -141,9 +136,7 @@ def score(model, carry, samples, subs, feed: str) -> str:
             else:
                 prev = span_t[pointed_prev][None]
             logits, pointer_logits = forward(model, carry, x, prev)
-            p = torch.softmax(pointer_logits, -1)[0]
-            mass = torch.stack([p[a:b].sum() for a, b in span_t.tolist()])
-            pointed_prev = int(mass.argmax())
+            pointed_prev = int(clause_mass(torch.softmax(pointer_logits, -1)[0].numpy(), spans).argmax())
             where = "first" if cur[row] == 0 else "last" if cur[row] == len(spans) - 1 else "middle"
             hits[where].append(pointed_prev == cur[row])
             agree.append(int(logits.argmax(-1)) == int(label))

@@ -33,6 +33,11 @@ from dgnav.train.stage_a_data import attach_progress, stage_a_samples, sub_instr
 from dgnav.train.step_samples import StepSamples
 
 
+def clause_mass(pointer: np.ndarray, spans: np.ndarray) -> np.ndarray:
+    """The pointer's mass (..., L) summed over each sub-instruction's word pieces: (..., K)."""
+    return np.stack([pointer[..., int(a):int(b)].sum(-1) for a, b in spans[:, :2]], -1)
+
+
 def generated_val(paths: RunPaths) -> tuple[StepSamples, dict]:
     """val_seen rollouts, each with one generated instruction; text -> (K, 3) word-piece spans and at_m."""
     bench = Benchmark(paths.benchmark)
@@ -62,7 +67,7 @@ def probe(model, samples: StepSamples, subs: dict) -> str:
         out = model(inputs)
         pointer = torch.softmax(out["pointer_logits"], -1).numpy()  # (S, L)
         spans = subs[r["instructions"][0]]
-        mass = np.stack([pointer[:, int(a):int(b)].sum(1) for a, b in spans[:, :2]], 1)  # (S, K) per clause
+        mass = clause_mass(pointer, spans)  # (S, K)
         furthest = 0
         for row, k in enumerate(steps):
             j = samples.index[k][1]
