@@ -101,9 +101,30 @@ def test_oracle_distance_function_is_used_for_osr_only():
         reference_path_xy = np.array([[0.0, 0.0], [10.0, 0.0]])
         geodesic_distance_m = 10.0
 
-    traj = np.array([[0.0, 0.0], [5.0, 0.0], [6.0, 0.0]])
-    exact = lambda a, b: float(np.linalg.norm(np.asarray(a) - np.asarray(b)))  # noqa: E731
-    near = lambda a, b: 0.0  # noqa: E731 (claims every point is at the goal)
-    m = episode_metrics(traj, True, Ep(), exact, oracle_geodesic_fn=near)
-    assert m["NE"] == 4.0 and m["SR"] == 0.0 and m["OSR"] == 1.0
-    assert episode_metrics(traj, True, Ep(), exact)["OSR"] == 0.0
+    traj = np.array([[0.0, 0.0], [8.0, 0.0], [6.0, 0.0]])
+    euclid = lambda a, b: float(np.linalg.norm(np.asarray(a) - np.asarray(b)))  # noqa: E731
+    detour = lambda a, b: euclid(a, b) + 2.0  # noqa: E731 (a wall: every geodesic 2 m longer)
+    m = episode_metrics(traj, True, Ep(), detour, oracle_geodesic_fn=euclid)
+    assert m["NE"] == 6.0 and m["SR"] == 0.0 and m["OSR"] == 1.0  # (8, 0) is 2 m from the goal by the oracle
+    assert episode_metrics(traj, True, Ep(), detour)["OSR"] == 0.0  # ... and 4 m by the exact distance
+
+
+def test_osr_queries_only_points_within_the_success_distance_in_a_straight_line():
+    """No geodesic is shorter than the straight line: a point over d_s away as the crow flies is never asked."""
+    from dgnav.eval.metrics import episode_metrics
+
+    class Ep:
+        goal_xy = (10.0, 0.0)
+        reference_path_xy = np.array([[0.0, 0.0], [10.0, 0.0]])
+        geodesic_distance_m = 10.0
+
+    asked = []
+
+    def oracle(a, b):
+        asked.append(tuple(a))
+        return float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
+
+    traj = np.array([[0.0, 0.0], [5.0, 0.0], [7.5, 0.0], [9.0, 0.0], [6.0, 0.0]])
+    m = episode_metrics(traj, False, Ep(), oracle, oracle_geodesic_fn=oracle)
+    assert m["OSR"] == 1.0 and m["SR"] == 0.0
+    assert asked == [(6.0, 0.0), (7.5, 0.0), (9.0, 0.0)]  # NE's final point, then the two within 3 m

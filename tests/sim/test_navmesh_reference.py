@@ -194,3 +194,34 @@ def test_the_field_cache_keeps_its_size_and_clears():
     assert not nav._fields
     again = nav.distance_field(goals[0])
     assert again.dtype == np.float32 and np.array_equal(again, first)  # recomputed, the same values
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_narrow_band_field_is_the_full_field_up_to_its_reach(seed):
+    """distance_field(goal, within_m) stops marching past within_m: the same values up to there, inf beyond;
+    a cached band then serves the descents and distance queries it reaches with the full field's answers."""
+    _, built, _ = built_house(seed)
+    rng = np.random.default_rng(20 + seed)
+    full_nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+    band_nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+    queried = 0
+    for goal in built.sample_navigable(rng, 4):
+        full = full_nav.distance_field(goal)
+        band = band_nav.distance_field(goal, within_m=4.0)
+        assert band.dtype == np.float32 and np.array_equal(band, np.where(full <= 4.0, full, np.float32(np.inf)))
+        assert np.isinf(band[np.isfinite(full) & (full > 4.0)]).all() and (band <= 4.0).sum() > 100
+        i, j = np.nonzero((full > 0.5) & (full < 4.0))
+        for k in rng.choice(len(i), 5, replace=False):
+            a = full_nav.grid.centers(i[k], j[k]) + rng.uniform(-0.02, 0.02, 2)
+            if not full_nav.is_navigable(a):
+                continue
+            assert np.array_equal(band_nav.shortest_path(a, goal), full_nav.shortest_path(a, goal))
+            assert band_nav.distance_to_goal(a, goal) == full_nav.distance_to_goal(a, goal)
+            queried += 1
+        key = tuple(int(v) for v in built.grid.cell_of(goal))
+        assert band_nav._fields[key][1] == 4.0  # still the band
+        far = built.grid.centers(*np.unravel_index(np.argmax(np.where(np.isfinite(full), full, -1)), full.shape))
+        assert band_nav.distance_to_goal(far, goal) == full_nav.distance_to_goal(far, goal)  # beyond: marched fully
+        assert math.isinf(band_nav._fields[key][1])
+        assert np.array_equal(band_nav.distance_field(goal, within_m=2.0), np.where(full <= 2.0, full, np.inf))
+    assert queried >= 10

@@ -5,7 +5,8 @@ Definitions (docs/design.md 2.5; Anderson et al. 2018, Ilharco et al. 2019), per
 * TL, trajectory length: sum of the lengths of the agent's steps.
 * NE, navigation error: geodesic distance from the final position to the goal.
 * SR, success: 1 if the agent called STOP with NE <= d_s (d_s = 3 m), else 0.
-* OSR, oracle success: 1 if any visited position was within d_s of the goal (geodesic).
+* OSR, oracle success: 1 if any visited position was within d_s of the goal (geodesic; only
+  positions within d_s in a straight line are queried, since no geodesic is shorter).
 * SPL = SR * g / max(g, TL), g the start-goal geodesic distance.
 * nDTW = exp(-DTW(P, R) / (|R| * d_s)), DTW computed exactly by dynamic programming over
   Euclidean point distances (the reference code uses fastdtw, an approximation).
@@ -100,7 +101,10 @@ def episode_metrics(trajectory, called_stop: bool, episode,
     points = dedupe_consecutive(traj)
     ne = float(geodesic_fn(points[-1], goal))
     along = oracle_geodesic_fn or geodesic_fn
-    distances = np.array([along(p, goal) for p in points[:-1]] + [ne])
+    # a geodesic is never shorter than the straight line, so only points within d_s of the goal
+    # as the crow flies can be within d_s along the floor: the others need no geodesic query
+    near = points[:-1][np.linalg.norm(points[:-1] - goal, axis=1) <= success_distance_m]
+    distances = np.array([along(p, goal) for p in near] + [ne])
     success = bool(called_stop) and ne <= success_distance_m
     tl = path_length(traj)
     ref = episode.reference_path_xy if reference_xy is None else dedupe_consecutive(reference_xy)

@@ -134,9 +134,11 @@ class WaypointPredictor(nn.Module):
         d = torch.as_tensor(np.asarray(depth_m, np.float32), device=module_device(self))
         single = d.dim() == 3
         was_training = self.training
-        self.eval()
+        if was_training:  # a frozen predictor is already in eval mode (see ViewEncoder.encode)
+            self.eval()
         heat = self(d[None] if single else d).cpu().numpy()
-        self.train(was_training)
+        if was_training:
+            self.train()
         return heat[0] if single else heat
 
     def candidates(self, position=None, heading_rad: float = 0.0, observation=None) -> tuple[np.ndarray, np.ndarray]:

@@ -82,11 +82,13 @@ class ViewEncoder(nn.Module):
     def encode(self, rgb, depth_m, batch_size: int = 256) -> np.ndarray:
         """Frozen features (N, feature_dim) float32 for numpy views (N, P, P, 3) / (N, P, P)."""
         was, device = self.training, module_device(self)
-        self.eval()
+        if was:  # a frozen encoder is already in eval mode: toggling walks every submodule twice per call
+            self.eval()
         out = [self(torch.as_tensor(np.asarray(rgb[i:i + batch_size]), device=device),
                     torch.as_tensor(np.asarray(depth_m[i:i + batch_size], np.float32), device=device)).cpu().numpy()
                for i in range(0, len(rgb), batch_size)]
-        self.train(was)
+        if was:
+            self.train()
         return np.concatenate(out) if out else np.zeros((0, self.config.feature_dim), np.float32)
 
 

@@ -40,7 +40,7 @@ class NavMesh:
         self.occupied = occupied
         self.navigable = erode(~occupied, grid.cell_m, agent_radius_m)
         self.labels, self.num_components = label_components(self.navigable)
-        self._fields: OrderedDict[tuple[int, int], np.ndarray] = OrderedDict()
+        self._fields: OrderedDict[tuple[int, int], tuple[np.ndarray, float]] = OrderedDict()  # -> (field, reach m)
         self.field_cache_size = field_cache_size  # distance fields kept (field_nbytes each), LRU
 
     @property
@@ -93,7 +93,14 @@ class NavMesh:
 
     def is_navigable(self, xy) -> bool:
         """True if the agent can stand at point ``xy`` (2,)."""
-        return bool(self.navigable_many(np.asarray(xy, float).reshape(1, 2))[0])
+        return self._navigable_cell(xy) is not None
+
+    def _navigable_cell(self, xy) -> tuple[int, int] | None:
+        """The cell (i, j) of point ``xy`` (2,) if it is inside the grid and navigable, else None:
+        :meth:`Grid.cell_of`'s arithmetic on Python floats, for the per-query paths."""
+        g = self.grid
+        i, j = math.floor((float(xy[0]) - g.origin_x) / g.cell_m), math.floor((float(xy[1]) - g.origin_y) / g.cell_m)
+        return (i, j) if 0 <= i < g.nx and 0 <= j < g.ny and self._navigable_bytes[i * g.ny + j] == 1 else None
 
     def navigable_many(self, xy: np.ndarray) -> np.ndarray:
         """Vectorised :meth:`is_navigable` over points (N, 2) -> (N,) bool."""
@@ -174,36 +181,61 @@ class NavMesh:
 
     # --- geodesics ---------------------------------------------------------------------
 
-    def distance_field(self, goal_xy) -> np.ndarray:
+    def distance_field(self, goal_xy, within_m: float | None = None) -> np.ndarray:
         """Geodesic distance (nx, ny) float32 from every cell to ``goal_xy``; inf if unreachable.
 
-        Cached per goal cell: the last ``field_cache_size`` used are kept (:attr:`field_nbytes` each).
+        ``within_m``: only the cells up to that distance, the others inf, from a narrow-band march
+        that stops there: its values are the full field's own (fast marching accepts cells in
+        increasing distance, and a cell's value depends only on nearer ones), at a fraction of the
+        cost when ``within_m`` is small beside the house (quick profile: 12 m of 32, ~2.5x faster).
+        Cached per goal cell with the distance it reaches: the last ``field_cache_size`` used are
+        kept (:attr:`field_nbytes` each); a cached field serves every request it reaches.
         """
         goal = np.asarray(goal_xy, float)
         if not self.is_navigable(goal):
             raise SceneError(f"scene {self.scene_id}: goal {goal.tolist()} is not navigable")
         i, j = self.grid.cell_of(goal)
         key = (int(i), int(j))
-        if key in self._fields:
-            self._fields.move_to_end(key)
-            return self._fields[key]
+        need = math.inf if within_m is None else float(within_m)
+        field, reach = self._fields.get(key, (None, -1.0))
+        if reach < need:
+            field, reach = self._march(key, within_m), need
+        self._fields[key] = (field, reach)
+        self._fields.move_to_end(key)
+        while len(self._fields) > max(self.field_cache_size, 1):
+            self._fields.popitem(last=False)
+        return field if reach == need else np.where(field <= need, field, np.float32(np.inf))
+
+    def _field_reaching(self, goal_xy, xy) -> np.ndarray:
+        """A distance field to ``goal_xy`` exact at ``xy`` and at every cell nearer the goal (both
+        navigable): the cached one when it reaches ``xy`` (a narrow band is enough for a descent
+        from there), else the full field."""
+        key, cell = self._navigable_cell(goal_xy), self._navigable_cell(xy)
+        field, reach = self._fields.get(key, (None, -1.0))
+        if field is None or cell is None or not field.item(cell) <= reach:
+            return self.distance_field(goal_xy)
+        self._fields.move_to_end(key)  # a hit, as in distance_field
+        return field
+
+    def _march(self, key: tuple[int, int], narrow_m: float | None = None) -> np.ndarray:
+        """Fast marching from goal cell ``key`` (float32 (nx, ny), inf where unreachable); with
+        ``narrow_m``, stopped once past that distance and inf beyond it."""
         gx, gy = self.grid.centers(*key)
         xs = self.grid.origin_x + (np.arange(self.grid.nx) + 0.5) * self.cell_m
         ys = self.grid.origin_y + (np.arange(self.grid.ny) + 0.5) * self.cell_m
         r0 = self.cell_m  # zero contour: a circle of one cell around the goal cell centre
         phi = np.hypot(xs[:, None] - gx, ys[None, :] - gy) - r0
         try:
-            dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.cell_m)
+            dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.cell_m,
+                                  **({} if narrow_m is None else {"narrow": narrow_m}))
             field = np.ma.filled(dist.astype(np.float64) + r0, np.inf)
         except ValueError:  # an isolated single cell: no front to march
             field = np.full(self.grid.shape, np.inf)
             field[key] = 0.0
         field[~self.navigable] = np.inf
-        field = field.astype(np.float32)
-        self._fields[key] = field
-        while len(self._fields) > max(self.field_cache_size, 1):
-            self._fields.popitem(last=False)
-        return field
+        if narrow_m is not None:
+            field[field > narrow_m] = np.inf  # the band holds every cell up to narrow_m + r0; keep those exact
+        return field.astype(np.float32)
 
     def clear_fields(self) -> None:
         """Drop every cached distance field."""
@@ -227,12 +259,19 @@ class NavMesh:
         """Fast geodesic estimate for many queries to one goal: exact (Euclidean) with a clear
         line of sight, else the fast-marching field (within about 1-3 %); inf if unreachable."""
         a, goal = np.asarray(xy, float), np.asarray(goal_xy, float)
-        if not (self.is_navigable(a) and self.is_navigable(goal)):
+        cell, goal_cell = self._navigable_cell(a), self._navigable_cell(goal)
+        if cell is None or goal_cell is None:
             return math.inf
         if self.segment_navigable(a, goal):
             return float(np.linalg.norm(goal - a))
-        i, j = self.grid.cell_of(a)
-        return float(self.distance_field(goal)[i, j]) + float(np.linalg.norm(a - self.grid.centers(i, j)))
+        field, reach = self._fields.get(goal_cell, (None, -1.0))
+        if field is None or not field.item(cell) <= reach:
+            field = self.distance_field(goal)
+        else:
+            self._fields.move_to_end(goal_cell)
+        g = self.grid
+        centre = np.array([g.origin_x + (cell[0] + 0.5) * g.cell_m, g.origin_y + (cell[1] + 0.5) * g.cell_m])
+        return float(field.item(cell)) + float(np.linalg.norm(a - centre))
 
     def shortest_path(self, a_xy, b_xy) -> np.ndarray:
         """Waypoints (K, 2) of a shortest path from a to b, first a and last b.
@@ -250,7 +289,7 @@ class NavMesh:
             return np.stack([a, b])
         if self.component_of(a) != self.component_of(b):
             raise SceneError(f"scene {self.scene_id}: no path from {a.tolist()} to {b.tolist()}")
-        field = self.distance_field(b)
+        field = self._field_reaching(b, a)  # the descent from a only visits cells nearer b
         cells = [tuple(int(v) for v in self.grid.cell_of(a))]
         goal_cell = tuple(int(v) for v in self.grid.cell_of(b))
         for _ in range(self.grid.nx * self.grid.ny):

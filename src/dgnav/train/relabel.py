@@ -177,8 +177,7 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
             start = here if navmesh.is_navigable(here) else navmesh.snap(here)
             if start is None:
                 continue
-            field = navmesh.distance_field(start)
-            d_nodes = field[cells]
+            d_nodes = navmesh.distance_field(start, within_m=cfg.max_goal_m)[cells]
             near = np.flatnonzero((d_nodes >= cfg.min_goal_m) & (d_nodes <= cfg.max_goal_m))
             if not len(near):
                 continue
