@@ -233,9 +233,10 @@ class NavMesh:
             field = np.full(self.grid.shape, np.inf)
             field[key] = 0.0
         field[~self.navigable] = np.inf
-        if narrow_m is not None:
-            field[field > narrow_m] = np.inf  # the band holds every cell up to narrow_m + r0; keep those exact
-        return field.astype(np.float32)
+        field = field.astype(np.float32)
+        if narrow_m is not None:  # the band holds every cell up to narrow_m + r0: cut at narrow_m in float32, as
+            field[field > narrow_m] = np.inf  # callers compare (a value just over it in float64 may round to it)
+        return field
 
     def clear_fields(self) -> None:
         """Drop every cached distance field."""
@@ -264,11 +265,7 @@ class NavMesh:
             return math.inf
         if self.segment_navigable(a, goal):
             return float(np.linalg.norm(goal - a))
-        field, reach = self._fields.get(goal_cell, (None, -1.0))
-        if field is None or not field.item(cell) <= reach:
-            field = self.distance_field(goal)
-        else:
-            self._fields.move_to_end(goal_cell)
+        field = self._field_reaching(goal, a)
         g = self.grid
         centre = np.array([g.origin_x + (cell[0] + 0.5) * g.cell_m, g.origin_y + (cell[1] + 0.5) * g.cell_m])
         return float(field.item(cell)) + float(np.linalg.norm(a - centre))
@@ -332,23 +329,29 @@ class NavMesh:
 
         Each pass cuts every corner as deeply as the free space allows (vertex v between p and
         n becomes u on [p, v] and w on [v, n] with the segment u-w navigable), then drops
-        vertices whose neighbours see each other. Lengths only decrease.
+        vertices whose neighbours see each other. Lengths only decrease. A corner whose three
+        points a later pass meets again is not cut again: its depth is remembered.
         """
         pts = list(pts)
+        depths: dict[tuple[float, ...], float] = {}  # (prev, v, next) coordinates -> cut depth
         for _ in range(passes):
             before = path_length_m(np.stack(pts))
             out = [pts[0]]
             for k in range(1, len(pts) - 1):
                 prev, v, nxt = out[-1], pts[k], pts[k + 1]
                 vx, vy = float(v[0]), float(v[1])
-                ux, uy, wx, wy = float(prev[0]) - vx, float(prev[1]) - vy, float(nxt[0]) - vx, float(nxt[1]) - vy
-                lo, hi = 0.0, 1.0
-                for _ in range(10):  # deepest cut u = v + t (prev - v), w = v + t (nxt - v), in scalars
-                    mid = 0.5 * (lo + hi)
-                    if self.segment_navigable((vx + mid * ux, vy + mid * uy), (vx + mid * wx, vy + mid * wy)):
-                        lo = mid
-                    else:
-                        hi = mid
+                corner = (float(prev[0]), float(prev[1]), vx, vy, float(nxt[0]), float(nxt[1]))
+                lo = depths.get(corner)
+                if lo is None:
+                    ux, uy, wx, wy = corner[0] - vx, corner[1] - vy, corner[4] - vx, corner[5] - vy
+                    lo, hi = 0.0, 1.0
+                    for _ in range(10):  # deepest cut u = v + t (prev - v), w = v + t (nxt - v), in scalars
+                        mid = 0.5 * (lo + hi)
+                        if self.segment_navigable((vx + mid * ux, vy + mid * uy), (vx + mid * wx, vy + mid * wy)):
+                            lo = mid
+                        else:
+                            hi = mid
+                    depths[corner] = lo
                 if lo * min(np.linalg.norm(prev - v), np.linalg.norm(nxt - v)) < 0.5 * tol_m:
                     out.append(v)
                 else:
