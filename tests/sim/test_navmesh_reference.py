@@ -224,4 +224,9 @@ def test_a_narrow_band_field_is_the_full_field_up_to_its_reach(seed):
         assert band_nav.distance_to_goal(far, goal) == full_nav.distance_to_goal(far, goal)  # beyond: marched fully
         assert math.isinf(band_nav._fields[key][1])
         assert np.array_equal(band_nav.distance_field(goal, within_m=2.0), np.where(full <= 2.0, full, np.inf))
+        # a reach equal to a cell's float32 value keeps that cell, whichever way its float64 value rounded
+        ii, jj = np.nonzero(full < 6.0)
+        for cell in ((ii[k], jj[k]) for k in rng.choice(len(ii), 6, replace=False)):
+            fresh = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+            assert fresh.distance_field(goal, within_m=float(full[cell]))[cell] == full[cell]
     assert queried >= 10
