@@ -69,7 +69,7 @@ def timed(name, fn):
 def models_and_words(profile: str, planner_name: str, episodes):
     """(waypoint predictor, view encoder, planner, one (L, D) word array per episode): the trained
     models and instructions of ``dgnav eval``, or fresh models and random words without a trained planner."""
-    if RunPaths(profile).planner(planner_name).exists():
+    if (RunPaths(profile).planner_dir(planner_name) / "planner.pt").exists():
         models = ModelSpec(profile, planner_name=planner_name)()
         words = models.words_of([e.instruction.instruction_text for e in episodes])
         return models.waypoints_for(episodes[0].scene_id), models.view_encoder, models.planner, words
