@@ -64,6 +64,28 @@ def test_distance_matrix_by_hand():
     assert g.shortest_node_path(0, 2) == [0, 1, 2]
 
 
+def test_kept_distances_and_ghost_means_follow_the_graph():
+    """visited_distances and Ghost.position are kept between calls: a new edge, node or merged
+    candidate must show, and changing a returned array must not change the graph's."""
+    g = TopoGraph()
+    g.add_visited((0, 0))
+    g.add_visited((2, 0), link_to=0)
+    g.add_visited((2, 2), link_to=1)
+    assert g.visited_distances()[0, 2] == 4.0
+    g.visited_distances()[0, 2] = -1.0  # a caller's scribble
+    assert g.visited_distances()[0, 2] == 4.0
+    g._link(0, 2)  # a shortcut: the diagonal
+    assert g.visited_distances()[0, 2] == pytest.approx(2 * np.sqrt(2))
+    g.add_visited((0, 2), link_to=2)
+    assert g.visited_distances().shape == (4, 4) and g.visited_distances()[3, 1] == pytest.approx(4.0)
+    g.update(0, [(-2.0, 0.0)], 0.5)
+    ghost = g.ghosts[0]
+    assert np.array_equal(ghost.position, [-2.0, 0.0])
+    ghost.position[0] = 99.0
+    g.update(0, [(-2.4, 0.0)], 0.5)  # merged: the mean moves
+    assert np.allclose(ghost.position, [-2.2, 0.0]) and np.allclose(g.ghost_positions(), [[-2.2, 0.0]])
+
+
 def test_snapshot_is_json_and_errors():
     g = start_graph()
     g.update(0, [(1.0, 1.0)], 0.5)

@@ -39,9 +39,14 @@ class Ghost:
     count: int = 0
     sources: list = field(default_factory=list)  # per merged candidate, what produced it (e.g. (node, view))
 
+    _mean: tuple[int, np.ndarray] | None = field(default=None, repr=False, compare=False)  # (count, mean)
+
     @property
     def position(self) -> np.ndarray:
-        return np.mean(self.positions, axis=0)
+        """The mean of the merged positions (2,), kept until another is merged in (positions only grow)."""
+        if self._mean is None or self._mean[0] != len(self.positions):
+            self._mean = (len(self.positions), np.mean(self.positions, axis=0))
+        return self._mean[1].copy()
 
     @property
     def feature(self) -> np.ndarray | None:
@@ -66,6 +71,7 @@ class TopoGraph:
         self.edges: set[tuple[int, int]] = set()
         self.ghosts: dict[int, Ghost] = {}
         self._next_ghost = 0
+        self._distances: tuple[tuple[int, int], np.ndarray] | None = None  # visited_distances, keyed by sizes
 
     # --- sizes and positions -----------------------------------------------------------
 
@@ -183,10 +189,14 @@ class TopoGraph:
                                                     np.concatenate([e[:, 1], e[:, 0]]))), shape=(n, n)).tocsr()
 
     def visited_distances(self) -> np.ndarray:
-        """Shortest-path distances (V, V) on the visited graph (inf if disconnected)."""
+        """Shortest-path distances (V, V) on the visited graph (inf if disconnected). Kept until a
+        visited node or an edge is added (neither is ever removed, and visited positions are fixed)."""
         if self.num_visited == 0:
             return np.zeros((0, 0))
-        return dijkstra(self._visited_graph(), directed=False)
+        key = (self.num_visited, len(self.edges))
+        if self._distances is None or self._distances[0] != key:
+            self._distances = (key, dijkstra(self._visited_graph(), directed=False))
+        return self._distances[1].copy()
 
     def shortest_node_path(self, a: int, b: int) -> list[int]:
         """Visited node ids along a shortest path from a to b."""
