@@ -71,7 +71,7 @@ class TopoGraph:
         self.edges: set[tuple[int, int]] = set()
         self.ghosts: dict[int, Ghost] = {}
         self._next_ghost = 0
-        self._distances: tuple[tuple[int, int], np.ndarray] | None = None  # visited_distances, keyed by sizes
+        self._paths: tuple | None = None  # (sizes, distances, predecessors): _shortest_paths
 
     # --- sizes and positions -----------------------------------------------------------
 
@@ -188,19 +188,24 @@ class TopoGraph:
         return coo_matrix((np.concatenate([w, w]), (np.concatenate([e[:, 0], e[:, 1]]),
                                                     np.concatenate([e[:, 1], e[:, 0]]))), shape=(n, n)).tocsr()
 
+    def _shortest_paths(self) -> tuple[np.ndarray, np.ndarray]:
+        """Dijkstra over the visited graph from every node: distances (V, V) and predecessors (V, V).
+        Kept until a visited node or an edge is added (neither is ever removed, and visited positions
+        are fixed); callers get copies."""
+        key = (self.num_visited, len(self.edges))
+        if self._paths is None or self._paths[0] != key:
+            self._paths = (key, *dijkstra(self._visited_graph(), directed=False, return_predecessors=True))
+        return self._paths[1], self._paths[2]
+
     def visited_distances(self) -> np.ndarray:
-        """Shortest-path distances (V, V) on the visited graph (inf if disconnected). Kept until a
-        visited node or an edge is added (neither is ever removed, and visited positions are fixed)."""
+        """Shortest-path distances (V, V) on the visited graph (inf if disconnected)."""
         if self.num_visited == 0:
             return np.zeros((0, 0))
-        key = (self.num_visited, len(self.edges))
-        if self._distances is None or self._distances[0] != key:
-            self._distances = (key, dijkstra(self._visited_graph(), directed=False))
-        return self._distances[1].copy()
+        return self._shortest_paths()[0].copy()
 
     def shortest_node_path(self, a: int, b: int) -> list[int]:
         """Visited node ids along a shortest path from a to b."""
-        _, pred = dijkstra(self._visited_graph(), directed=False, indices=a, return_predecessors=True)
+        pred = self._shortest_paths()[1][a]
         if a != b and pred[b] < 0:
             raise DgnavError(f"TopoGraph: no path between visited nodes {a} and {b}")
         path = [b]
