@@ -191,7 +191,7 @@ class TopoGraph:
     def _shortest_paths(self) -> tuple[np.ndarray, np.ndarray]:
         """Dijkstra over the visited graph from every node: distances (V, V) and predecessors (V, V).
         Kept until a visited node or an edge is added (neither is ever removed, and visited positions
-        are fixed); callers get copies."""
+        are fixed); read-only (visited_distances hands out a copy)."""
         key = (self.num_visited, len(self.edges))
         if self._paths is None or self._paths[0] != key:
             self._paths = (key, *dijkstra(self._visited_graph(), directed=False, return_predecessors=True))
