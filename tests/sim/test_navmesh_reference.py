@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from dgnav.errors import SceneError
-from dgnav.sim.navmesh import NavMesh, path_length_m
+from dgnav.sim.geodesics import path_length_m
+from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.occupancy import Grid
 from tests.conftest import built_house
 
