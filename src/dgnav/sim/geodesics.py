@@ -37,10 +37,9 @@ class Geodesics:
         kept (:attr:`field_nbytes` each); a cached field serves every request it reaches.
         """
         goal = np.asarray(goal_xy, float)
-        if not self.is_navigable(goal):
+        key = self._navigable_cell(goal)
+        if key is None:
             raise SceneError(f"scene {self.scene_id}: goal {goal.tolist()} is not navigable")
-        i, j = self.grid.cell_of(goal)
-        key = (int(i), int(j))
         need = math.inf if within_m is None else float(within_m)
         field, reach = self._fields.get(key, (None, -1.0))
         if reach < need:
