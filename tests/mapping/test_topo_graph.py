@@ -64,6 +64,24 @@ def test_distance_matrix_by_hand():
     assert g.shortest_node_path(0, 2) == [0, 1, 2]
 
 
+def test_distance_matrix_takes_the_nearest_of_several_fronts():
+    # Visited 0 (0,0) - 1 (2,0); ghost A at (1,1) seen from both; ghost B at (3,0) seen from 1 only.
+    g = TopoGraph()
+    g.add_visited((0, 0))
+    g.add_visited((2, 0), link_to=0)
+    g.update(0, [(1, 1)], 0.5)
+    g.update(1, [(1, 1), (3, 0)], 0.5)
+    assert g.ghosts[0].fronts == [0, 1] and g.ghosts[1].fronts == [1]
+    r = np.sqrt(2.0)
+    expected = np.array([
+        [0, 2, r, 3],
+        [2, 0, r, 1],
+        [r, r, 0, r + 1],  # A - B through front 1 of both: |A-1| + 0 + |1-B|
+        [3, 1, r + 1, 0],
+    ])
+    assert np.allclose(g.distance_matrix(), expected)
+
+
 def test_kept_distances_and_ghost_means_follow_the_graph():
     """visited_distances and Ghost.position are kept between calls: a new edge, node or merged
     candidate must show, and changing a returned array must not change the graph's."""

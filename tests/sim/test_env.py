@@ -135,3 +135,18 @@ def test_the_panorama_cache_returns_a_seen_pose_without_rendering_it_again():
         plain.close()
     with pytest.raises(ConfigError, match="panorama_cache"):
         NavEnv(make_scene(), SMALL, panorama_cache=-1)
+
+
+def test_begin_is_reset_without_the_info_and_its_field(room_with_wall):
+    """begin starts the episode as reset does (same observation and state) without marching the
+    goal's distance field, which only reset's info asks for."""
+    a, b = NavEnv(room_with_wall, SMALL), NavEnv(room_with_wall, SMALL)
+    task = NavTask(room_with_wall.scene_id, (1.0, 1.0), 0.3, (5.0, 1.0), episode_id="behind the wall")
+    obs_a, info = a.reset(options={"episode": task})
+    obs_b = b.begin(task)
+    assert all(np.array_equal(obs_a[k], obs_b[k]) for k in obs_a)
+    assert (b.task, b.steps, b.done) == (a.task, 0, False) and np.array_equal(a.trajectory, b.trajectory)
+    assert a.navmesh()._fields and not b.navmesh()._fields  # the wall hides the goal: reset's info marched
+    assert math.isfinite(info["distance_to_goal"]) and info["distance_to_goal"] > 4.0
+    a.close()
+    b.close()

@@ -231,3 +231,38 @@ def test_a_narrow_band_field_is_the_full_field_up_to_its_reach(seed):
             fresh = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
             assert fresh.distance_field(goal, within_m=float(full[cell]))[cell] == full[cell]
     assert queried >= 10
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_prepared_field_answers_its_points_as_the_full_field(seed):
+    """prepare_field caches a band of twice the points' largest straight-line distance plus 1 m; the
+    queries at those points then get the full field's answers, and a point beyond the band makes it
+    march the whole field."""
+    _, built, _ = built_house(seed)
+    rng = np.random.default_rng(40 + seed)
+    full_nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+    for goal in built.sample_navigable(rng, 3):
+        full = full_nav.distance_field(goal)
+        key = tuple(int(v) for v in built.grid.cell_of(goal))
+        near = [p for p in built.sample_navigable(rng, 400)  # within 2 m along the floor: inside any such band
+                if 0.5 < np.linalg.norm(p - goal) and full[tuple(built.grid.cell_of(p))] < 2.0][:4]
+        assert len(near) == 4
+        nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+        nav.prepare_field(goal, near)
+        reach = nav._fields[key][1]
+        assert reach == 2.0 * max(np.linalg.norm(np.array(near) - goal, axis=1)) + 1.0
+        for p in near:
+            assert nav.distance_to_goal(p, goal) == full_nav.distance_to_goal(p, goal)
+            assert nav.geodesic_distance(p, goal) == full_nav.geodesic_distance(p, goal)
+        assert nav._fields[key][1] == reach  # answered by the band
+
+
+def test_a_prepared_field_beyond_its_band_is_the_whole_field(room_with_wall):
+    """A point 0.6 m from the goal through the wall but ~5 m around it: the band (2.2 m) misses it,
+    so prepare_field marches the whole field, and the answers are the full field's."""
+    goal, behind = (3.3, 0.5), (2.7, 0.5)
+    nav, full_nav = (NavMesh.from_scene(room_with_wall, 0.1) for _ in range(2))
+    nav.prepare_field(goal, [behind])
+    key = tuple(int(v) for v in nav.grid.cell_of(np.array(goal)))
+    assert math.isinf(nav._fields[key][1])
+    assert nav.distance_to_goal(behind, goal) == full_nav.distance_to_goal(behind, goal) > 5.0

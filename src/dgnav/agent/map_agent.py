@@ -36,7 +36,7 @@ import numpy as np
 
 from dgnav.agent.controller import Controller, ControllerConfig
 from dgnav.errors import ConfigError
-from dgnav.eval.metrics import episode_metrics, vlnce_metrics
+from dgnav.eval.metrics import SUCCESS_DISTANCE_M, episode_metrics, vlnce_metrics
 from dgnav.mapping.adaptive import GammaConfig, angular_dispersion, gamma_from_sigma
 from dgnav.mapping.heatmap import polar_to_xy
 from dgnav.mapping.topo_graph import TopoGraph
@@ -160,7 +160,7 @@ def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig
     controller = Controller(env, cfg.controller, rng)
     needs_obs = bool(getattr(waypoints, "needs_observation", False) or getattr(policy, "needs_observation", False))
     on_visit = getattr(policy, "on_visit", None)
-    obs, _ = env.reset(options={"episode": episode})
+    obs = env.begin(episode)
     graph = TopoGraph()
     current = graph.add_visited(env.position)
     if on_visit:
@@ -201,8 +201,11 @@ def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig
             break
     if end_reason != "step_cap":
         called_stop = controller.go_to_node_and_stop(graph, current, int(np.argmax(graph.stop_probs)))
-    nav = env.navmesh()
-    metrics = episode_metrics(np.array(env.trajectory), called_stop, episode, nav.geodesic_distance,
+    nav, trajectory = env.navmesh(), np.array(env.trajectory)
+    goal = np.asarray(episode.goal_xy, float)
+    near_goal = trajectory[np.linalg.norm(trajectory - goal, axis=1) <= SUCCESS_DISTANCE_M]
+    nav.prepare_field(goal, np.concatenate([trajectory[-1:], near_goal]))  # where NE and OSR ask
+    metrics = episode_metrics(trajectory, called_stop, episode, nav.geodesic_distance,
                               reference_xy=reference_xy, oracle_geodesic_fn=nav.distance_to_goal)
     return EpisodeRecord(
         episode_id=str(episode.episode_id), trajectory_id=str(episode.trajectory_id), scene_id=episode.scene_id,

@@ -217,20 +217,17 @@ class TopoGraph:
         """Pairwise distances (V + G, V + G) in token order [visited by id, ghosts by id]."""
         dvv = self.visited_distances()  # (V, V)
         ids = self.ghost_ids()
-        v, g = self.num_visited, len(ids)
+        g = len(ids)
+        if g == 0:
+            return dvv
         pos_v = self.visited_positions()
-        dvg = np.full((v, g), np.inf)  # (V, G): node -> ghost via its nearest front
-        fronts, reach = [], []  # per ghost: its fronts (F,) and |ghost - front| (F,)
-        for j, gid in enumerate(ids):
-            ghost = self.ghosts[gid]
-            f = np.array(ghost.fronts)
-            r = np.linalg.norm(pos_v[f] - ghost.position, axis=1)
-            fronts.append(f)
-            reach.append(r)
-            dvg[:, j] = np.min(dvv[:, f] + r[None, :], axis=1)
-        dgg = np.full((g, g), np.inf)  # (G, G): ghost -> front1 -> ... -> front2 -> ghost
-        for j in range(g):
-            dgg[:, j] = np.min(dvg.T[:, fronts[j]] + reach[j][None, :], axis=1)
+        fronts = np.array([f for gid in ids for f in self.ghosts[gid].fronts], np.int64)  # (F,) all ghosts' fronts
+        counts = np.array([len(self.ghosts[gid].fronts) for gid in ids])  # (G,)
+        owner = np.repeat(np.arange(g), counts)  # (F,) the ghost of each front
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])  # (G,) each ghost's first front
+        reach = np.linalg.norm(pos_v[fronts] - self.ghost_positions()[owner], axis=1)  # (F,) |ghost - front|
+        dvg = np.minimum.reduceat(dvv[:, fronts] + reach[None, :], starts, axis=1)  # (V, G): node -> ghost
+        dgg = np.minimum.reduceat(dvg.T[:, fronts] + reach[None, :], starts, axis=1)  # (G, G): via both fronts
         np.fill_diagonal(dgg, 0.0)
         return np.block([[dvv, dvg], [dvg.T, dgg]])
 

@@ -11,7 +11,7 @@ imitation learners in dgnav do not use it.
 
 For controllers that execute many atomic actions between observations, :meth:`NavEnv.act`
 moves the agent without rendering and :meth:`NavEnv.observe` renders on demand;
-``step`` is ``act`` followed by ``observe``.
+``step`` is ``act`` followed by ``observe``, and :meth:`NavEnv.begin` is ``reset`` without its info.
 
 ``panorama_cache=N`` keeps the last N panoramas, keyed by scene and the exact pose (the bits of x,
 y and heading). Rendering a static house is deterministic, so a pose seen again returns copies of
@@ -138,7 +138,12 @@ class NavEnv(gym.Env):
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        episode = (options or {}).get("episode")
+        return self.begin((options or {}).get("episode")), self._info(collided=False)
+
+    def begin(self, episode=None) -> dict[str, np.ndarray]:
+        """Start an episode (a :class:`NavTask`, anything with ``to_task()``, or None for a random
+        start) and return its first observation: :meth:`reset` without the info, whose distance to
+        the goal costs a fast-marching field that an agent not told the goal does not need."""
         if episode is None:
             task = self._random_task()
         elif isinstance(episode, NavTask):
@@ -160,7 +165,7 @@ class NavEnv(gym.Env):
         self.steps = self.collisions = 0
         self.trajectory = [self.position.copy()]
         self.done = False
-        return self.observe(), self._info(collided=False)
+        return self.observe()
 
     def step(self, action):
         before = self.distance_to_goal()

@@ -61,6 +61,21 @@ class Geodesics:
         self._fields.move_to_end(key)  # a hit, as in distance_field
         return field
 
+    def prepare_field(self, goal_xy, points_xy) -> None:
+        """Cache a distance field to ``goal_xy`` that answers every later query at ``points_xy`` (P, 2)
+        (:meth:`distance_to_goal` there, :meth:`shortest_path` from there) with the full field's
+        values: a narrow band of twice their largest straight-line distance plus 1 m, which reaches
+        most of an evaluation's final positions at a fraction of the cost (quick val_unseen: 17 ms
+        against 26 ms an episode), or the whole field when a point lies beyond that band."""
+        goal, points = np.asarray(goal_xy, float), np.asarray(points_xy, float).reshape(-1, 2)
+        if self._navigable_cell(goal) is None:
+            return  # the queries themselves answer inf or raise
+        band_m = 2.0 * float(np.linalg.norm(points - goal, axis=1).max(initial=0.0)) + 1.0
+        field = self.distance_field(goal, within_m=band_m)
+        cells = [c for c in map(self._navigable_cell, points) if c is not None]
+        if not all(field.item(c) <= band_m for c in cells):
+            self.distance_field(goal)
+
     def _march(self, key: tuple[int, int], narrow_m: float | None = None) -> np.ndarray:
         """Fast marching from goal cell ``key`` (float32 (nx, ny), inf where unreachable); with
         ``narrow_m``, stopped once past that distance and inf beyond it."""
@@ -72,7 +87,8 @@ class Geodesics:
         try:
             dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.cell_m,
                                   **({} if narrow_m is None else {"narrow": narrow_m}))
-            field = np.ma.filled(dist.astype(np.float64) + r0, np.inf)
+            field = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)
+            field += r0  # inf stays inf
         except ValueError:  # an isolated single cell: no front to march
             field = np.full(self.grid.shape, np.inf)
             field[key] = 0.0
