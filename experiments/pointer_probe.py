@@ -47,8 +47,8 @@ def generated_val(paths: RunPaths) -> tuple[StepSamples, dict]:
     rollouts = [{**r, "instructions": [generated[r["episode_id"]][0].text]} for r in val.rollouts]
     attach_progress(rollouts, episodes)
     encoder = instruction_encoder(0)
-    subs = {g.text: sub_instruction_spans(encoder, g.text, [(s.start, s.end, s.at_m) for s in g.sub_instructions])
-            for gs in generated.values() for g in gs}
+    subs = sub_instruction_spans(encoder, {g.text: [(s.start, s.end, s.at_m) for s in g.sub_instructions]
+                                           for gs in generated.values() for g in gs})
     texts = sorted({r["instructions"][0] for r in rollouts})
     return StepSamples(rollouts, dict(zip(texts, words_lookup(paths, 0)(texts))), sub_instructions=subs), subs
 

@@ -87,3 +87,19 @@ def test_token_spans_index_the_word_pieces_of_each_clause(encoder):
                                                ["exit", "the", "kitchen", "and", "go", "into", "the", "bedroom"]]
     short = InstructionEncoder(InstructionEncoderConfig(max_tokens=6))
     assert short.token_spans(text, [(0, 10), (26, 66)]).tolist() == [[1, 3], [-1, -1]]  # cut off by truncation
+
+
+def test_token_spans_of_many_texts_are_each_texts_own(encoder):
+    """Batched tokenization and the vectorised span search (across batch boundaries, any number of
+    spans) give what the tokenizer's offsets give one text and one span at a time."""
+    texts = ["Face right, then go left.", "Exit the kitchen and go into the bedroom.", "Stop.", "Walk past the sofa."]
+    spans = [[(0, 10), (17, 24)], [(0, 16), (21, 40), (100, 120)], [], [(5, 18)]]
+    many = encoder.token_spans_many(texts, spans, batch_size=3)
+    for text, sp, got in zip(texts, spans, many):
+        offsets = np.asarray(encoder.tokenizer(text, return_offsets_mapping=True)["offset_mapping"]).reshape(-1, 2)
+        want = []
+        for a, b in sp:  # the first and last real word piece inside [a, b)
+            inside = [k for k, (s0, s1) in enumerate(offsets) if s1 > s0 and s0 >= a and s1 <= b]
+            want.append([inside[0], inside[-1] + 1] if inside else [-1, -1])
+        assert got.shape == (len(sp), 2) and got.tolist() == want
+    assert many[1][2].tolist() == [-1, -1]  # a span past the text's end holds no word piece

@@ -114,14 +114,22 @@ class InstructionEncoder:
     def token_spans(self, text: str, char_spans) -> np.ndarray:
         """(K, 2) int: the word pieces [start, end) of each character span [a, b) of ``text``, in
         the indexing of :meth:`encode`'s features ([CLS] is 0); (-1, -1) where truncation cut it off."""
-        enc = self.tokenizer(text, truncation=True, max_length=self.config.max_tokens, return_offsets_mapping=True)
-        offsets = np.asarray(enc["offset_mapping"], int).reshape(-1, 2)  # (L, 2); special tokens (0, 0)
-        real = offsets[:, 1] > offsets[:, 0]
-        out = np.full((len(char_spans), 2), -1, int)
-        for k, (a, b) in enumerate(char_spans):
-            inside = np.flatnonzero(real & (offsets[:, 0] >= a) & (offsets[:, 1] <= b))
-            if inside.size:
-                out[k] = inside[0], inside[-1] + 1
+        return self.token_spans_many([text], [char_spans])[0]
+
+    def token_spans_many(self, texts: list[str], char_spans: list, batch_size: int = 1024) -> list[np.ndarray]:
+        """:meth:`token_spans` of each text with its spans, the texts tokenized in batches (the same
+        offsets as one at a time: nothing is padded)."""
+        out = []
+        for i in range(0, len(texts), batch_size):
+            enc = self.tokenizer(list(texts[i:i + batch_size]), truncation=True, max_length=self.config.max_tokens,
+                                 return_offsets_mapping=True)
+            for mapping, spans in zip(enc["offset_mapping"], char_spans[i:i + batch_size]):
+                offsets = np.asarray(mapping, int).reshape(-1, 2)  # (L, 2); special tokens (0, 0)
+                ab = np.asarray(spans, int).reshape(-1, 2)  # (K, 2) char spans
+                inside = ((offsets[:, 1] > offsets[:, 0])[None]  # (K, L): real word pieces within each span
+                          & (offsets[None, :, 0] >= ab[:, :1]) & (offsets[None, :, 1] <= ab[:, 1:]))
+                first, last = inside.argmax(1), inside.shape[1] - inside[:, ::-1].argmax(1)  # (K,) each
+                out.append(np.where(inside.any(1)[:, None], np.stack([first, last], 1), -1))
         return out
 
     def cache_key(self, text: str) -> str:
@@ -141,17 +149,19 @@ class InstructionCache:
     def get_many(self, texts: list[str], batch_size: int = 32) -> list[EncodedInstruction]:
         keys = [self.encoder.cache_key(t) for t in texts]
         todo = sorted({k: t for k, t in zip(keys, texts) if not self._path(k).exists()}.items())
+        fresh = {}  # key -> words as stored (float16), so what was just encoded is not read back
         with tqdm(total=len(todo), desc="encoding instructions", disable=len(todo) < 500) as bar:
             for i in range(0, len(todo), batch_size):
                 chunk = todo[i:i + batch_size]
                 for (key, _), enc in zip(chunk, self.encoder.encode([t for _, t in chunk], batch_size)):
+                    fresh[key] = enc.words.astype(np.float16)
                     buf = io.BytesIO()
-                    np.save(buf, enc.words.astype(np.float16))
+                    np.save(buf, fresh[key])
                     atomic_write_bytes(self._path(key), buf.getvalue())
                 bar.update(len(chunk))
         out = []
         for k in keys:
-            words = np.load(self._path(k)).astype(np.float32)
+            words = (fresh[k] if k in fresh else np.load(self._path(k))).astype(np.float32)
             out.append(EncodedInstruction(words, np.ones(len(words), bool)))
         return out
 

@@ -11,11 +11,15 @@ from pathlib import Path
 from dgnav.run_paths import RunPaths
 
 
-@functools.lru_cache(maxsize=2)
 def instruction_encoder(layer: int, device: str = "cpu"):
+    """MiniLM up to hidden state ``layer``, loaded once per process, layer and device (about 4 s)."""
+    return _instruction_encoder(int(layer), str(device))  # one cache key however the arguments are passed
+
+
+@functools.lru_cache(maxsize=2)
+def _instruction_encoder(layer: int, device: str):
     from dgnav.model.encoders import InstructionEncoder, InstructionEncoderConfig
 
-    # loaded once per process and device (about 5 s)
     return InstructionEncoder(InstructionEncoderConfig(layer=layer), device=device)
 
 

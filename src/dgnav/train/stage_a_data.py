@@ -119,7 +119,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         train, units = with_relabelled(train, steps, [relabel_share] * len(steps), seed)
         if sub_instructions:
             encoder = instruction_encoder(text_layer)
-            subs |= {s.text: sub_instruction_spans(encoder, s.text, s.subs) for s in steps if s.text not in subs}
+            subs |= sub_instruction_spans(encoder, {s.text: s.subs for s in steps if s.text not in subs})
     texts = {t for rs in (train, out["val_seen"]) for r in rs for t in r["instructions"]}
     texts |= {t for v in alternatives.values() for t in v}
     texts = sorted(texts)
@@ -163,8 +163,8 @@ def sub_instruction_targets(folder: Path, bench, dataset: str, train: list[dict]
                                f"positions (episode {r['episode_id']}); delete the folder to collect them again")
     attach_progress(train, bench.episodes(dataset, "train") if episodes is None else episodes)
     encoder = instruction_encoder(text_layer)
-    return {g.text: sub_instruction_spans(encoder, g.text, [(s.start, s.end, s.at_m) for s in g.sub_instructions])
-            for gs in generated.values() for g in gs}
+    return sub_instruction_spans(encoder, {g.text: [(s.start, s.end, s.at_m) for s in g.sub_instructions]
+                                           for gs in generated.values() for g in gs})
 
 
 def attach_progress(rollouts: list[dict], episodes) -> None:
@@ -177,7 +177,9 @@ def attach_progress(rollouts: list[dict], episodes) -> None:
         r["progress_m"] = [along_path_m(reference[r["episode_id"]], rec.position_xy) for rec in r["records"]]
 
 
-def sub_instruction_spans(encoder, text: str, subs) -> np.ndarray:
-    """(K, 3) [word-piece start, end, at_m] of ``text``'s sub-instructions ``subs`` (char start, end, at_m)."""
-    spans = encoder.token_spans(text, [(a, b) for a, b, _ in subs])
-    return np.concatenate([spans, [[at] for _, _, at in subs]], axis=1)
+def sub_instruction_spans(encoder, subs: dict) -> dict[str, np.ndarray]:
+    """text -> (K, 3) [word-piece start, end, at_m] of its sub-instructions, for ``subs``: text -> its
+    sub-instructions (char start, end, at_m); the texts are tokenized in batches."""
+    texts = list(subs)
+    spans = encoder.token_spans_many(texts, [[(a, b) for a, b, _ in subs[t]] for t in texts])
+    return {t: np.concatenate([sp, [[at] for _, _, at in subs[t]]], axis=1) for t, sp in zip(texts, spans)}
