@@ -168,3 +168,34 @@ def test_relabel_settings_are_validated_and_left_out_of_saved_configs_when_off()
         PlannerTrainConfig(relabel_goals_per_step=0)
     with pytest.raises(ConfigError, match="min_goal_m"):
         RelabelConfig(min_goal_m=5.0, max_goal_m=2.0)
+
+
+def test_collections_relabelled_together_write_what_each_writes_alone(train_rollouts, tmp_path):
+    """relabel_collections groups the chunks of all collections by house (one worker, shared fields):
+    the chunk files are byte for byte those of relabel_goals on each collection, and a folder
+    relabelled from other rollouts is refused before anything is written."""
+    from dataclasses import replace
+
+    from dgnav.train.relabel import relabel_collections
+
+    root, folder, rollouts = train_rollouts
+    cfg = RelabelConfig(chunk_size=3)
+    other = [{**r, "episode_id": f"aug{r['episode_id']}"} for r in rollouts[::-1]]  # another collection
+    episodes = Benchmark(root).episodes("R2R_CE", "train")
+    episodes += [replace(e, episode_id=f"aug{e.episode_id}") for e in episodes]
+    alone = [relabel_goals(root, "R2R_CE", rs, tmp_path / "alone" / name, cfg, progress=False, episodes=episodes)
+             for rs, name in ((rollouts, "a"), (other, "b"))]
+    together = relabel_collections(root, "R2R_CE", [(rollouts, tmp_path / "both" / "a", None),
+                                                    (other, tmp_path / "both" / "b", None)],
+                                   cfg, workers=2, progress=False, episodes=episodes)
+    assert together == alone and all(alone)
+    for name in ("a", "b"):
+        files = sorted(p.name for p in (tmp_path / "alone" / name).iterdir())
+        assert files == sorted(p.name for p in (tmp_path / "both" / name).iterdir()) and len(files) > 2
+        assert all((tmp_path / "alone" / name / f).read_bytes() == (tmp_path / "both" / name / f).read_bytes()
+                   for f in files)
+    with pytest.raises(ConfigError, match="another config"):
+        relabel_collections(root, "R2R_CE", [(rollouts, tmp_path / "new", None), (other, tmp_path / "both" / "b",
+                                                                                  folder / "collection.json")],
+                            cfg, progress=False, episodes=episodes)
+    assert not (tmp_path / "new").exists()

@@ -20,7 +20,11 @@ recomputed from those ghost positions, is counted against the recorded one as a 
 (quick: 13007 of 13015 agree).
 
 Steps are written in chunks of ``chunk_size`` rollouts (``chunk_00000.json.gz``, atomically), so
-a killed relabelling resumes at the first missing chunk. R2R only: the RxR teacher follows a
+a killed relabelling resumes at the first missing chunk. :func:`relabel_collections` relabels
+several collections (Stage A's train rollouts and its augmented paths') in one pool, the chunks that
+start in one house on one worker, so each goal node's distance field is marched once for all of
+them: the quick recipe's two collections in 8.2 min against 9.3-9.8 one after the other, every
+chunk file the same. R2R only: the RxR teacher follows a
 reference path, which a relabelled goal does not have.
 """
 
@@ -140,8 +144,10 @@ def keep_house_fields(navmesh) -> None:
     navmesh.field_cache_size = max(navmesh.field_cache_size, FIELD_CACHE_BYTES // navmesh.field_nbytes)
 
 
-def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
-    """Relabelled steps of some rollouts (records only), and (own-goal labels agreeing, checked)."""
+def _relabel_chunk(args, bench=None) -> tuple[list[dict], tuple[int, int]]:
+    """Relabelled steps of some rollouts (records only), and (own-goal labels agreeing, checked).
+    ``bench``: a :class:`~dgnav.data.store.Benchmark` of ``args``' root whose navmeshes (and the
+    distance fields they keep) earlier chunks used; default a new one."""
     from dgnav.data.augment import STYLE
     from dgnav.data.instructions import generate_instruction
     from dgnav.data.path_facts import analyse_path
@@ -149,7 +155,7 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
     from dgnav.data.sub_instructions import along_path_m
 
     bench_root, dataset, rollouts, first, cfg, episodes = args  # episodes: id -> Episode of these rollouts
-    bench = Benchmark(bench_root)
+    bench = bench if bench is not None else Benchmark(bench_root)
     out, agree, checked, house = [], 0, 0, None
     for n, r in enumerate(rollouts):
         i = first + n
@@ -195,6 +201,17 @@ def _relabel_chunk(args) -> tuple[list[dict], tuple[int, int]]:
     return out, (agree, checked)
 
 
+def _relabel_house(jobs: list) -> list[tuple[list[dict], tuple[int, int]]]:
+    """:func:`_relabel_chunk` of chunks (of any collections) that start in one house, one after
+    another on one Benchmark: the house's distance fields, one fast-marching solve per goal node,
+    then serve all of them (quick, both collections: 9455 goal fields when each chunk marches its
+    own, 5502 distinct goals)."""
+    from dgnav.data.store import Benchmark
+
+    bench = Benchmark(jobs[0][0])
+    return [_relabel_chunk(args, bench) for args in jobs]
+
+
 def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, config: RelabelConfig | None = None,
                   collection: Path | None = None, workers: int = 1, progress: bool = True,
                   episodes=None) -> list[RelabelledStep]:
@@ -203,49 +220,70 @@ def relabel_goals(bench_root, dataset: str, rollouts: list[dict], out_dir, confi
     ``collection.json``) is fingerprinted in ``out_dir/meta.json``, so steps relabelled from other
     rollouts are never mixed in. ``episodes`` (default: the benchmark's train split) are the episodes
     the rollouts were recorded for."""
+    return relabel_collections(bench_root, dataset, [(rollouts, out_dir, collection)], config, workers, progress,
+                               episodes)[0]
+
+
+def relabel_collections(bench_root, dataset: str, collections: list[tuple], config: RelabelConfig | None = None,
+                        workers: int = 1, progress: bool = True, episodes=None) -> list[list[RelabelledStep]]:
+    """:func:`relabel_goals` of several collections at once, each ``(rollouts, out_dir, collection)``;
+    returns each one's steps. The chunk files are those :func:`relabel_goals` writes for each alone,
+    but the chunks of all collections that start in one house are relabelled by one worker, one
+    after another, so that house's goal fields are marched once for all of them."""
     from dgnav.data.store import Benchmark
 
     cfg = config or RelabelConfig()
     if dataset != "R2R_CE":
         raise ConfigError(f"relabelled goals need the geodesic ('spl') teacher of R2R_CE, not {dataset!r}")
-    out_dir = Path(out_dir)
-    meta = {"config": cfg.to_dict(), "rollouts": len(rollouts),
-            "collection": sha256_file(collection) if collection is not None else None}
-    meta_path = out_dir / "meta.json"
-    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
-        raise ConfigError(f"{meta_path}: these steps were relabelled from other rollouts or with another config; "
-                          f"delete the folder to relabel again")
-    write_json(meta_path, meta)
-    chunks = list(enumerate(range(0, len(rollouts), cfg.chunk_size)))
-    paths = [out_dir / f"chunk_{k:05d}.json.gz" for k, _ in chunks]
-    records_only = [{"episode_id": r["episode_id"], "records": r["records"]} for r in rollouts]
-    todo = [(k, first) for (k, first), p in zip(chunks, paths) if not p.exists()]
     by_id = {str(e.episode_id): e for e in (Benchmark(bench_root).episodes(dataset, "train") if episodes is None
                                             else episodes)}
-    missing = next((r["episode_id"] for r in records_only if r["episode_id"] not in by_id), None)
-    if missing is not None:
-        raise DatasetError(f"rollout of episode {missing!r}: not among the given train episodes "
-                           f"({'the benchmark split' if episodes is None else f'{len(by_id)} passed'})")
-    jobs = [(str(bench_root), dataset, part, first, cfg, {r["episode_id"]: by_id[r["episode_id"]] for r in part})
-            for _, first in todo for part in [records_only[first:first + cfg.chunk_size]]]
-    with tqdm(total=len(chunks), initial=len(chunks) - len(todo), desc="relabelled goals",
-              disable=not progress) as bar:
+    metas = []  # every collection is checked before any folder is written
+    for rollouts, out_dir, collection in collections:
+        meta = {"config": cfg.to_dict(), "rollouts": len(rollouts),
+                "collection": sha256_file(collection) if collection is not None else None}
+        meta_path = Path(out_dir) / "meta.json"
+        if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+            raise ConfigError(f"{meta_path}: these steps were relabelled from other rollouts or with another "
+                              f"config; delete the folder to relabel again")
+        missing = next((r["episode_id"] for r in rollouts if r["episode_id"] not in by_id), None)
+        if missing is not None:
+            raise DatasetError(f"rollout of episode {missing!r}: not among the given train episodes "
+                               f"({'the benchmark split' if episodes is None else f'{len(by_id)} passed'})")
+        metas.append((meta_path, meta))
+    paths, houses = [], {}  # per collection its chunk files; house -> [(chunk file, job)] to do
+    for (rollouts, out_dir, _), (meta_path, meta) in zip(collections, metas):
+        write_json(meta_path, meta)
+        out_dir = Path(out_dir)
+        firsts = range(0, len(rollouts), cfg.chunk_size)
+        paths.append([out_dir / f"chunk_{k:05d}.json.gz" for k in range(len(firsts))])
+        for path, first in zip(paths[-1], firsts):
+            if not path.exists():
+                part = [{"episode_id": r["episode_id"], "records": r["records"]}
+                        for r in rollouts[first:first + cfg.chunk_size]]
+                job = (str(bench_root), dataset, part, first, cfg,
+                       {r["episode_id"]: by_id[r["episode_id"]] for r in part})
+                houses.setdefault(by_id[part[0]["episode_id"]].scene_id, []).append((path, job))
+    groups = list(houses.values())
+    total, todo = sum(map(len, paths)), sum(map(len, groups))
+    with tqdm(total=total, initial=total - todo, desc="relabelled goals", disable=not progress) as bar:
+        jobs = [[job for _, job in group] for group in groups]
         if workers > 1 and len(jobs) > 1:
             import multiprocessing as mp
 
             pool = ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context("spawn"))
-            results = pool.map(_relabel_chunk, jobs)
+            results = pool.map(_relabel_house, jobs)
         else:
-            pool, results = None, map(_relabel_chunk, jobs)
+            pool, results = None, map(_relabel_house, jobs)
         try:
-            for (k, _), (steps, check) in zip(todo, results):
-                write_json(paths[k], {"steps": steps, "own_goal_agreement": check})
-                bar.update()
+            for group, done in zip(groups, results):
+                for (path, _), (steps, check) in zip(group, done):
+                    write_json(path, {"steps": steps, "own_goal_agreement": check})
+                bar.update(len(group))
         finally:
             if pool is not None:
                 pool.shutdown()
-    return [RelabelledStep(**{**s, "goal_xy": tuple(s["goal_xy"]), "subs": tuple(map(tuple, s["subs"]))})
-            for p in paths for s in map(_without_branch, _read_chunk(p)["steps"])]
+    return [[RelabelledStep(**{**s, "goal_xy": tuple(s["goal_xy"]), "subs": tuple(map(tuple, s["subs"]))})
+             for p in ps for s in map(_without_branch, _read_chunk(p)["steps"])] for ps in paths]
 
 
 def _without_branch(step: dict) -> dict:

@@ -86,7 +86,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     bench = Benchmark(paths.benchmark)
     train_episodes = bench.episodes(dataset, "train")
     folder = paths.rollouts(dataset, "train", seed)
-    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, relabelled apart
+    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, each its own relabelling
     if augment_paths:
         extra, rollouts, aug_folder = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers,
                                                          progress)
@@ -105,16 +105,17 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
         if sub_instructions else None
     train, units = out["train"], None
     if relabel_share > 0:
-        from dgnav.train.relabel import RelabelConfig, relabel_goals
+        from dgnav.train.relabel import RelabelConfig, relabel_collections
         from dgnav.train.relabel_units import with_relabelled
 
+        made = relabel_collections(paths.benchmark, dataset, [
+            (rollouts, where / f"relabel_g{relabel_goals_per_step}", where / "collection.json")
+            for rollouts, where in collections], RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
+            workers, progress, train_episodes)
         steps = []
         offset = 0  # each collection's steps point at its rollouts' place in the train list
-        for rollouts, where in collections:
-            made = relabel_goals(paths.benchmark, dataset, rollouts, where / f"relabel_g{relabel_goals_per_step}",
-                                 RelabelConfig(goals_per_step=relabel_goals_per_step, seed=seed),
-                                 where / "collection.json", workers, progress, train_episodes)
-            steps += [replace(s, rollout=s.rollout + offset) for s in made]
+        for (rollouts, _), mine in zip(collections, made):
+            steps += [replace(s, rollout=s.rollout + offset) for s in mine]
             offset += len(rollouts)
         train, units = with_relabelled(train, steps, [relabel_share] * len(steps), seed)
         if sub_instructions:
