@@ -17,8 +17,9 @@ once per house and process), and other (the rest: each episode's goal distance f
 the loop). One untimed warm-up episode on its own environment runs first, so one-time costs of the
 process (torch's lazy imports on the first attention call, ~1 s) are not charged to the timed ones.
 Prints episodes per second, milliseconds per planning step per component, and total time over
-pure rendering time, with and without the world building (an evaluation worker builds a house's
-world once for all its episodes there: dozens in the full profile, here about two).
+pure rendering time, with and without the world building, and with it charged as an evaluation
+worker pays it (a worker builds a house's world once for all its episodes there: 7.5 in quick
+val_unseen with 2 workers, dozens in the full profile; here about two).
 ``--lockstep B`` runs B episodes at once (:func:`~dgnav.agent.map_agent.run_episodes`), the
 planner deciding for all of them in one batched forward. torch runs with ``--threads`` threads,
 one by default, as in each ``dgnav eval`` worker.
@@ -48,6 +49,7 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.train.run_models import ModelSpec
 
 TIMES: dict[str, float] = defaultdict(float)
+EVAL_WORKERS = 2  # as the notebooks evaluate (WORKERS = 2): each worker builds a house's world once for its episodes there
 _NESTED: list[float] = []  # time of the timed calls inside each running timed call
 
 
@@ -91,7 +93,8 @@ def main():
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     bench = Benchmark(RunPaths(args.profile).benchmark)
-    episodes = episode_subset(bench.episodes("R2R_CE", "val_unseen"), args.episodes)  # spread over the houses
+    split = bench.episodes("R2R_CE", "val_unseen")
+    episodes = episode_subset(split, args.episodes)  # spread over the houses
     predictor, encoder, planner, words = models_and_words(args.profile, args.planner, episodes)
     scenes = bench.scenes(sorted({e.scene_id for e in episodes}))
     envs = [NavEnv(scenes) for _ in range(args.lockstep)]
@@ -139,6 +142,10 @@ def main():
           f"{1e3 * TIMES['world'] / houses:.0f} ms a house ({len(episodes) / houses:.1f} episodes a house here)")
     print(f"total / render time: {total / TIMES['render']:.2f}; without the world building: "
           f"{(total - TIMES['world']) / TIMES['render']:.2f}")
+    per_worker = len(split) / len({e.scene_id for e in split}) / EVAL_WORKERS  # episodes a house and worker
+    as_eval = total - TIMES["world"] * (1 - len(episodes) / houses / per_worker)
+    print(f"with the world building of a `dgnav eval --workers {EVAL_WORKERS}` worker (once a house for "
+          f"{per_worker:.1f} of the split's episodes): {as_eval / TIMES['render']:.2f}")
 
 
 if __name__ == "__main__":

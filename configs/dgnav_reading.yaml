@@ -6,8 +6,8 @@
 # planners had the preset "medium", 8.5M, until 2026-12-23). Quick val_unseen, training seeds
 # 0 / 1 / 2: SR 23.3 / 24.2 / 23.3 % with shuffled gaps +17.1 / +18.8 / +15.8 (the plain recipe at the
 # "medium" size on the same data: 9.2 %, +1.7). On 2 CPU
-# cores it trains ~17.5 min a seed (3 epochs of 1539 updates), after a first run's recording of the 720
-# augmented paths (~7 min) and relabelling of both collections (~2 x 8-12 min) that later runs reuse.
+# cores it trains ~20 min a seed (3 epochs of 1535 updates), after a first run's recording of the 720
+# augmented paths (~7 min) and relabelling of both collections (~8 min) that later runs reuse.
 name: dgnav_reading
 planner: {preset: dgnav, sub_instruction_pointer: true}
 train: {pointer_weight: 0.25, lr_schedule: update, warmup_updates: 100, relabel_share: 1.0, augment_paths: 20}
