@@ -49,7 +49,7 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.train.run_models import ModelSpec
 
 TIMES: dict[str, float] = defaultdict(float)
-EVAL_WORKERS = 2  # as the notebooks evaluate (WORKERS = 2): each worker builds a house's world once for its episodes there
+EVAL_WORKERS = 2  # as the notebooks evaluate: each worker builds a house's world once for its episodes there
 _NESTED: list[float] = []  # time of the timed calls inside each running timed call
 
 
