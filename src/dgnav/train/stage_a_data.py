@@ -86,7 +86,7 @@ def stage_a_samples(paths: RunPaths, dataset: str = "R2R_CE", workers: int = 2, 
     bench = Benchmark(paths.benchmark)
     train_episodes = bench.episodes(dataset, "train")
     folder = paths.rollouts(dataset, "train", seed)
-    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, each its own relabelling
+    collections = [(out["train"], folder)]  # (rollouts, folder) per collection, each relabelled into its folder
     if augment_paths:
         extra, rollouts, aug_folder = augmented_rollouts(paths, dataset, configs["train"], augment_paths, workers,
                                                          progress)
