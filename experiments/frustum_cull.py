@@ -10,10 +10,11 @@ Run: .venv/bin/python experiments/frustum_cull.py [--bench runs/quick/benchmark]
 
 Measured (2026-12-24, quick train houses 0-2, 30 panoramas each): 0 of 4320 view channels differ,
 with 23-34 % of the links shown a view; but a panorama took 58.3 / 69.9 / 39.0 ms in full against
-55.6 / 57.2 / 45.1 ms culled. Per view (house 0): the render itself 3.33 ms culled against 3.65 ms
-with everything shown, but the frustum test costs 0.24 ms and the ~69 alpha changes 0.33 ms, so
-nothing is gained. TinyRenderer's per-view cost is mostly per pixel of what is in view (16 and
-32 px views take the same 1.85 ms, 64 px 4.0 ms), which no frustum test removes. Not in the core.
+55.6 / 57.2 / 45.1 ms culled. Per view (house 0, this script's Culler timed part by part): the
+render itself 3.33 ms culled against 3.65 ms with everything shown, but the frustum test costs
+0.24 ms and the ~69 alpha changes 0.33 ms, so nothing is gained. TinyRenderer's per-view cost is
+mostly rasterising what is in view (16 and 32 px views take the same 1.85 ms, 64 px 4.0 ms), which
+no frustum test removes. Not in the core.
 """
 from __future__ import annotations
 
@@ -31,20 +32,20 @@ MARGIN_M = 0.05
 
 
 def body_boxes(world: World):
-    """(uid, link, rgba, lo (3,), hi (3,)) for every rendered link of the world (by the scene spec)."""
+    """(uid, link, lo (3,), hi (3,)) for every rendered link of the world, from the scene spec."""
     spec, out = world.spec, []
     uid = 0
     w, d, top = spec.width_m, spec.depth_m, spec.wall_height_m
-    out.append((uid, -1, None, (0, 0, top), (w, d, top + 0.1)))
+    out.append((uid, -1, (0, 0, top), (w, d, top + 0.1)))
     uid += 1
     for room in spec.rooms:
         r = room.rect
-        out.append((uid, -1, None, (r.center[0] - r.width_m / 2, r.center[1] - r.depth_m / 2, -0.003),
+        out.append((uid, -1, (r.center[0] - r.width_m / 2, r.center[1] - r.depth_m / 2, -0.003),
                     (r.center[0] + r.width_m / 2, r.center[1] + r.depth_m / 2, 0.0)))
         uid += 1
     for wall in spec.walls:
         r = wall.rect
-        out.append((uid, -1, None, (r.center[0] - r.width_m / 2, r.center[1] - r.depth_m / 2, wall.z0_m),
+        out.append((uid, -1, (r.center[0] - r.width_m / 2, r.center[1] - r.depth_m / 2, wall.z0_m),
                     (r.center[0] + r.width_m / 2, r.center[1] + r.depth_m / 2, wall.z1_m)))
         uid += 1
     for obj in spec.objects:
@@ -55,7 +56,7 @@ def body_boxes(world: World):
                 ex, ey = c * hx + s * hy, s * hx + c * hy
             else:
                 ex = ey = max(hx, hy)
-            out.append((uid, link, None, (centre[0] - ex, centre[1] - ey, centre[2] - hz),
+            out.append((uid, link, (centre[0] - ex, centre[1] - ey, centre[2] - hz),
                         (centre[0] + ex, centre[1] + ey, centre[2] + hz)))
         uid += 1
     return out
@@ -71,8 +72,8 @@ class Culler:
         for u in sorted({u for u, _ in self.links}):
             for row in p.getVisualShapeData(u, physicsClientId=cid):
                 self.rgba[(row[0], row[1])] = list(row[7])
-        lo = np.array([b[3] for b in boxes]) - MARGIN_M
-        hi = np.array([b[4] for b in boxes]) + MARGIN_M
+        lo = np.array([b[2] for b in boxes]) - MARGIN_M
+        hi = np.array([b[3] for b in boxes]) + MARGIN_M
         corners = np.stack([np.where(np.array(m, bool), hi, lo) for m in np.ndindex(2, 2, 2)], 1)  # (B, 8, 3)
         self.corners = corners
         self.shown = np.ones(len(boxes), bool)
