@@ -23,7 +23,7 @@ Steps are written in chunks of ``chunk_size`` rollouts (``chunk_00000.json.gz``,
 a killed relabelling resumes at the first missing chunk. :func:`relabel_collections` relabels
 several collections (Stage A's train rollouts and its augmented paths') in one pool, the chunks that
 start in one house on one worker, so each goal node's distance field is marched once for all of
-them: the quick recipe's two collections in 8.2 min against 9.3-9.8 one after the other, every
+them: the quick recipe's two collections in 7.3-8.2 min against 9.3-9.8 one after the other, every
 chunk file the same. R2R only: the RxR teacher follows a
 reference path, which a relabelled goal does not have.
 """
