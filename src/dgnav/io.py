@@ -12,10 +12,13 @@ import tempfile
 from pathlib import Path
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+def atomic_write_bytes(path: str | Path, data: bytes, durable: bool = True) -> None:
     """Write ``data`` to ``path`` atomically: temp file in the same folder, fsync, os.replace.
 
-    A reader (or a killed writer) never sees a half-written file.
+    A reader (or a killed writer) never sees a half-written file. ``durable=False`` skips the fsync:
+    the file is still whole after the writer is killed (the kernel holds what was written), but a
+    power loss may leave it empty; for caches whose reader recomputes an unreadable entry (the
+    instruction cache's 59k files in the quick recipe: the fsyncs were ~20 s of its preparation).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -25,7 +28,8 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> None:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
-            os.fsync(f.fileno())
+            if durable:
+                os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -21,7 +21,6 @@ from dgnav.data.path_facts import (
     _door_segment,
     _point_at,
     _project,
-    _segments_cross,
     _side,
     analyse_path,
 )
@@ -29,6 +28,17 @@ from dgnav.errors import SceneError
 from dgnav.sim.conventions import wrap_angle
 from dgnav.sim.occupancy import object_aabb
 from tests.conftest import built_house
+
+
+def _segments_cross(p, q, a, b) -> float | None:
+    """Parameter t in [0, 1] along p->q where it crosses segment a-b, else None."""
+    r, s = q - p, b - a
+    denom = r[0] * s[1] - r[1] * s[0]
+    if abs(denom) < 1e-12:
+        return None
+    t = ((a[0] - p[0]) * s[1] - (a[1] - p[1]) * s[0]) / denom
+    u = ((a[0] - p[0]) * r[1] - (a[1] - p[1]) * r[0]) / denom
+    return float(t) if 0 <= t <= 1 and -1e-9 <= u <= 1 + 1e-9 else None
 
 
 def reference_analyse_path(spec, path_xy, start_heading_rad: float) -> PathFacts:

@@ -45,6 +45,18 @@ def test_cache_encodes_each_text_once(encoder, tmp_path, monkeypatch):
 
 
 @pytest.mark.slow
+def test_an_unreadable_cache_entry_is_encoded_again(encoder, tmp_path):
+    cache = InstructionCache(encoder, tmp_path)
+    first = cache.get_many(TEXTS)
+    emptied = cache._path(encoder.cache_key(TEXTS[1]))
+    emptied.write_bytes(b"")  # what a power loss can leave of an entry that was not fsynced
+    again = cache.get_many(TEXTS)
+    for a, b in zip(first, again):  # the re-encoded one alone, not padded in a batch: to float16 precision
+        assert a.words.shape == b.words.shape and np.allclose(a.words, b.words, atol=2e-2)
+    assert np.array_equal(np.load(emptied).astype(np.float32), again[1].words)  # and stored again
+
+
+@pytest.mark.slow
 def test_layer_picks_the_hidden_state_and_keys_the_cache(encoder, tmp_path):
     from transformers import AutoModel, AutoTokenizer
 

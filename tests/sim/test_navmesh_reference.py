@@ -156,6 +156,9 @@ def test_the_segment_check_on_a_hand_made_grid_after_the_mask_is_replaced():
     for a, b in list(corners) + list(rng.uniform(-0.5, 5.5, (3000, 2, 2))):
         assert nav.segment_navigable(a, b) == ref.segment_navigable(a, b)
     assert not nav.segment_navigable((0.5, 0.5), (4.5, 4.5)) and nav.segment_navigable((1.5, 2.5), (2.5, 3.5))
+    # through the blocked cell's corner between two free cells: free (the quick rejection's sample
+    # at that corner lies on grid lines, so it is not counted)
+    assert nav.segment_navigable((1.5, 2.5), (2.5, 1.5)) and ref.segment_navigable((1.5, 2.5), (2.5, 1.5))
 
 
 @pytest.mark.parametrize("seed", [0, 1])

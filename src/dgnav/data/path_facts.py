@@ -93,15 +93,20 @@ def _project(path: np.ndarray, cum: np.ndarray, q: np.ndarray) -> tuple[float, f
     return float(d[k]), float(cum[k] + t[k] * seg_len), ab[k] / max(seg_len, 1e-12)
 
 
-def _segments_cross(p, q, a, b) -> float | None:
-    """Parameter t in [0, 1] along p->q where it crosses segment a-b, else None."""
-    r, s = q - p, b - a
-    denom = r[0] * s[1] - r[1] * s[0]
-    if abs(denom) < 1e-12:
-        return None
-    t = ((a[0] - p[0]) * s[1] - (a[1] - p[1]) * s[0]) / denom
-    u = ((a[0] - p[0]) * r[1] - (a[1] - p[1]) * r[0]) / denom
-    return float(t) if 0 <= t <= 1 and -1e-9 <= u <= 1 + 1e-9 else None
+def _first_crossings(path: np.ndarray, ends: np.ndarray) -> list[tuple[int, float] | None]:
+    """For each door segment a-b (``ends`` (D, 2, 2)), the first path segment k (of ``path`` (K, 2))
+    that crosses it and the parameter t in [0, 1] along that segment, or None: the test of two
+    segments, p->q against a-b, over all (door, segment) pairs at once (the arithmetic of the scalar
+    test it replaced, kept in tests/data/test_path_facts_reference.py)."""
+    p, r = path[:-1][None], (path[1:] - path[:-1])[None]  # (1, K-1, 2)
+    a, s = ends[:, None, 0], (ends[:, 1] - ends[:, 0])[:, None]  # (D, 1, 2)
+    denom = r[..., 0] * s[..., 1] - r[..., 1] * s[..., 0]  # (D, K-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = ((a[..., 0] - p[..., 0]) * s[..., 1] - (a[..., 1] - p[..., 1]) * s[..., 0]) / denom
+        u = ((a[..., 0] - p[..., 0]) * r[..., 1] - (a[..., 1] - p[..., 1]) * r[..., 0]) / denom
+    hit = (np.abs(denom) >= 1e-12) & (0 <= t) & (t <= 1) & (-1e-9 <= u) & (u <= 1 + 1e-9)  # (D, K-1)
+    first = hit.argmax(1)
+    return [(int(k), float(t[d, k])) if hit[d, k] else None for d, k in enumerate(first)]
 
 
 def _door_segment(door: Door) -> tuple[np.ndarray, np.ndarray]:
@@ -140,20 +145,18 @@ def analyse_path(spec: SceneSpec, path_xy, start_heading_rad: float) -> PathFact
 
     # Doors the path passes through, with "n-th door on the left" when leaving a corridor.
     crossings = []
-    for door in spec.doors:
-        a, b = _door_segment(door)
-        for k in range(len(seg)):
-            t = _segments_cross(path[k], path[k + 1], a, b)
-            if t is None:
-                continue
-            at = float(cum[k] + t * seg_len[k])
-            before = region(_point_at(path, cum, max(at - 0.35, 0.0)))
-            after = region(_point_at(path, cum, min(at + 0.35, float(cum[-1]))))
-            if before[1] == after[1] or before[0] == after[0] == "hallway":
-                break  # touches the doorway without going through it
-            side, ordinal = _count_door(spec, door, path, cum, at) if before[0] == "hallway" else (None, None)
-            crossings.append(DoorCrossing(door.door_id, at, before[0], after[0], side, ordinal))
-            break
+    ends = np.array([_door_segment(door) for door in spec.doors]).reshape(-1, 2, 2)  # (D, 2, 2)
+    for door, first in zip(spec.doors, _first_crossings(path, ends) if len(seg) else []):
+        if first is None:
+            continue
+        k, t = first
+        at = float(cum[k] + t * seg_len[k])
+        before = region(_point_at(path, cum, max(at - 0.35, 0.0)))
+        after = region(_point_at(path, cum, min(at + 0.35, float(cum[-1]))))
+        if before[1] == after[1] or before[0] == after[0] == "hallway":
+            continue  # touches the doorway without going through it
+        side, ordinal = _count_door(spec, door, path, cum, at) if before[0] == "hallway" else (None, None)
+        crossings.append(DoorCrossing(door.door_id, at, before[0], after[0], side, ordinal))
     crossings.sort(key=lambda c: c.at_m)
 
     turns = []

@@ -2,13 +2,17 @@
 
 ``Benchmark(root)`` opens the folder :func:`dgnav.data.benchmark.build_benchmark` wrote
 (it must hold a ``manifest.json``: a build without one is incomplete). Scenes, graphs and
-navmeshes are loaded on first use and cached.
+navmeshes are loaded on first use and cached. Episode splits are parsed and checked once per
+process and file version (:func:`split_dataset`): a Stage A collection's shards each open a new
+``Benchmark`` in a worker that runs several of them, and the quick train split takes ~0.9 s to parse.
 """
 
 from __future__ import annotations
 
+import copy
 import gzip
 import json
+from collections import OrderedDict
 from functools import cached_property
 from pathlib import Path
 
@@ -22,6 +26,26 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.scene_spec import SceneSpec
 
 DATASETS = ("R2R_CE", "RxR_CE")
+_PARSED: OrderedDict[tuple, tuple[tuple[Episode, ...], dict | None]] = OrderedDict()  # file version -> parsed
+
+
+def split_dataset(path: Path) -> tuple[list[Episode], dict | None]:
+    """:func:`~dgnav.data.episode.load_dataset` of ``path``, remembered for the last few files read by
+    this process, each under its (path, size, modification time): a rewritten file is read again.
+    The episodes (frozen) are shared between the lists it returns."""
+    try:
+        st = path.stat()
+    except FileNotFoundError:
+        return load_dataset(path)  # its error names the file
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    if key not in _PARSED:
+        episodes, vocab = load_dataset(path)
+        _PARSED[key] = (tuple(episodes), vocab)
+        while len(_PARSED) > 8:
+            _PARSED.popitem(last=False)
+    _PARSED.move_to_end(key)
+    episodes, vocab = _PARSED[key]
+    return list(episodes), vocab
 
 
 class Benchmark:
@@ -76,8 +100,7 @@ class Benchmark:
         return self.root / dataset / split / f"{split}.json.gz"
 
     def episodes(self, dataset: str, split: str) -> list[Episode]:
-        episodes, _ = load_dataset(self.split_path(dataset, split))
-        return episodes
+        return split_dataset(self.split_path(dataset, split))[0]
 
     def gt_path(self, dataset: str, split: str) -> Path:
         return self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
@@ -88,4 +111,5 @@ class Benchmark:
         return {eid: coords.from_habitat_path(v["locations"]) for eid, v in load_gt(path).items()}
 
     def vocab(self, dataset: str) -> dict | None:
-        return load_dataset(self.split_path(dataset, "train"))[1]
+        vocab = split_dataset(self.split_path(dataset, "train"))[1]
+        return copy.deepcopy(vocab)  # the remembered one stays as read

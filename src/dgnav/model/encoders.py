@@ -137,7 +137,9 @@ class InstructionEncoder:
 
 
 class InstructionCache:
-    """Encodings on disk (``<dir>/<key[:2]>/<key>.npy``, float16), filled on demand."""
+    """Encodings on disk (``<dir>/<key[:2]>/<key>.npy``, float16), filled on demand. Entries are
+    written atomically but not fsynced (a cache: one that a power loss left unreadable is encoded
+    again when it is next asked for)."""
 
     def __init__(self, encoder: InstructionEncoder, cache_dir: str | Path):
         self.encoder = encoder
@@ -148,22 +150,36 @@ class InstructionCache:
 
     def get_many(self, texts: list[str], batch_size: int = 32) -> list[EncodedInstruction]:
         keys = [self.encoder.cache_key(t) for t in texts]
-        todo = sorted({k: t for k, t in zip(keys, texts) if not self._path(k).exists()}.items())
-        fresh = {}  # key -> words as stored (float16), so what was just encoded is not read back
-        with tqdm(total=len(todo), desc="encoding instructions", disable=len(todo) < 500) as bar:
-            for i in range(0, len(todo), batch_size):
-                chunk = todo[i:i + batch_size]
+        # key -> words as stored (float16), so what was just encoded is not read back
+        fresh = self._encode({k: t for k, t in zip(keys, texts) if not self._path(k).exists()}, batch_size)
+        out = []
+        for k, t in zip(keys, texts):
+            words = fresh[k] if k in fresh else self._read(k)
+            if words is None:
+                words = fresh[k] = self._encode({k: t}, batch_size)[k]
+            out.append(EncodedInstruction(words.astype(np.float32), np.ones(len(words), bool)))
+        return out
+
+    def _encode(self, todo: dict[str, str], batch_size: int) -> dict[str, np.ndarray]:
+        """Encode and store the texts of ``todo`` (key -> text), in key order; their words (float16)."""
+        items, fresh = sorted(todo.items()), {}
+        with tqdm(total=len(items), desc="encoding instructions", disable=len(items) < 500) as bar:
+            for i in range(0, len(items), batch_size):
+                chunk = items[i:i + batch_size]
                 for (key, _), enc in zip(chunk, self.encoder.encode([t for _, t in chunk], batch_size)):
                     fresh[key] = enc.words.astype(np.float16)
                     buf = io.BytesIO()
                     np.save(buf, fresh[key])
-                    atomic_write_bytes(self._path(key), buf.getvalue())
+                    atomic_write_bytes(self._path(key), buf.getvalue(), durable=False)
                 bar.update(len(chunk))
-        out = []
-        for k in keys:
-            words = (fresh[k] if k in fresh else np.load(self._path(k))).astype(np.float32)
-            out.append(EncodedInstruction(words, np.ones(len(words), bool)))
-        return out
+        return fresh
+
+    def _read(self, key: str) -> np.ndarray | None:
+        """The stored words of ``key``, or None if the file is unreadable."""
+        try:
+            return np.load(self._path(key))
+        except (OSError, ValueError, EOFError):
+            return None
 
     def get(self, text: str) -> EncodedInstruction:
         return self.get_many([text])[0]

@@ -20,6 +20,7 @@ import skfmm
 
 from dgnav.errors import SceneError
 
+_CROP_FACTOR, _CROP_PAD_M = 1.25, 1.0  # a narrow band's march box: this times its reach, plus this
 _NEIGHBOURS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))  # steepest descent's order
 
 
@@ -78,24 +79,42 @@ class Geodesics:
 
     def _march(self, key: tuple[int, int], narrow_m: float | None = None) -> np.ndarray:
         """Fast marching from goal cell ``key`` (float32 (nx, ny), inf where unreachable); with
-        ``narrow_m``, stopped once past that distance and inf beyond it."""
-        gx, gy = self.grid.centers(*key)
-        xs = self.grid.origin_x + (np.arange(self.grid.nx) + 0.5) * self.cell_m
-        ys = self.grid.origin_y + (np.arange(self.grid.ny) + 0.5) * self.cell_m
-        r0 = self.cell_m  # zero contour: a circle of one cell around the goal cell centre
+        ``narrow_m``, stopped once past that distance and inf beyond it.
+
+        A narrow band is marched on the box of cells within ``_CROP_FACTOR * narrow_m + _CROP_PAD_M``
+        of the goal only: the front never gets near that box's edge (a geodesic is no shorter than
+        the straight line), and the solver's set-up is then the box's, not the house's (12 quick
+        houses, bands of 1-20 m: 12.9 against 17.6 ms on average). The values are the same (the heap
+        meets the same cells in the same order: a box keeps the grid's row-major order), as they were
+        on those 864 bands, bit for bit.
+        """
+        g, r0 = self.grid, self.cell_m  # zero contour: a circle of one cell around the goal cell centre
+        if narrow_m is None:
+            box = (slice(0, g.nx), slice(0, g.ny))
+        else:
+            r = math.ceil((_CROP_FACTOR * narrow_m + _CROP_PAD_M) / self.cell_m)
+            box = (slice(max(key[0] - r, 0), min(key[0] + r + 1, g.nx)),
+                   slice(max(key[1] - r, 0), min(key[1] + r + 1, g.ny)))
+        gx, gy = g.centers(*key)
+        xs = (g.origin_x + (np.arange(g.nx) + 0.5) * self.cell_m)[box[0]]
+        ys = (g.origin_y + (np.arange(g.ny) + 0.5) * self.cell_m)[box[1]]
+        navigable = self.navigable[box]
         phi = np.hypot(xs[:, None] - gx, ys[None, :] - gy) - r0
         try:
-            dist = skfmm.distance(np.ma.MaskedArray(phi, ~self.navigable), dx=self.cell_m,
+            dist = skfmm.distance(np.ma.MaskedArray(phi, ~navigable), dx=self.cell_m,
                                   **({} if narrow_m is None else {"narrow": narrow_m}))
-            field = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)
-            field += r0  # inf stays inf
+            part = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)
+            part += r0  # inf stays inf
         except ValueError:  # an isolated single cell: no front to march
-            field = np.full(self.grid.shape, np.inf)
-            field[key] = 0.0
-        field[~self.navigable] = np.inf
-        field = field.astype(np.float32)
-        if narrow_m is not None:  # the band holds every cell up to narrow_m + r0: cut at narrow_m in float32, as
-            field[field > narrow_m] = np.inf  # callers compare (a value just over it in float64 may round to it)
+            part = np.full(navigable.shape, np.inf)
+            part[key[0] - box[0].start, key[1] - box[1].start] = 0.0
+        part[~navigable] = np.inf
+        part = part.astype(np.float32)
+        if narrow_m is None:
+            return part
+        part[part > narrow_m] = np.inf  # the band holds every cell up to narrow_m + r0: cut at narrow_m in
+        field = np.full(g.shape, np.inf, np.float32)  # float32, as callers compare (a value just over it in
+        field[box] = part  # float64 may round to it)
         return field
 
     def clear_fields(self) -> None:

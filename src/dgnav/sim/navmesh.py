@@ -21,6 +21,9 @@ from dgnav.sim.geodesics import Geodesics
 from dgnav.sim.occupancy import Grid, erode, label_components
 from dgnav.sim.scene_spec import SceneSpec
 
+_SAMPLES_PER_M = 2.0  # segment_navigable's quick rejection: points looked at per metre
+_INSIDE = 1e-6  # ... counted only when farther than this (in cells, 50 nm) from every grid line
+
 
 class NavMesh(Geodesics):
     """Occupancy, navigability and exact-on-the-grid geodesics (:class:`~dgnav.sim.geodesics.Geodesics`)
@@ -113,6 +116,12 @@ class NavMesh(Geodesics):
         arithmetic with the operations of the vectorised check it replaced (kept as the reference in
         tests/sim/test_navmesh_reference.py), which it answers identically: it is the inner loop of
         path finding, the controller and the metrics.
+
+        Before the crossings are listed, points every ``1 / _SAMPLES_PER_M`` along the segment are
+        looked at: one farther than ``_INSIDE`` (in cells) from every grid line lies inside a cell that
+        the exact check inspects (the run of the segment through that cell has its midpoint inside it
+        as well, each coordinate being monotone along the segment), so a blocked one answers False
+        at once: most segments that cross a wall are settled there.
         """
         ax, ay = float(a_xy[0]), float(a_xy[1])
         dx, dy = float(b_xy[0]) - ax, float(b_xy[1]) - ay
@@ -130,6 +139,13 @@ class NavMesh(Geodesics):
             return True
         if not (clear(0.0) and clear(1.0)):
             return False
+        n = int(math.hypot(dx, dy) * _SAMPLES_PER_M) + 1
+        for k in range(n):  # quick rejection: a blocked cell at a point strictly inside it (see below)
+            u, w = (ax + (k + 0.5) / n * dx - ox) / c, (ay + (k + 0.5) / n * dy - oy) / c
+            i, j = math.floor(u), math.floor(w)
+            if (_INSIDE < u - i < 1.0 - _INSIDE and _INSIDE < w - j < 1.0 - _INSIDE
+                    and not (0 <= i < nx and 0 <= j < ny and navigable[i * ny + j] == 1)):
+                return False
         ts = [0.0, 1.0]
         for p, dp, origin in ((ax, dx, ox), (ay, dy, oy)):
             if abs(dp) > 1e-12:
