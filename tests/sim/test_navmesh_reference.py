@@ -238,26 +238,39 @@ def test_a_narrow_band_field_is_the_full_field_up_to_its_reach(seed):
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_a_prepared_field_answers_its_points_as_the_full_field(seed):
-    """prepare_field caches a band of twice the points' largest straight-line distance plus 1 m; the
-    queries at those points then get the full field's answers, and a point beyond the band makes it
-    march the whole field."""
+    """prepare_field marches nothing when every point sees the goal, else caches a band of twice the
+    points' largest straight-line distance plus 1 m; the queries at those points get the full field's
+    answers either way."""
     _, built, _ = built_house(seed)
     rng = np.random.default_rng(40 + seed)
     full_nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
+    banded = 0
     for goal in built.sample_navigable(rng, 3):
         full = full_nav.distance_field(goal)
         key = tuple(int(v) for v in built.grid.cell_of(goal))
-        near = [p for p in built.sample_navigable(rng, 400)  # within 2 m along the floor: inside any such band
-                if 0.5 < np.linalg.norm(p - goal) and full[tuple(built.grid.cell_of(p))] < 2.0][:4]
-        assert len(near) == 4
+        near = [p for p in built.sample_navigable(rng, 2000)  # within 2 m along the floor: inside any such band
+                if 0.5 < np.linalg.norm(p - goal) and full[tuple(built.grid.cell_of(p))] < 2.0]
+        seen = [p for p in near if full_nav.segment_navigable(p, goal)][:4]
+        hidden = [p for p in near if not full_nav.segment_navigable(p, goal)][:1]
+        assert len(seen) == 4
         nav = NavMesh(built.scene_id, built.grid, built.occupied, built.agent_radius_m)
-        nav.prepare_field(goal, near)
+        nav.prepare_field(goal, seen)
+        assert key not in nav._fields  # each of them sees the goal: no query needs a field
+        for p in seen:
+            assert nav.distance_to_goal(p, goal) == full_nav.distance_to_goal(p, goal) == np.linalg.norm(p - goal)
+            assert nav.geodesic_distance(p, goal) == full_nav.geodesic_distance(p, goal)
+        assert key not in nav._fields
+        if not hidden:
+            continue
+        nav.prepare_field(goal, seen + hidden)
         reach = nav._fields[key][1]
-        assert reach == 2.0 * max(np.linalg.norm(np.array(near) - goal, axis=1)) + 1.0
-        for p in near:
+        assert reach == 2.0 * max(np.linalg.norm(np.array(seen + hidden) - goal, axis=1)) + 1.0
+        for p in seen + hidden:
             assert nav.distance_to_goal(p, goal) == full_nav.distance_to_goal(p, goal)
             assert nav.geodesic_distance(p, goal) == full_nav.geodesic_distance(p, goal)
         assert nav._fields[key][1] == reach  # answered by the band
+        banded += 1
+    assert banded >= 1
 
 
 def test_a_prepared_field_beyond_its_band_is_the_whole_field(room_with_wall):

@@ -67,10 +67,13 @@ class Geodesics:
         (:meth:`distance_to_goal` there, :meth:`shortest_path` from there) with the full field's
         values: a narrow band of twice their largest straight-line distance plus 1 m, which reaches
         most of an evaluation's final positions at a fraction of the cost (quick val_unseen: 17 ms
-        against 26 ms an episode), or the whole field when a point lies beyond that band."""
+        against 26 ms an episode), or the whole field when a point lies beyond that band; nothing
+        when every point sees the goal (those queries need no field)."""
         goal, points = np.asarray(goal_xy, float), np.asarray(points_xy, float).reshape(-1, 2)
         if self._navigable_cell(goal) is None:
             return  # the queries themselves answer inf or raise
+        if all(self.segment_navigable(p, goal) for p in points):
+            return  # every query is answered by its line of sight, without a field
         band_m = 2.0 * float(np.linalg.norm(points - goal, axis=1).max(initial=0.0)) + 1.0
         field = self.distance_field(goal, within_m=band_m)
         cells = [c for c in map(self._navigable_cell, points) if c is not None]

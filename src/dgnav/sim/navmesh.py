@@ -140,7 +140,7 @@ class NavMesh(Geodesics):
         if not (clear(0.0) and clear(1.0)):
             return False
         n = int(math.hypot(dx, dy) * _SAMPLES_PER_M) + 1
-        for k in range(n):  # quick rejection: a blocked cell at a point strictly inside it (see below)
+        for k in range(n):  # quick rejection: a blocked cell at a point strictly inside it (docstring)
             u, w = (ax + (k + 0.5) / n * dx - ox) / c, (ay + (k + 0.5) / n * dy - oy) / c
             i, j = math.floor(u), math.floor(w)
             if (_INSIDE < u - i < 1.0 - _INSIDE and _INSIDE < w - j < 1.0 - _INSIDE
