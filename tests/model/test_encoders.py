@@ -57,6 +57,24 @@ def test_an_unreadable_cache_entry_is_encoded_again(encoder, tmp_path):
 
 
 @pytest.mark.slow
+def test_cached_instructions_need_no_model(encoder, tmp_path):
+    InstructionCache(encoder, tmp_path).get_many(TEXTS)
+    fresh = InstructionEncoder()  # as an evaluation worker builds it
+    words = InstructionCache(fresh, tmp_path).get_many(TEXTS)
+    assert "model" not in vars(fresh) and "tokenizer" not in vars(fresh)  # never loaded
+    assert [w.words.shape for w in words] == [(len(encoder.tokenizer(t)["input_ids"]), 384) for t in TEXTS]
+    assert fresh.cache_key(TEXTS[0]) == encoder.cache_key(TEXTS[0])
+
+
+def test_a_model_folder_without_its_config_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="config.json"):
+        InstructionEncoder(InstructionEncoderConfig(model_path=str(tmp_path)))
+    (tmp_path / "config.json").write_text('{"hidden_size": 384}')
+    with pytest.raises(ConfigError, match="num_hidden_layers"):
+        InstructionEncoder(InstructionEncoderConfig(model_path=str(tmp_path)))
+
+
+@pytest.mark.slow
 def test_layer_picks_the_hidden_state_and_keys_the_cache(encoder, tmp_path):
     from transformers import AutoModel, AutoTokenizer
 

@@ -12,7 +12,7 @@ from dgnav.run_paths import RunPaths
 
 
 def instruction_encoder(layer: int, device: str = "cpu"):
-    """MiniLM up to hidden state ``layer``, loaded once per process, layer and device (about 4 s)."""
+    """MiniLM up to hidden state ``layer``, once per process, layer and device (its weights load on first use, ~3 s)."""
     return _instruction_encoder(int(layer), str(device))  # one cache key however the arguments are passed
 
 
