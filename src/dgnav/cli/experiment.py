@@ -181,7 +181,8 @@ def add_commands(sub) -> None:
     ev.add_argument("--waypoints", choices=("learned", "oracle"), default="learned")
     ev.add_argument("--max-episodes", type=int)
     ev.add_argument("--tag", help="name of the evaluation folder")
-    ev.add_argument("--workers", type=int, default=1, help="processes (episodes sharded, records merged)")
+    ev.add_argument("--workers", type=int, default=2,
+                    help="processes (episodes sharded, records merged: the same records for any number)")
     ev.add_argument("--seed", type=int, default=0)
     ev.add_argument("--lockstep", type=int, default=1,
                     help="episodes run at once per process, the planner batched over them (worth it on a GPU)")
