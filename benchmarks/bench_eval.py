@@ -17,9 +17,10 @@ once per house and process), and other (the rest: each episode's goal distance f
 the loop). One untimed warm-up episode on its own environment runs first, so one-time costs of the
 process (torch's lazy imports on the first attention call, ~1 s) are not charged to the timed ones.
 Prints episodes per second, milliseconds per planning step per component, and total time over
-pure rendering time, with and without the world building, and with it charged as an evaluation
-worker pays it (a worker builds a house's world once for all its episodes there: 7.5 in quick
-val_unseen with 2 workers, dozens in the full profile; here about two).
+pure rendering time: first with the world building charged as an evaluation worker pays it (a
+worker builds a house's world once for all its episodes there: 7.5 in quick val_unseen with 2
+workers, 84 in the full profile), then without it, then with this run's own (a house's world for
+about two episodes).
 ``--lockstep B`` runs B episodes at once (:func:`~dgnav.agent.map_agent.run_episodes`), the
 planner deciding for all of them in one batched forward. torch runs with ``--threads`` threads,
 one by default, as in each ``dgnav eval`` worker.
@@ -140,13 +141,12 @@ def main():
     houses = len(scenes)
     print(f"world: {houses} houses' pybullet worlds and navmeshes built, "
           f"{1e3 * TIMES['world'] / houses:.0f} ms a house ({len(episodes) / houses:.1f} episodes a house here)")
-    print(f"total / render time: {total / TIMES['render']:.2f}; without the world building: "
-          f"{(total - TIMES['world']) / TIMES['render']:.2f}")
     per_worker = len(split) / len({e.scene_id for e in split}) / EVAL_WORKERS  # episodes a house and worker
     as_eval = total - TIMES["world"] * (1 - len(episodes) / houses / per_worker)
-    print(f"with the world building of a `dgnav eval --workers {EVAL_WORKERS}` worker (once a house for "
-          f"{per_worker:.1f} of the split's episodes): {as_eval / TIMES['render']:.2f}")
-
+    print(f"total / render time as a `dgnav eval --workers {EVAL_WORKERS}` worker pays it (a house's world built "
+          f"once for {per_worker:.1f} of the split's episodes): {as_eval / TIMES['render']:.2f}; without the world "
+          f"building: {(total - TIMES['world']) / TIMES['render']:.2f}; with this run's world building (once a "
+          f"house for {len(episodes) / houses:.1f} episodes): {total / TIMES['render']:.2f}")
 
 if __name__ == "__main__":
     main()
