@@ -142,3 +142,22 @@ def test_ghosts_keep_the_sources_of_their_candidates():
     g.add_visited((1.0, 0.0), link_to=0)
     g.update(1, [(2.2, 0.1)], gamma_m=0.5, sources=[(1, 0)])
     assert g.ghosts[0].sources == [(0, 0), (1, 0)] and g.ghosts[1].sources == [(0, 3)]
+
+
+def test_shortest_paths_equal_scipys_undirected_search():
+    """The kept Dijkstra searches the two-way matrix as a directed graph: the distances and the
+    predecessors (the routes the controller walks) are scipy's undirected ones, bit for bit."""
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(3)
+    for trial in range(30):
+        g = TopoGraph()
+        for k in range(int(rng.integers(2, 25))):
+            link = int(rng.integers(k)) if k else None
+            g.add_visited(rng.uniform(-8, 8, 2), link_to=link)
+        for _ in range(int(rng.integers(0, 10))):  # loops: more than one route between nodes
+            a, b = (int(v) for v in rng.choice(g.num_visited, 2, replace=False))
+            g._link(a, b)
+        dist, pred = g._shortest_paths()
+        ref_dist, ref_pred = dijkstra(g._visited_graph(), directed=False, return_predecessors=True)
+        assert np.array_equal(dist, ref_dist) and np.array_equal(pred, ref_pred), trial
