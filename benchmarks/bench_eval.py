@@ -148,5 +148,6 @@ def main():
           f"building: {(total - TIMES['world']) / TIMES['render']:.2f}; with this run's world building (once a "
           f"house for {len(episodes) / houses:.1f} episodes): {total / TIMES['render']:.2f}")
 
+
 if __name__ == "__main__":
     main()
