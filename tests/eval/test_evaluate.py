@@ -140,3 +140,22 @@ def test_episode_pickers_for_figures():
     assert maps_differ(trace([[1, 1], [2, 2]]), trace([[1, 1], [2, 2.5]]))  # a ghost merged elsewhere
     assert maps_differ(trace([[1, 1], [2, 2]]), trace([[1, 1]]))  # one ghost fewer
     assert maps_differ(trace([[1, 1]]), trace([[1, 1]], visited=2))
+
+
+def test_a_finished_folder_is_answered_whatever_the_worker_count(smoke_benchmark, tmp_path):
+    from dgnav.eval.evaluate import evaluate_parallel
+
+    root = smoke_benchmark[0]
+    cfg = EvalConfig(policy="random", max_episodes=4)
+    seq = evaluate(root, tmp_path, cfg, OracleModels(root)(), progress=False)
+    before = (tmp_path / "records.jsonl").read_bytes()
+    # Broken models: a worker started to evaluate anything would raise
+    par = evaluate_parallel(root, tmp_path, cfg, Broken(root), workers=2, progress=False, min_per_worker=1)
+    assert par == seq and not list(tmp_path.glob("shard_*"))
+    meta_path = tmp_path / "eval_config.json"
+    meta_path.write_text(json.dumps({**json.loads(meta_path.read_text()), "shard": [0, 2]}))  # as 2 workers claim it
+    assert evaluate(root, tmp_path, cfg, Broken(root), progress=False) == seq  # nothing left to evaluate
+    assert (tmp_path / "records.jsonl").read_bytes() == before
+    with pytest.raises(ConfigError, match="another config"):  # another evaluation is still refused
+        evaluate_parallel(root, tmp_path, EvalConfig(policy="teacher", max_episodes=4), Broken(root), workers=2,
+                          progress=False, min_per_worker=1)
