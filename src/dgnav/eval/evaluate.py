@@ -112,32 +112,31 @@ def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarra
 
 
 def _meta(bench_root, config: EvalConfig, fingerprint: dict | None, shard) -> dict:
-    """What an evaluation folder records of its evaluation (see :func:`_claim`), as JSON reads it back."""
+    """What an evaluation folder records of its evaluation, as JSON reads it back: config, the
+    split's episode file (sha256), model fingerprint (e.g. checkpoint sha256s), the controller's
+    settings and the shard."""
     episodes = sha256_file(Benchmark(bench_root).split_path(config.dataset, config.split))
     return json.loads(dumps_json({"config": config.to_dict(), "episodes": episodes, "models": fingerprint or {},
                                   "controller": asdict(ControllerConfig()), "shard": list(shard) if shard else None}))
 
 
-def _claim(bench_root, out_dir: Path, config: EvalConfig, fingerprint: dict | None, shard=None) -> None:
-    """Record config, the split's episode file (sha256), model fingerprint (e.g. checkpoint
-    sha256s), the controller's settings and the shard in ``out_dir``;
-    refuse a folder that holds another evaluation, so stale records are never reused."""
+def _claim(out_dir: Path, meta: dict) -> None:
+    """Record ``meta`` (:func:`_meta`) in ``out_dir``; refuse a folder that holds another
+    evaluation, so stale records are never reused."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
-    meta = _meta(bench_root, config, fingerprint, shard)
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other episodes, "
                           f"other model checkpoints or another sharding; use another folder (tag) or delete it")
     meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
 
 
-def _finished(bench_root, out_dir: Path, config: EvalConfig, fingerprint: dict | None, episodes) -> dict | None:
-    """The summary of ``out_dir`` when it already holds this evaluation's records of every one of
-    ``episodes``, whatever number of workers made them (the records are the same for any); else None."""
+def _finished(out_dir: Path, meta: dict, episodes) -> dict | None:
+    """The summary of ``out_dir`` when it already holds the records of every one of ``episodes`` for
+    the evaluation ``meta`` describes, whatever number of workers made them (the records are the
+    same for any: the shard is not compared); else None."""
     meta_path = out_dir / "eval_config.json"
-    if not meta_path.exists():
-        return None
-    if {**json.loads(meta_path.read_text()), "shard": None} != _meta(bench_root, config, fingerprint, None):
+    if not meta_path.exists() or {**json.loads(meta_path.read_text()), "shard": None} != {**meta, "shard": None}:
         return None
     records = read_records(out_dir / "records.jsonl")
     if {r["episode_id"] for r in records} != {str(e.episode_id) for e in episodes}:
@@ -175,9 +174,10 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
     if not episodes:
         raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
-    if shard is None and (done := _finished(bench_root, out_dir, config, fingerprint, episodes)) is not None:
+    meta = _meta(bench_root, config, fingerprint, shard)
+    if shard is None and (done := _finished(out_dir, meta, episodes)) is not None:
         return done  # e.g. made by evaluate_parallel
-    _claim(bench_root, out_dir, config, fingerprint, shard)
+    _claim(out_dir, meta)
     texts = [e.instruction.instruction_text for e in episodes]
     if config.shuffle_instructions:
         perm = shuffled_across_paths([e.trajectory_id for e in episodes], np.random.default_rng([config.seed, 99]))
@@ -255,13 +255,14 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
 
     out_dir = Path(out_dir)
     episodes = episode_subset(Benchmark(bench_root).episodes(config.dataset, config.split), config.max_episodes)
-    if (done := _finished(bench_root, out_dir, config, fingerprint, episodes)) is not None:
-        return done  # finished before, with this or another number of workers
     workers = min(workers, max(1, len(episodes) // min_per_worker))
-    if workers <= 1:
+    if workers <= 1:  # (which answers a finished folder itself)
         return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint,
                         lockstep=lockstep)
-    _claim(bench_root, out_dir, config, fingerprint, (0, workers))  # an unfinished run resumes with its own count
+    meta = _meta(bench_root, config, fingerprint, (0, workers))
+    if (done := _finished(out_dir, meta, episodes)) is not None:
+        return done  # finished before, with this or another number of workers
+    _claim(out_dir, meta)  # an unfinished run resumes with its own count
     jobs = [(bench_root, out_dir / f"shard_{r}", config, make_models, r, workers, fingerprint, lockstep)
             for r in range(workers)]
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:

@@ -132,7 +132,7 @@ class InstructionEncoder:
         for i in range(0, len(texts), batch_size):
             batch = self.tokenizer(list(texts[i:i + batch_size]), padding=True, truncation=True,
                                    max_length=self.config.max_tokens, return_tensors="pt").to(self.device)
-            model = self.model
+            model = self.model  # loading it sets _top_is_layer
             if self._top_is_layer:
                 hidden = model(**batch).last_hidden_state  # (B, L, D)
             else:
