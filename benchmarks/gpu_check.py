@@ -15,7 +15,9 @@ Nothing needs a built benchmark or trained models; every part drives the code ``
 2. a short Stage A run (:func:`~dgnav.train.stage_a_training.train_planner`: the resumable loop, its
    validation and checkpoints) on synthetic rollouts shaped like the full profile's, one epoch,
    and from it the full profile's Stage A epoch (estimated: its train rollouts / rollouts_per_batch
-   updates at the measured rate);
+   updates at the measured rate); then a Stage A run killed with SIGKILL after its first epoch's
+   checkpoint and resumed, against an uninterrupted run (bit-identical final weights, or by how
+   much they differ; and the ops that warned of no deterministic kernel);
 3. evaluation (:func:`~dgnav.eval.evaluate.evaluate`) on a smoke benchmark built on the fly (at full
    size with 2 val_unseen houses of 24 episodes) with freshly initialised models on the device
    (rendering on the CPU): one process at lock-step 1 and ``--lockstep``, then ``--workers``
@@ -42,21 +44,26 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import json
 import math
 import os
+import re
+import signal
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
 import traceback
+import warnings
 import zlib
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from dgnav.checkpoint import save_checkpoint
+import dgnav.checkpoint as ckpt_io
+from dgnav.checkpoint import load_checkpoint, save_checkpoint
 from dgnav.config import load_run_config
 from dgnav.data.benchmark import BenchmarkConfig, build_benchmark
 from dgnav.devices import OnDevice, autocast, resolve_device
@@ -144,6 +151,65 @@ def stage_a_run(train_cfg: PlannerTrainConfig, device: torch.device, size: dict,
                   device=device)
     sync(device)
     return time.perf_counter() - t0, math.ceil(n / cfg.rollouts_per_batch)
+
+
+RESUME_EPOCHS, KILLED_AFTER = 3, 1  # the resume part: a run of 3 epochs killed after its first checkpoint
+
+
+def resume_setup(train_cfg: PlannerTrainConfig, size: dict) -> tuple:
+    """(train, val, config) of the resume part: the same in the killed process and in this one."""
+    rollouts, words = synthetic_rollouts(shape(size, max(size["stage_a_rollouts"] // 4, 4)), seed=3)
+    val_rollouts, val_words = synthetic_rollouts(shape(size, 2), seed=4)
+    cfg = dataclasses.replace(train_cfg, epochs=RESUME_EPOCHS, rollouts_per_batch=size["batch_rollouts"] or
+                              train_cfg.rollouts_per_batch)
+    return StepSamples(rollouts, words), StepSamples(val_rollouts, val_words), cfg
+
+
+def killed_run(folder: Path, train_cfg: PlannerTrainConfig, device: torch.device, size: dict) -> None:
+    """The resume part's child process: Stage A training that SIGKILLs itself once its checkpoint of
+    epoch ``KILLED_AFTER`` is on disk (as a job killed by a scheduler would die, with nothing flushed)."""
+    save = ckpt_io.save_checkpoint
+
+    def save_then_die(path, state):
+        save(path, state)
+        if Path(path).name == "last.pt" and state["step"] == KILLED_AFTER:
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    ckpt_io.save_checkpoint = save_then_die  # the training loop saves through the module
+    train, val, cfg = resume_setup(train_cfg, size)
+    train_planner(train, val, folder, cfg, progress=False, device=device)
+
+
+def resume_rows(table, train_cfg: PlannerTrainConfig, device: torch.device, size: dict, tmp: Path,
+                child_args: list) -> None:
+    """Part 2b: a Stage A run killed after epoch 1 and resumed in this process, against an uninterrupted
+    run: the final weights should be bit-identical (deterministic kernels, and the checkpoint's torch,
+    CUDA and numpy generator states); the ops that warned of no deterministic kernel are listed."""
+    killed, straight = tmp / "killed", tmp / "straight"
+    child = subprocess.run([sys.executable, __file__, "--killed-run", str(killed), "--device", str(device),
+                            *child_args], capture_output=True, text=True, timeout=300)
+    if child.returncode != -signal.SIGKILL:
+        raise RuntimeError(f"the killed run exited with {child.returncode}: {child.stderr.strip()[-300:]}")
+    step = load_checkpoint(killed / "last.pt")["step"]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for folder in (killed, straight):  # the first resumes from epoch `step`, the second starts afresh
+            train, val, cfg = resume_setup(train_cfg, size)
+            train_planner(train, val, folder, cfg, progress=False, device=device)
+    a, b = (load_checkpoint(f / "planner.pt")["model"] for f in (killed, straight))
+    same = sum(torch.equal(a[k], b[k]) for k in a)
+    worst = max(float((a[k].double() - b[k].double()).abs().max()) for k in a)
+    # the killed run died between its checkpoint and its log line; the resumed one logs only the epochs
+    # it trains (a fresh start on the same folder would log epoch 1)
+    logged = [json.loads(line)["step"] for line in (killed / "metrics.jsonl").read_text().splitlines()]
+    resumed = f"resumed at epoch {step + 1}" if logged == list(range(step + 1, RESUME_EPOCHS + 1)) else \
+        f"NOT resumed: metrics.jsonl logs epochs {logged}"
+    ops = sorted({m.group(1) for w in caught if (m := re.match(r"(\S+) does not have a deterministic",
+                                                                 str(w.message)))})
+    table.row(f"Stage A killed (SIGKILL) after epoch {step} of {RESUME_EPOCHS}, resumed",
+              f"against an uninterrupted run; ops without a deterministic kernel: {', '.join(ops) or 'none'}",
+              str(device), ("final weights bit-identical" if same == len(a) else
+                            f"{len(a) - same} of {len(a)} tensors differ, by at most {worst:.2e}") + f"; {resumed}")
 
 
 class FreshModels:
@@ -324,6 +390,7 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=None,
                         help="evaluation processes of the last evaluation row (default 4; tiny 2)")
     parser.add_argument("--out", help="also write the table to this file (rewritten after every row)")
+    parser.add_argument("--killed-run", help=argparse.SUPPRESS)  # the resume part's child process: its folder
     args = parser.parse_args()
     size = SIZES[args.size]
     tiny = args.size == "tiny"
@@ -332,6 +399,9 @@ def main() -> int:
     lockstep = args.lockstep or (2 if tiny else 8)
     workers = args.workers or (2 if tiny else 4)
     run = load_run_config(args.config)
+    if args.killed_run:
+        killed_run(Path(args.killed_run), run.train, device, size)
+        raise SystemExit("the killed run was to kill itself after its first epoch")
     sizes = {"dgnav": run.train, "paper": dataclasses.replace(run.train, planner=PlannerConfig.preset("paper"))}
     where = ["cpu"] + ([str(device)] if device.type != "cpu" else [])
     threads = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
@@ -343,6 +413,9 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         with table.part("Stage A run", str(device)):
             stage_a_rows(table, run, device, size, Path(tmp), tiny)
+        with table.part("Stage A resume", str(device)):
+            resume_rows(table, run.train, device, size, Path(tmp),
+                        ["--size", args.size, "--config", args.config, "--threads", str(torch.get_num_threads())])
         with table.part("smoke benchmark / evaluation", str(device)):
             evaluation_rows(table, run, device, size, Path(tmp), tiny, lockstep, workers)
     print(table.finish())

@@ -24,14 +24,15 @@ def test_the_gpu_check_runs_on_the_cpu_at_its_tiny_size(tmp_path):
     rows = [line.split(" | ") for line in table[4:]]
     assert all(len(r) == 5 for r in rows) and done.stdout.strip().endswith(table[-1])
     parts = [r[0].lstrip("| ") for r in rows]
-    assert [p.split(",")[0] for p in parts] == ["planner update"] * 2 + ["Stage A run", "Stage A epoch",
-                                                                           "smoke benchmark"] + ["evaluation"] * 3 + \
-        ["val_unseen evaluation"]
+    assert [p.split(",")[0] for p in parts] == ["planner update"] * 2 + [
+        "Stage A run", "Stage A epoch", "Stage A killed (SIGKILL) after epoch 1 of 3", "smoke benchmark"] + \
+        ["evaluation"] * 3 + ["val_unseen evaluation"]
     assert "dgnav size" in parts[0] and "paper size (hidden 768" in parts[1]
-    assert [r[1] for r in rows[5:8]] == ["2 episodes, 1 process x lock-step 1", "2 episodes, 1 process x lock-step 2",
+    assert rows[4][3] == "final weights bit-identical; resumed at epoch 2"  # the killed run resumed where it stopped
+    assert [r[1] for r in rows[6:9]] == ["2 episodes, 1 process x lock-step 1", "2 episodes, 1 process x lock-step 2",
                                          "2 episodes, 2 processes x lock-step 2"]
     assert all(r[2] == "cpu" or r[2].startswith("cpu fp32") for r in rows)
-    assert all(r[3].endswith("episodes/s") for r in rows[5:8])
+    assert all(r[3].endswith("episodes/s") for r in rows[6:9])
 
 
 def _gpu_check_module():
