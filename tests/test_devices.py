@@ -1,6 +1,7 @@
 """The device setting (dgnav.devices): spellings, resolution with and without CUDA, precision,
 moving batches, the OnDevice wrapper, and the errors the run config and the commands give."""
 
+import os
 from dataclasses import dataclass
 
 import pytest
@@ -24,6 +25,8 @@ def two_gpus(monkeypatch):
     monkeypatch.setattr(torch.cuda, "device_count", lambda: 2)
     monkeypatch.setattr(torch.cuda, "current_device", lambda: 0)
     monkeypatch.delenv("LOCAL_RANK", raising=False)
+    monkeypatch.setenv("CUBLAS_WORKSPACE_CONFIG", "")  # recorded, so that the teardown removes what is set
+    monkeypatch.delenv("CUBLAS_WORKSPACE_CONFIG")
 
 
 @pytest.mark.parametrize("spec", ["auto", "cpu", "cuda", "cuda:0", "cuda:12"])
@@ -54,6 +57,16 @@ def test_with_cuda_auto_takes_it_and_torchrun_ranks_take_their_own(two_gpus, mon
     monkeypatch.setenv("LOCAL_RANK", "1")
     assert resolve_device("auto") == resolve_device("cuda") == torch.device("cuda", 1)
     assert resolve_device("cuda:0") == torch.device("cuda", 0)  # an explicit index wins
+
+
+def test_a_cuda_device_makes_cublas_deterministic_before_it_starts(two_gpus, monkeypatch):
+    resolve_device("cpu")
+    assert "CUBLAS_WORKSPACE_CONFIG" not in os.environ  # the CPU leaves the environment alone
+    resolve_device("cuda")
+    assert os.environ["CUBLAS_WORKSPACE_CONFIG"] == ":4096:8"
+    monkeypatch.setenv("CUBLAS_WORKSPACE_CONFIG", ":16:8")  # the caller's own setting is kept
+    resolve_device("cuda:1")
+    assert os.environ["CUBLAS_WORKSPACE_CONFIG"] == ":16:8"
 
 
 def test_precision_is_fp32_or_bf16_on_cuda():

@@ -4,6 +4,7 @@ table has its rows (the figures themselves are only meaningful at the full size 
 import importlib.util
 import os
 import subprocess
+import warnings
 from pathlib import Path
 
 import pytest
@@ -26,7 +27,7 @@ def test_the_gpu_check_runs_on_the_cpu_at_its_tiny_size(tmp_path):
     parts = [r[0].lstrip("| ") for r in rows]
     assert [p.split(",")[0] for p in parts] == ["planner update"] * 2 + [
         "Stage A run", "Stage A epoch", "Stage A killed (SIGKILL) after epoch 1 of 3", "smoke benchmark"] + \
-        ["evaluation"] * 3 + ["val_unseen evaluation"]
+        ["evaluation"] * 3 + ["val_unseen evaluation", "warnings of nondeterminism (the whole check"]
     assert "dgnav size" in parts[0] and "paper size (hidden 768" in parts[1]
     assert rows[4][3] == "final weights bit-identical; resumed at epoch 2"  # the killed run resumed where it stopped
     assert [r[1] for r in rows[6:9]] == ["2 episodes, 1 process x lock-step 1", "2 episodes, 1 process x lock-step 2",
@@ -74,3 +75,18 @@ def test_the_commit_falls_back_to_dgnav_commit_without_git(tmp_path, monkeypatch
     assert gpu_check.checkout_commit() == "abc1234"
     monkeypatch.delenv("DGNAV_COMMIT")
     assert gpu_check.checkout_commit() == "unknown"
+
+
+def test_warnings_of_nondeterminism_are_kept_and_still_shown():
+    gpu_check = _gpu_check_module()
+    seen, shown = set(), []
+    with warnings.catch_warnings():  # restores warnings.showwarning after
+        warnings.simplefilter("always")
+        warnings.showwarning = lambda message, *args, **kwargs: shown.append(str(message))
+        gpu_check.watch_nondeterminism(seen)
+        for text in ("index_add_cuda_ does not have a deterministic implementation, but you set\nmore",
+                     "Memory Efficient attention defaults to a non-deterministic algorithm.", "an unrelated warning"):
+            warnings.warn(text, UserWarning, stacklevel=1)
+    assert seen == {"index_add_cuda_ does not have a deterministic implementation, but you set",
+                    "Memory Efficient attention defaults to a non-deterministic algorithm."}
+    assert len(shown) == 3 and shown[2] == "an unrelated warning"  # every warning still shown

@@ -5,7 +5,8 @@ A device setting is ``auto`` (CUDA when torch sees a GPU, else the CPU), ``cpu``
 that has none, e.g. to be read there); :func:`resolve_device` turns it into a
 :class:`torch.device`, failing with a :class:`~dgnav.errors.ConfigError` that names the field when
 the GPU asked for is not there. Under ``torchrun`` a plain ``cuda`` (or ``auto`` on a GPU node)
-means this rank's ``cuda:$LOCAL_RANK``.
+means this rank's ``cuda:$LOCAL_RANK``. Resolving a CUDA device sets ``CUBLAS_WORKSPACE_CONFIG``
+(unless set) so that cuBLAS, started later, is deterministic as training asks.
 
 The precision is ``fp32`` or ``bf16`` (:func:`check_precision`): bf16 runs the forward passes
 under :func:`torch.autocast` with bfloat16, on CUDA only (:func:`autocast`); fp32 changes nothing.
@@ -31,6 +32,7 @@ from dgnav.errors import ConfigError
 DEVICE_HELP = "auto (CUDA when present), cpu, cuda or cuda:N"
 PRECISIONS = ("fp32", "bf16")
 _SPELLING = re.compile(r"^(auto|cpu|cuda(:\d+)?)$")
+CUBLAS_WORKSPACE = ":4096:8"  # CUBLAS_WORKSPACE_CONFIG for deterministic cuBLAS (PyTorch's reproducibility notes)
 
 
 def check_device(spec, field: str = "device") -> str:
@@ -58,6 +60,9 @@ def resolve_device(spec="auto", field: str = "device") -> torch.device:
     if index >= torch.cuda.device_count():
         raise ConfigError(f"{field} {spec!r}: cuda:{index} asked for, but this machine has "
                           f"{torch.cuda.device_count()} CUDA device(s)")
+    # deterministic cuBLAS, which training's deterministic kernels need; read when cuBLAS starts, so
+    # set here, before any model reaches the GPU (a value the caller set is kept)
+    os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", CUBLAS_WORKSPACE)
     return torch.device("cuda", index)
 
 

@@ -1,9 +1,12 @@
 import json
+import math
+import subprocess
+import sys
 from dataclasses import dataclass
 
 import pytest
 
-from dgnav.data.scene_jobs import scene_meta
+from dgnav.data.scene_jobs import pool_context, run_scene_jobs, scene_meta
 from dgnav.errors import DatasetError
 
 
@@ -31,3 +34,18 @@ def test_per_scene_data_depends_on_the_houses_not_on_the_episode_counts(tmp_path
     assert json.loads(scene_meta(tmp_path / "a", "val_unseen", Gen()))["scenes"] == {"house_b": "bbb"}
     with pytest.raises(DatasetError, match="no manifest.json"):
         scene_meta(tmp_path / "missing", "train", Gen())
+
+
+def test_job_processes_are_spawned_once_this_process_holds_a_cuda_context(monkeypatch):
+    import torch
+
+    assert pool_context() is None  # no CUDA here: the platform's default (fork on Linux)
+    monkeypatch.setattr(torch.cuda, "is_initialized", lambda: True)  # as after a model moved to a GPU
+    assert pool_context().get_start_method() == "spawn"
+    assert run_scene_jobs(math.sqrt, [4.0, 9.0, 16.0], workers=2, progress=False) == [2.0, 3.0, 4.0]
+
+
+def test_the_environment_side_asks_torch_only_if_the_caller_imported_it():
+    code = "import sys; from dgnav.data.scene_jobs import pool_context; assert pool_context() is None; " \
+           "assert 'torch' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import io
 import json
+import multiprocessing as mp
+import sys
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict
@@ -42,12 +44,24 @@ def is_current(out_path: Path, meta: str) -> bool:
         return False
 
 
+def pool_context():
+    """The start method of the job processes: the platform's default (fork on Linux: no start-up cost,
+    and a plain script needs no ``__main__`` guard), but spawn once this process holds a CUDA context
+    (a model moved to a GPU): CUDA does not survive a fork, and its driver threads hold locks a forked
+    child would copy. torch is never imported here (the environment side stays free of it): only a
+    torch the caller already imported is asked."""
+    torch = sys.modules.get("torch")
+    if torch is not None and torch.cuda.is_initialized():
+        return mp.get_context("spawn")
+    return None
+
+
 def run_scene_jobs(fn: Callable, jobs: list, workers: int = 1, desc: str = "scenes", progress: bool = True) -> list:
-    """``[fn(job) for job in jobs]``, in order, in ``workers`` processes when > 1."""
+    """``[fn(job) for job in jobs]``, in order, in ``workers`` processes when > 1 (:func:`pool_context`)."""
     results = []
     with tqdm(total=len(jobs), desc=desc, disable=not progress) as bar:
         if workers > 1:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
+            with ProcessPoolExecutor(max_workers=workers, mp_context=pool_context()) as pool:
                 for res in pool.map(fn, jobs):
                     results.append(res)
                     bar.update()
