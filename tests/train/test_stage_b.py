@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from dgnav.checkpoint import load_checkpoint
+from dgnav.errors import ConfigError
 from dgnav.model.policy import DGNavPlanner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.train.stage_b import DAggerConfig, dagger
@@ -41,7 +42,7 @@ def words_of(texts):
     return [np.full((2, 384), float(t[-1]), np.float32) for t in texts]
 
 
-def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0, rollout_envs=4):
+def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0, rollout_envs=4, precision="fp32"):
     torch.manual_seed(0)
     planner = DGNavPlanner(PLANNER)
     encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
@@ -60,7 +61,7 @@ def run(out_dir, iterations=3, kill_after=None, monkeypatch=None, val_every=0, r
 
         monkeypatch.setattr(ck, "save_checkpoint", dies)
     return dagger(planner, encoder, lambda s: FanWaypoints(), Bench(), episodes(), words_of, out_dir, cfg,
-                  progress=False, val_episodes=episodes())
+                  progress=False, val_episodes=episodes(), precision=precision)
 
 
 def test_dagger_schedule_and_history(tmp_path):
@@ -101,3 +102,11 @@ def test_dagger_keeps_the_best_checkpoint_by_val_spl(tmp_path):
     final, kept = load_checkpoint(tmp_path / "planner.pt"), load_checkpoint(tmp_path / "dagger_best.pt")
     assert final["step"] == best["iteration"]
     assert all(torch.equal(final["model"][k], kept["model"][k]) for k in kept["model"])
+
+
+def test_dagger_takes_the_precision_and_refuses_bf16_on_the_cpu(tmp_path):
+    """bf16 reaches the rollouts' planner and the updates (autocast on CUDA); on the CPU it is refused
+    before anything runs, where it used to be ignored."""
+    with pytest.raises(ConfigError, match="'bf16' autocasts on CUDA only"):
+        run(tmp_path, precision="bf16")
+    assert not list(tmp_path.iterdir())

@@ -32,7 +32,7 @@ from dgnav import checkpoint as ckpt_io
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.policies import PlannerPolicy, labelled_record
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
-from dgnav.devices import OnDevice, module_device
+from dgnav.devices import OnDevice, autocast, module_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.mapping.adaptive import GammaConfig
@@ -110,15 +110,16 @@ def validate(planner, view_encoder, waypoints_for, envs, episodes, words_of, age
 
 @deterministic_algorithms()
 def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_dir, config: DAggerConfig | None = None,
-           progress: bool = True, val_episodes=None) -> dict:
-    """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`).
+           progress: bool = True, val_episodes=None, precision: str = "fp32") -> dict:
+    """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`);
+    ``precision`` "bf16" runs its rollouts and its updates' forward passes under autocast (CUDA only).
 
     With ``val_episodes`` (val_seen) and ``config.val_every``, the greedy planner is validated
     periodically; the best checkpoint by val SPL is kept as ``dagger_best.pt`` and becomes
     ``planner.pt`` (else the last iteration does)."""
     cfg = config or DAggerConfig()
     out_dir = Path(out_dir)
-    device, actor = module_device(planner), OnDevice(planner)  # actor: the rollouts' planner (CPU in, CPU out)
+    device, actor = module_device(planner), OnDevice(planner, precision)  # actor: the rollouts' planner (CPU in, out)
     rng = np.random.default_rng(cfg.seed)
     torch.manual_seed(cfg.seed)
     opt = torch.optim.AdamW(planner.param_groups(cfg.lr, cfg.omega_lr), lr=cfg.lr, weight_decay=cfg.weight_decay)
@@ -165,7 +166,8 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             for _ in range(cfg.updates_per_iter):
                 idx = rng.choice(len(samples), min(cfg.batch_size, len(samples)), replace=False)
                 inputs, labels = samples.batch(idx)
-                loss = F.cross_entropy(planner(inputs)["logits"], labels)
+                with autocast(device, precision):
+                    loss = F.cross_entropy(planner(inputs)["logits"], labels)
                 opt.zero_grad()
                 if not torch.isfinite(loss):
                     bad_in_row += 1
