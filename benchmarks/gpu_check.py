@@ -411,6 +411,8 @@ def main() -> int:
     size = SIZES[args.size]
     tiny = args.size == "tiny"
     device = resolve_device(args.device, "--device")
+    if device.type == "cuda":  # a CUDA context before the first timed block, as in training, where the
+        torch.cuda.init()  # model is on the GPU first (deterministic_algorithms then holds attention to math)
     torch.set_num_threads(args.threads or (1 if tiny else os.cpu_count() or 1))
     lockstep = args.lockstep or (2 if tiny else 8)
     workers = args.workers or (2 if tiny else 4)

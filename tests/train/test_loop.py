@@ -87,3 +87,18 @@ def test_fit_trains_with_deterministic_kernels_and_restores_the_setting(tmp_path
         assert not torch.is_deterministic_algorithms_warn_only_enabled()
     finally:
         torch.use_deterministic_algorithms(False)
+
+
+def test_with_a_cuda_context_attention_is_held_to_its_math_kernel(monkeypatch):
+    """The flash / memory-efficient / cuDNN attention backwards stay nondeterministic under warn-only:
+    in a process holding a CUDA context, training's block allows only the math kernel."""
+    kernels = (torch.backends.cuda.flash_sdp_enabled, torch.backends.cuda.mem_efficient_sdp_enabled,
+               torch.backends.cuda.cudnn_sdp_enabled, torch.backends.cuda.math_sdp_enabled)
+    assert [k() for k in kernels] == [True, True, True, True]
+    with deterministic_algorithms():  # no CUDA here: nothing changes
+        assert [k() for k in kernels] == [True, True, True, True]
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "is_initialized", lambda: True)  # as once a model is on a GPU
+    with deterministic_algorithms():
+        assert [k() for k in kernels] == [False, False, False, True]
+    assert [k() for k in kernels] == [True, True, True, True]

@@ -28,12 +28,13 @@ from the first update on whenever another process shared the cores.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
+from torch.nn.attention import SDPBackend, sdpa_kernel
 from tqdm.auto import tqdm
 
 from dgnav import checkpoint as ckpt_io
@@ -85,11 +86,18 @@ def update_lr_factor(update: int, total: int, warmup: int) -> float:
 @contextmanager
 def deterministic_algorithms() -> Iterator[None]:
     """PyTorch's deterministic kernels inside the block, the caller's setting restored after.
-    ``warn_only``: an op with no deterministic kernel (some CUDA ones) warns instead of failing."""
+    ``warn_only``: an op with no deterministic kernel (some CUDA ones) warns instead of failing.
+
+    In a process holding a CUDA context (a model already moved to a GPU), scaled-dot-product
+    attention is also held to its math kernel in the block: the flash, memory-efficient and cuDNN
+    kernels keep nondeterministic backwards under ``warn_only`` (PyTorch only warns of them). The
+    math kernel is plain matrix products and a softmax; on the CPU nothing changes."""
     before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
     torch.use_deterministic_algorithms(True, warn_only=True)
+    on_gpu = torch.cuda.is_available() and torch.cuda.is_initialized()
     try:
-        yield
+        with sdpa_kernel([SDPBackend.MATH]) if on_gpu else nullcontext():
+            yield
     finally:
         torch.use_deterministic_algorithms(before[0], warn_only=before[1])
 
