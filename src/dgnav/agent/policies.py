@@ -12,6 +12,7 @@ import torch
 
 from dgnav.agent.graph_inputs import label_of, step_record
 from dgnav.agent.teacher import GeodesicTeacher
+from dgnav.devices import OnDevice, module_device
 from dgnav.errors import DgnavError
 from dgnav.mapping.topo_graph import TopoGraph
 from dgnav.model.batch import StepRecord, collate, token_to_action
@@ -45,8 +46,13 @@ class PlannerPolicy(ViewMemory):
     :meth:`token_probs` gives the last decision's probabilities of STOP and each ghost, for the
     teacher shadow."""
 
-    def __init__(self, planner: DGNavPlanner, view_encoder: ViewEncoder, words: np.ndarray,
+    def __init__(self, planner: DGNavPlanner | OnDevice, view_encoder: ViewEncoder, words: np.ndarray,
                  sample: bool = False, rng: np.random.Generator | None = None, keep_maps: bool = False):
+        """``planner``: on the CPU as it is, on any other device wrapped in :class:`OnDevice` (its
+        outputs come back as CPU tensors; one wrapper shared by the policies of a batch)."""
+        if not isinstance(planner, OnDevice) and module_device(planner).type != "cpu":
+            raise DgnavError(f"PlannerPolicy: a planner on {module_device(planner)} must come wrapped in "
+                             f"dgnav.devices.OnDevice (the policy reads its outputs as CPU arrays)")
         super().__init__(view_encoder)
         self._last: tuple | None = None  # (ghost ids, STOP probability, ghost probabilities) of the last decision
         self.planner = planner.eval()
