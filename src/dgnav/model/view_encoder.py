@@ -56,7 +56,7 @@ class ViewEncoder(nn.Module):
         for cout in c.channels:
             layers += [nn.Conv2d(cin, cout, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU()]
             cin = cout
-        self.cnn = nn.Sequential(*layers)  # (B, C, P, P) -> (B, cin, p, p), then the mean over p x p in forward
+        self.cnn = nn.Sequential(*layers)  # (B, 3 or 4, P, P) -> (B, channels[-1], p, p), p = P / 2^len(channels)
         self.proj = nn.Linear(cin, c.feature_dim)
         self.category_head = nn.Linear(c.feature_dim, N_CATEGORIES)
         self.color_head = nn.Linear(c.feature_dim, N_COLORS)
