@@ -1,3 +1,6 @@
+import subprocess
+import sys
+
 import nbformat
 import pytest
 
@@ -59,3 +62,15 @@ def test_notebooks_are_thin_and_numbered():
         assert code and code[0].startswith("PROFILE = None"), f"{p.name}: first code cell sets the profile"
         for src in code:
             assert not re.search(r"^\s*(def|class)\s", src, re.M), f"{p.name} defines a function or class"
+
+
+def test_the_help_loads_no_torch():
+    """`dgnav --help` and every command's help answer at once: building the parser imports no torch
+    (it took 2.5 s when the device options' help text lived beside the torch code)."""
+    code = "\n".join(["import sys", "from dgnav.cli import main",
+                      "for argv in (['--help'], ['train', '--help'], ['eval', '--help']):",
+                      "    try:", "        main(argv)", "    except SystemExit:", "        pass",
+                      "assert 'torch' not in sys.modules, 'torch was imported'"])
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "--device DEVICE" in done.stdout and "cuda or cuda:N" in done.stdout

@@ -27,11 +27,10 @@ from contextlib import nullcontext
 
 import torch
 
+from dgnav.device_settings import DEVICE_HELP, DEVICE_PATTERN, PRECISIONS
 from dgnav.errors import ConfigError
 
-DEVICE_HELP = "auto (CUDA when present), cpu, cuda or cuda:N"
-PRECISIONS = ("fp32", "bf16")
-_SPELLING = re.compile(r"^(auto|cpu|cuda(:\d+)?)$")
+_SPELLING = re.compile(DEVICE_PATTERN)
 CUBLAS_WORKSPACE = ":4096:8"  # CUBLAS_WORKSPACE_CONFIG for deterministic cuBLAS (PyTorch's reproducibility notes)
 
 

@@ -131,7 +131,7 @@ def _cmd_results(args) -> None:
 
 def _device_options(parser, default) -> None:
     """--device and --precision; ``default`` None leaves them to the run config."""
-    from dgnav.devices import DEVICE_HELP, PRECISIONS
+    from dgnav.device_settings import DEVICE_HELP, PRECISIONS  # torch-free: --help stays fast
 
     config = " (default: the run config's device, auto)" if default is None else " (default auto)"
     parser.add_argument("--device", default=default, help=f"where the models run: {DEVICE_HELP}{config}")
