@@ -223,9 +223,10 @@ def resume_rows(table: Table, train_cfg: PlannerTrainConfig, device: torch.devic
     logged = [json.loads(line)["step"] for line in (killed / "metrics.jsonl").read_text().splitlines()]
     resumed = f"resumed at epoch {step + 1}" if logged == list(range(step + 1, RESUME_EPOCHS + 1)) else \
         f"NOT resumed: metrics.jsonl logs epochs {logged}"
+    weights = "final weights bit-identical" if same == len(a) else \
+        f"{len(a) - same} of {len(a)} tensors differ, by at most {worst:.2e}"
     table.row(f"Stage A killed (SIGKILL) after epoch {step} of {RESUME_EPOCHS}, resumed",
-              "against an uninterrupted run", str(device), ("final weights bit-identical" if same == len(a) else
-                            f"{len(a) - same} of {len(a)} tensors differ, by at most {worst:.2e}") + f"; {resumed}")
+              "against an uninterrupted run", str(device), f"{weights}; {resumed}")
 
 
 class FreshModels:
