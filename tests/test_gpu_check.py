@@ -4,7 +4,9 @@ table has its rows (the figures themselves are only meaningful at the full size 
 import importlib.util
 import os
 import subprocess
+import sys
 import warnings
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -12,13 +14,29 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _probe_wheel(folder: Path) -> Path:
+    """A one-module wheel, standing in for the wheels offline_wheels.sh builds."""
+    folder.mkdir()
+    info = "dgnav_offline_probe-0.1.dist-info"
+    with zipfile.ZipFile(folder / "dgnav_offline_probe-0.1-py3-none-any.whl", "w") as z:
+        z.writestr("dgnav_offline_probe.py", "PROBE = 1\n")
+        z.writestr(f"{info}/METADATA", "Metadata-Version: 2.1\nName: dgnav-offline-probe\nVersion: 0.1\n")
+        z.writestr(f"{info}/WHEEL", "Wheel-Version: 1.0\nGenerator: test\nRoot-Is-Purelib: true\nTag: py3-none-any\n")
+        z.writestr(f"{info}/RECORD", "")
+    return folder
+
+
 @pytest.mark.slow
 def test_the_gpu_check_runs_on_the_cpu_at_its_tiny_size(tmp_path):
-    out = tmp_path / "table.md"
-    done = subprocess.run(["bash", str(ROOT / "benchmarks" / "gpu_check.sh"), "--device", "cpu", "--size", "tiny",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300,
-                          env={**os.environ, "GPU_CHECK_TIMEOUT_S": "280"})
-    assert done.returncode == 0, done.stderr[-3000:]
+    """Through gpu_check_offline.sh, as on a GPU machine without network: the wheels installed into a
+    folder of their own on PYTHONPATH, the table and the log in the output folder."""
+    wheels, out_dir = _probe_wheel(tmp_path / "wheels"), tmp_path / "out"
+    done = subprocess.run(["bash", str(ROOT / "benchmarks" / "gpu_check_offline.sh"), str(wheels), str(out_dir),
+                           "--device", "cpu", "--size", "tiny"], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "GPU_CHECK_TIMEOUT_S": "280", "PYTHON": sys.executable})
+    assert done.returncode == 0, done.stderr[-3000:] + done.stdout[-3000:]
+    out, log = out_dir / "gpu_check.md", (out_dir / "gpu_check.log").read_text()
+    assert log.startswith(f"installed from {wheels}: ") and "dgnav_offline_probe.py" in log.splitlines()[0]
     table = out.read_text().splitlines()
     assert table[0].startswith("GPU check, size tiny: no GPU") and table[2] == \
         "| part | setting | device | result | peak GPU memory |"
