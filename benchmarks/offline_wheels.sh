@@ -24,12 +24,16 @@ out=$(mkdir -p "$2" && cd "$2" && pwd)
 build=$(mktemp -d)
 trap 'rm -rf "$build"' EXIT
 "$python" -m pip --version >/dev/null
-"$python" -m pip wheel -q --no-deps -w "$build" "pybullet==3.2.7" "scikit-fmm==2025.6.23"
+# pybullet's setup.py compiles its numpy support only where it can import numpy: build it without
+# isolation, beside the target's numpy (NUMPY, default the lent image's 2.5.2); without it
+# getCameraImage returns Python tuples, ~6x slower
+"$python" -m pip install -q "numpy==${NUMPY:-2.5.2}" setuptools wheel
+"$python" -m pip wheel -q --no-deps --no-build-isolation -w "$build" "pybullet==3.2.7"
+"$python" -m pip wheel -q --no-deps -w "$build" "scikit-fmm==2025.6.23"
 "$python" -m pip download -q --no-deps -d "$out" "gymnasium==1.4.0" "farama-notifications==0.0.6"
 mv "$build"/scikit_fmm-*.whl "$out"/
 # pybullet's wheel holds pybullet_data, pybullet_envs, ... (dgnav uses none) and a 108 MB unstripped
 # module: keep the module and the wheel's metadata; `wheel pack` writes the RECORD anew
-"$python" -m pip install -q wheel
 "$python" -m wheel unpack -d "$build/unpacked" "$build"/pybullet-*.whl
 tree=$(echo "$build"/unpacked/pybullet-*)
 find "$tree" -mindepth 1 -maxdepth 1 ! -name 'pybullet.*.so' ! -name '*.dist-info' -exec rm -rf {} +

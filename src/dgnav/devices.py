@@ -60,7 +60,8 @@ def resolve_device(spec="auto", field: str = "device") -> torch.device:
         raise ConfigError(f"{field} {spec!r}: cuda:{index} asked for, but this machine has "
                           f"{torch.cuda.device_count()} CUDA device(s)")
     # deterministic cuBLAS, which training's deterministic kernels need; read when cuBLAS starts, so
-    # set here, before any model reaches the GPU (a value the caller set is kept)
+    # set here, before any model reaches the GPU (a value the caller set is kept). Where cuBLAS already
+    # ran in this process (GPU work before dgnav's), setting it now only silences PyTorch's warning.
     os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", CUBLAS_WORKSPACE)
     return torch.device("cuda", index)
 

@@ -39,10 +39,22 @@ def test_per_scene_data_depends_on_the_houses_not_on_the_episode_counts(tmp_path
 def test_job_processes_are_spawned_once_this_process_holds_a_cuda_context(monkeypatch):
     import torch
 
+    import dgnav.data.scene_jobs as scene_jobs
+
+    contexts = []
+    real_pool = scene_jobs.ProcessPoolExecutor
+
+    def pool(*args, mp_context=None, **kwargs):  # the real pool, its start method noted
+        contexts.append(mp_context.get_start_method() if mp_context else None)
+        return real_pool(*args, mp_context=mp_context, **kwargs)
+
+    monkeypatch.setattr(scene_jobs, "ProcessPoolExecutor", pool)
     assert pool_context() is None  # no CUDA here: the platform's default (fork on Linux)
+    assert run_scene_jobs(math.sqrt, [4.0, 9.0], workers=2, progress=False) == [2.0, 3.0]
     monkeypatch.setattr(torch.cuda, "is_initialized", lambda: True)  # as after a model moved to a GPU
     assert pool_context().get_start_method() == "spawn"
     assert run_scene_jobs(math.sqrt, [4.0, 9.0, 16.0], workers=2, progress=False) == [2.0, 3.0, 4.0]
+    assert contexts == [None, "spawn"]
 
 
 def test_the_environment_side_asks_torch_only_if_the_caller_imported_it():

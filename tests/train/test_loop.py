@@ -7,8 +7,10 @@ import pytest
 import torch
 
 from dgnav.errors import ConfigError
-from dgnav.train.loop import FitSpec, deterministic_algorithms, fit, update_lr_factor
+from dgnav.train import loop
+from dgnav.train.loop import FitSpec, deterministic_algorithms, deterministic_training, fit, update_lr_factor
 from dgnav.train.stage_a_training import PlannerTrainConfig
+from dgnav.train.stage_b import dagger
 
 
 def test_update_factor_warms_up_linearly_then_decays_to_zero():
@@ -89,16 +91,29 @@ def test_fit_trains_with_deterministic_kernels_and_restores_the_setting(tmp_path
         torch.use_deterministic_algorithms(False)
 
 
-def test_with_a_cuda_context_attention_is_held_to_its_math_kernel(monkeypatch):
+def test_training_on_a_gpu_holds_attention_to_its_math_kernel(monkeypatch):
     """The flash / memory-efficient / cuDNN attention backwards stay nondeterministic under warn-only:
-    in a process holding a CUDA context, training's block allows only the math kernel."""
+    training a GPU model allows only the math kernel; a CPU model's kernels never change (the
+    setting is global, so it is not taken for a CPU model even where a GPU is busy)."""
     kernels = (torch.backends.cuda.flash_sdp_enabled, torch.backends.cuda.mem_efficient_sdp_enabled,
                torch.backends.cuda.cudnn_sdp_enabled, torch.backends.cuda.math_sdp_enabled)
-    assert [k() for k in kernels] == [True, True, True, True]
-    with deterministic_algorithms():  # no CUDA here: nothing changes
-        assert [k() for k in kernels] == [True, True, True, True]
-    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
-    monkeypatch.setattr(torch.cuda, "is_initialized", lambda: True)  # as once a model is on a GPU
-    with deterministic_algorithms():
-        assert [k() for k in kernels] == [False, False, False, True]
-    assert [k() for k in kernels] == [True, True, True, True]
+    every, math_only = [True] * 4, [False, False, False, True]
+    assert [k() for k in kernels] == every
+    for device in (None, torch.device("cpu")):
+        with deterministic_algorithms(device):
+            assert [k() for k in kernels] == every
+    with deterministic_algorithms(torch.device("cuda", 0)):
+        assert [k() for k in kernels] == math_only
+    assert [k() for k in kernels] == every
+
+    seen = []
+
+    @deterministic_training
+    def train(model):
+        seen.append([k() for k in kernels])
+
+    train(torch.nn.Linear(2, 2))
+    monkeypatch.setattr(loop, "module_device", lambda model: torch.device("cuda", 0))  # as for a GPU model
+    train(torch.nn.Linear(2, 2))
+    assert seen == [every, math_only]
+    assert fit.__wrapped__ and dagger.__wrapped__  # both train under it

@@ -56,7 +56,7 @@ class ViewEncoder(nn.Module):
         for cout in c.channels:
             layers += [nn.Conv2d(cin, cout, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(cout), nn.ReLU()]
             cin = cout
-        self.cnn = nn.Sequential(*layers)  # (B, 3 or 4, P, P) -> (B, channels[-1], p, p), p = P / 2^len(channels)
+        self.cnn = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
         self.proj = nn.Linear(cin, c.feature_dim)
         self.category_head = nn.Linear(c.feature_dim, N_CATEGORIES)
         self.color_head = nn.Linear(c.feature_dim, N_COLORS)
@@ -71,10 +71,8 @@ class ViewEncoder(nn.Module):
         return x
 
     def forward(self, rgb: torch.Tensor, depth_m: torch.Tensor) -> torch.Tensor:
-        """View features (B, feature_dim). The global average pool is a mean over the feature map: on the
-        CPU the same bits as ``nn.AdaptiveAvgPool2d(1)`` (forward and backward), and on CUDA it has a
-        deterministic backward where the adaptive pool has none."""
-        return F.relu(self.proj(self.cnn(self.inputs(rgb, depth_m)).mean((2, 3))))
+        """View features (B, feature_dim)."""
+        return F.relu(self.proj(self.cnn(self.inputs(rgb, depth_m))))
 
     def heads(self, features: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"categories": self.category_head(features), "colors": self.color_head(features),

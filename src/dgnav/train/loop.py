@@ -27,6 +27,7 @@ from the first update on whenever another process shared the cores.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -84,17 +85,18 @@ def update_lr_factor(update: int, total: int, warmup: int) -> float:
 
 
 @contextmanager
-def deterministic_algorithms() -> Iterator[None]:
+def deterministic_algorithms(device: torch.device | None = None) -> Iterator[None]:
     """PyTorch's deterministic kernels inside the block, the caller's setting restored after.
     ``warn_only``: an op with no deterministic kernel (some CUDA ones) warns instead of failing.
 
-    In a process holding a CUDA context (a model already moved to a GPU), scaled-dot-product
-    attention is also held to its math kernel in the block: the flash, memory-efficient and cuDNN
-    kernels keep nondeterministic backwards under ``warn_only`` (PyTorch only warns of them). The
-    math kernel is plain matrix products and a softmax; on the CPU nothing changes."""
+    With ``device`` a GPU, scaled-dot-product attention is also held to its math kernel in the
+    block: the flash, memory-efficient and cuDNN kernels keep nondeterministic backwards under
+    ``warn_only`` (PyTorch only warns of them); the math kernel is plain matrix products and a
+    softmax. The setting is global, so a CPU model in the block would obey it too: it is taken for
+    a GPU model only, and the CPU's choice of kernels never changes."""
     before = torch.are_deterministic_algorithms_enabled(), torch.is_deterministic_algorithms_warn_only_enabled()
     torch.use_deterministic_algorithms(True, warn_only=True)
-    on_gpu = torch.cuda.is_available() and torch.cuda.is_initialized()
+    on_gpu = device is not None and torch.device(device).type == "cuda"
     try:
         with sdpa_kernel([SDPBackend.MATH]) if on_gpu else nullcontext():
             yield
@@ -102,7 +104,17 @@ def deterministic_algorithms() -> Iterator[None]:
         torch.use_deterministic_algorithms(before[0], warn_only=before[1])
 
 
-@deterministic_algorithms()
+def deterministic_training(train: Callable) -> Callable:
+    """Decorator of ``train(model, ...)``: the call runs in :func:`deterministic_algorithms` on the
+    device of ``model`` (the first argument)."""
+    @functools.wraps(train)
+    def wrapped(model, *args, **kwargs):
+        with deterministic_algorithms(module_device(model)):
+            return train(model, *args, **kwargs)
+    return wrapped
+
+
+@deterministic_training
 def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tensor], torch.Tensor],
         evaluate: Callable[[], dict], out_dir: str | Path, spec: FitSpec, progress: bool = True,
         summary: Callable[[dict], str] | None = None, param_groups: list[dict] | None = None,

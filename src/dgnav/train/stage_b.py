@@ -39,7 +39,7 @@ from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import token_to_action
 from dgnav.model.policy import KIND
 from dgnav.sim.env import NavEnv
-from dgnav.train.loop import deterministic_algorithms
+from dgnav.train.loop import deterministic_training
 from dgnav.train.run_log import RunLog
 from dgnav.train.step_samples import StepSamples
 
@@ -108,7 +108,7 @@ def validate(planner, view_encoder, waypoints_for, envs, episodes, words_of, age
             "val_spl": 100 * float(np.mean([r.metrics["SPL"] for r in recs]))}
 
 
-@deterministic_algorithms()
+@deterministic_training
 def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_dir, config: DAggerConfig | None = None,
            progress: bool = True, val_episodes=None, precision: str = "fp32") -> dict:
     """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`);
