@@ -7,8 +7,9 @@
 #
 # PYTHON is an interpreter of the target's Python version (X.Y) with pip, on this machine, which
 # has network and a C++ compiler; OUTDIR receives
-#   pybullet-3.2.7-cpXY-*.whl   built from the sdist (PyPI has no pybullet wheel past cp311), slimmed
-#                               to the pybullet module alone, debug symbols stripped (~4 MB, not 100 MB)
+#   pybullet-3.2.7-cpXY-*.whl   built from the sdist (PyPI has no pybullet wheel past cp311) beside
+#                               numpy, slimmed to the pybullet module alone, debug symbols stripped
+#                               (~3 MB, not 100 MB)
 #   scikit_fmm-*.whl            built from the sdist (PyPI has only Windows wheels of it)
 #   gymnasium-*.whl, farama_notifications-*.whl   (pure Python)
 # and on the target (environment.md, GPU notes):
@@ -16,7 +17,7 @@
 #   PYTHONPATH=/tmp/site:src PYTHON=python3 bash benchmarks/gpu_check.sh
 set -euo pipefail
 if [ $# -ne 2 ]; then
-    sed -n 2,17p "$0" >&2
+    sed -n 2,18p "$0" >&2
     exit 2
 fi
 python=$1
@@ -28,7 +29,7 @@ trap 'rm -rf "$build"' EXIT
 # isolation, beside the target's numpy (NUMPY, default the lent image's 2.5.2); without it
 # getCameraImage returns Python tuples, ~6x slower
 "$python" -m pip install -q "numpy==${NUMPY:-2.5.2}" setuptools wheel
-"$python" -m pip wheel -q --no-deps --no-build-isolation -w "$build" "pybullet==3.2.7"
+"$python" -m pip wheel -q --no-cache-dir --no-deps --no-build-isolation -w "$build" "pybullet==3.2.7"  # not a cached build
 "$python" -m pip wheel -q --no-deps -w "$build" "scikit-fmm==2025.6.23"
 "$python" -m pip download -q --no-deps -d "$out" "gymnasium==1.4.0" "farama-notifications==0.0.6"
 mv "$build"/scikit_fmm-*.whl "$out"/
