@@ -12,9 +12,9 @@
 #                               (~3 MB, not 100 MB)
 #   scikit_fmm-*.whl            built from the sdist (PyPI has only Windows wheels of it)
 #   gymnasium-*.whl, farama_notifications-*.whl   (pure Python)
-# and on the target (environment.md, GPU notes):
-#   python3 -m pip install --no-index --no-deps --target /tmp/site OUTDIR/*.whl
-#   PYTHONPATH=/tmp/site:src PYTHON=python3 bash benchmarks/gpu_check.sh
+# NUMPY: the target's numpy version, which pybullet is built beside (default 2.5.2). On the target,
+# from the repository's root (environment.md, GPU notes):
+#   DGNAV_COMMIT=<commit> bash benchmarks/gpu_check_offline.sh OUTDIR RESULTS_DIR
 set -euo pipefail
 if [ $# -ne 2 ]; then
     sed -n 2,18p "$0" >&2
