@@ -115,11 +115,6 @@ def shape(size: dict, rollouts: int) -> SyntheticShape:
 def time_updates(train_cfg: PlannerTrainConfig, device: torch.device, precision: str, size: dict) -> tuple:
     """(median seconds of an update, steps a batch) of ``train_cfg``'s planner on ``device``, under the
     deterministic kernels training uses there."""
-    with deterministic_algorithms(device):
-        return _time_updates(train_cfg, device, precision, size)
-
-
-def _time_updates(train_cfg: PlannerTrainConfig, device: torch.device, precision: str, size: dict) -> tuple:
     k = size["batch_rollouts"] or train_cfg.rollouts_per_batch
     n = size["warmup"] + size["updates"]
     rollouts, words = synthetic_rollouts(shape(size, k * n), seed=0)
@@ -131,18 +126,19 @@ def _time_updates(train_cfg: PlannerTrainConfig, device: torch.device, precision
                             weight_decay=train_cfg.weight_decay)
     params = [p for p in model.parameters() if p.requires_grad]
     times = []
-    for b in range(n):
-        units = list(range(b * k, (b + 1) * k))
-        sync(device)
-        t0 = time.perf_counter()
-        with autocast(device, precision):
-            loss = objective(units)
-        opt.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(params, train_cfg.grad_clip)
-        opt.step()
-        sync(device)
-        times.append(time.perf_counter() - t0)
+    with deterministic_algorithms(device):
+        for b in range(n):
+            units = list(range(b * k, (b + 1) * k))
+            sync(device)
+            t0 = time.perf_counter()
+            with autocast(device, precision):
+                loss = objective(units)
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(params, train_cfg.grad_clip)
+            opt.step()
+            sync(device)
+            times.append(time.perf_counter() - t0)
     return statistics.median(times[size["warmup"]:]), len(train) / n
 
 

@@ -15,15 +15,15 @@ if [ $# -lt 2 ]; then
     sed -n 2,13p "$0" >&2
     exit 2
 fi
-wheels=$(cd "$1" && pwd)
 mkdir -p "$2"
 out=$(cd "$2" && pwd)
+log=$out/gpu_check.log
+wheels=$(cd "$1" 2>/dev/null && pwd) || wheels=$1
 shift 2
 cd "$(dirname "$0")/.."
 python=${PYTHON:-python3}
 site=$(mktemp -d)
 trap 'rm -rf "$site"' EXIT
-log=$out/gpu_check.log
 shopt -s nullglob
 found=("$wheels"/*.whl)
 if [ ${#found[@]} -eq 0 ]; then

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Wheels for a GPU machine without network (a cluster's compute node, a lent machine) whose Python
-# already holds torch, numpy, scipy, matplotlib, pyyaml and tqdm: the four packages the GPU check
-# (benchmarks/gpu_check.py) needs beyond those, built here for the target's Python.
+# already holds torch, numpy, scipy, matplotlib, pyyaml, tqdm, tensorboard, cloudpickle and
+# typing-extensions: the four packages the GPU check (benchmarks/gpu_check.py) needs beyond those,
+# built here for the target's Python.
 #
 #   bash benchmarks/offline_wheels.sh PYTHON OUTDIR
 #
@@ -14,7 +15,7 @@
 #   gymnasium-*.whl, farama_notifications-*.whl   (pure Python)
 # NUMPY: the target's numpy version, which pybullet is built beside (default 2.5.2). On the target,
 # from the repository's root (environment.md, GPU notes):
-#   DGNAV_COMMIT=<commit> bash benchmarks/gpu_check_offline.sh OUTDIR RESULTS_DIR
+#   DGNAV_COMMIT=<commit> bash benchmarks/gpu_check_offline.sh OUTDIR RESULTS_DIR   # OUTDIR: these wheels
 set -euo pipefail
 if [ $# -ne 2 ]; then
     sed -n 2,18p "$0" >&2
