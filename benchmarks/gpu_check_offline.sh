@@ -12,7 +12,7 @@
 # or pybullet lacks numpy (the log says why).
 set -euo pipefail
 if [ $# -lt 2 ]; then
-    sed -n 2,13p "$0" >&2
+    sed -n 2,12p "$0" >&2
     exit 2
 fi
 mkdir -p "$2"
