@@ -146,3 +146,13 @@ def test_the_run_config_checks_its_device_and_the_run_its_gpu(tmp_path, no_cuda)
 def test_the_commands_name_the_device_option(command, capsys, no_cuda):
     assert main([*command, "--profile", "smoke", "--device", "cuda:0"]) == 1
     assert "--device 'cuda:0': torch sees no CUDA device" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("stage", ["agreement_run", "node_gate_means", "trace_episode"])
+def test_the_analysis_stages_put_the_planner_on_the_device_they_are_given(stage, no_cuda):
+    import dgnav.stages
+
+    args = {"node_gate_means": ("no-such-profile", ["gating"])}.get(stage, ("no-such-profile",))
+    # the device is resolved before any file is read: without a GPU, the missing profile is never reached
+    with pytest.raises(ConfigError, match="device 'cuda:0': torch sees no CUDA device"):
+        getattr(dgnav.stages, stage)(*args, device="cuda:0")

@@ -169,37 +169,44 @@ def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE"
 
 def trace_episode(profile: str, name: str = "dgnav", episode_id: str | None = None, gamma=None,
                   policy: str = "planner", dataset: str = "R2R_CE", split: str = "val_unseen",
-                  max_episodes: int | None = None, snapshot_steps: int = 3, seed: int = 0) -> dict:
+                  max_episodes: int | None = None, snapshot_steps: int = 3, seed: int = 0, device="auto") -> dict:
     """One episode, as :func:`evaluate_run` with the same ``max_episodes`` runs it (the same
     per-episode seed), with per-step graph snapshots (Figs. 8, 9); ``episode_id`` None takes the
-    split's first episode."""
+    split's first episode. The models run on ``device`` (a :mod:`dgnav.devices` setting)."""
     from dgnav.data.store import Benchmark
+    from dgnav.devices import resolve_device
     from dgnav.eval.evaluate import EvalConfig
     from dgnav.eval.trace import trace_episode as trace
     from dgnav.mapping.adaptive import GammaConfig
 
     paths = RunPaths(profile)
+    device = resolve_device(device)  # here, so a missing GPU is reported before any file is read
     if episode_id is None:
         episode_id = str(Benchmark(paths.benchmark).episodes(dataset, split)[0].episode_id)
     config = EvalConfig(dataset=dataset, split=split, policy=policy, gamma=gamma or GammaConfig(), seed=seed,
                         max_episodes=max_episodes)
-    return trace(paths.benchmark, config, ModelSpec(profile, policy, name)(), episode_id, snapshot_steps)
+    return trace(paths.benchmark, config, ModelSpec(profile, policy, name, device=str(device))(), episode_id,
+                 snapshot_steps)
 
 
 def agreement_run(profile: str, name: str = "dgnav", dataset: str = "R2R_CE", shuffle_seed: int = 0,
-                  progress: bool = True) -> dict[str, dict]:
+                  progress: bool = True, device="auto") -> dict[str, dict]:
     """Teacher agreement of planner ``name`` on the Stage A val_seen rollouts
     (:func:`~dgnav.eval.agreement.teacher_agreement`), with the true words and with the words
     shuffled across rollouts, the first-turn rule's first steps
     (:func:`~dgnav.eval.agreement.turn_rule_agreement`) and the first turn made again at the second
     decision (:func:`~dgnav.eval.agreement.turn_repeat_rate`, true and shuffled words); returns
-    {"true", "shuffled", "rule", "repeat", "repeat_shuffled"}."""
+    {"true", "shuffled", "rule", "repeat", "repeat_shuffled"}. The planner and its batches are on
+    ``device`` (a :mod:`dgnav.devices` setting)."""
+    from dgnav.devices import resolve_device
     from dgnav.eval.agreement import teacher_agreement, turn_repeat_rate, turn_rule_agreement, with_shuffled_words
     from dgnav.model.policy import load_planner
 
     paths = RunPaths(profile)
-    planner = load_planner(paths.planner(name))
-    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer)
+    device = resolve_device(device)
+    planner = load_planner(paths.planner(name), device)
+    _, val = stage_a_samples(paths, dataset, progress=progress, text_layer=planner.config.text_layer, device=device)
+    val.to(device)
     shuffled = with_shuffled_words(val, shuffle_seed)
     return {"true": teacher_agreement(planner, val), "shuffled": teacher_agreement(planner, shuffled),
             "rule": turn_rule_agreement(val), "repeat": turn_repeat_rate(planner, val),
@@ -244,21 +251,25 @@ def differing_traces(profile: str, name: str, episode_ids, gammas: dict, tries: 
     return tried
 
 
-def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64) -> dict[str, float]:
+def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64, device="auto") -> dict[str, float]:
     """Planner name -> the mean of its node gate sigmoid(MLP(V)) (:class:`~dgnav.model.graph_transformer.NodeGate`)
-    over the graph tokens of the first ``rollouts`` Stage A val_seen rollouts, in eval mode; planners
-    without a gate are left out. Every gate starts at sigmoid(-8) ~ 3.4e-4."""
+    over the graph tokens of the first ``rollouts`` Stage A val_seen rollouts, in eval mode, on
+    ``device`` (a :mod:`dgnav.devices` setting); planners without a gate are left out. Every gate
+    starts at sigmoid(-8) ~ 3.4e-4."""
     import torch
 
     from dgnav.config import seed_run_name
+    from dgnav.devices import resolve_device
     from dgnav.model.planner_inputs import NODE_PAD
     from dgnav.model.policy import load_planner
 
     paths = RunPaths(profile)
-    _, val = stage_a_samples(paths, "R2R_CE", progress=False)
+    device = resolve_device(device)
+    _, val = stage_a_samples(paths, "R2R_CE", progress=False, device=device)
+    val.to(device)
     out = {}
     for name in names:
-        planner = load_planner(paths.planner(seed_run_name(name, seed))).eval()
+        planner = load_planner(paths.planner(seed_run_name(name, seed)), device).eval()
         if planner.graph.gate is None:
             continue
         total, count = 0.0, 0
