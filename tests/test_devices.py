@@ -149,7 +149,7 @@ def test_the_commands_name_the_device_option(command, capsys, no_cuda):
 
 
 @pytest.mark.parametrize("stage", ["agreement_run", "node_gate_means", "trace_episode"])
-def test_the_analysis_stages_put_the_planner_on_the_device_they_are_given(stage, no_cuda):
+def test_the_analysis_stages_take_a_device_and_resolve_it_before_reading_a_file(stage, no_cuda):
     import dgnav.stages
 
     args = {"node_gate_means": ("no-such-profile", ["gating"])}.get(stage, ("no-such-profile",))
