@@ -1,7 +1,7 @@
 """The GPU check (issue 47): planner updates, a Stage A run and evaluation on one device; a markdown table.
 
 Run: bash benchmarks/gpu_check.sh [--device cuda] [--size full|tiny] [--threads N] [--lockstep 8]
-     [--workers 4] [--out FILE]
+     [--workers N] [--out FILE]
      (the wrapper sets CUBLAS_WORKSPACE_CONFIG and stops the check after 8 minutes)
 
 Nothing needs a built benchmark or trained models; every part drives the code ``dgnav train`` and
@@ -19,12 +19,13 @@ Nothing needs a built benchmark or trained models; every part drives the code ``
    checkpoint and resumed, against an uninterrupted run (bit-identical final weights, or by how
    much they differ);
 3. evaluation (:func:`~dgnav.eval.evaluate.evaluate`) on a smoke benchmark built on the fly (at full
-   size with 2 val_unseen houses of 24 episodes) with freshly initialised models on the device
-   (rendering on the CPU): one process at lock-step 1 and ``--lockstep``, then ``--workers``
-   processes at ``--lockstep`` (:func:`~dgnav.eval.evaluate.evaluate_parallel`: each worker renders
-   on the CPU and batches its own episodes' planner calls on the device; its time includes starting
-   the workers); episodes per second, and at the fastest rate the full profile's val_unseen
-   (estimated). The fresh models choose other waypoints than trained ones would, so the episodes
+   size with 20 val_unseen houses of 24 episodes) with freshly initialised models on the device
+   (rendering on the CPU): 48 of its episodes in one process at lock-step 1 and ``--lockstep``, then
+   all 480 in ``--workers`` processes at ``--lockstep`` (default: the cores less one, at most 15,
+   as environment.md runs ``dgnav eval`` on a GPU node;
+   :func:`~dgnav.eval.evaluate.evaluate_parallel`: each worker renders on the CPU and batches its own
+   episodes' planner calls on the device; its time includes starting the workers); episodes per
+   second, and at the fastest rate the full profile's val_unseen (estimated). The fresh models choose other waypoints than trained ones would, so the episodes
    are not the trained agent's, but a step costs the same;
 4. the peak GPU memory of each part run in this process, and in a last row every warning of
    nondeterminism in this process and the killed run (PyTorch's warn-only deterministic mode names
@@ -82,13 +83,14 @@ from dgnav.train.step_samples import StepSamples
 from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
 
 SIZES = {  # per --size: updates timed (after warmup), a batch's rollouts (None: the config's), their shape,
-    # the Stage A run's rollouts, the smoke benchmark's overrides, the evaluation's episodes (None: all of
-    # val_unseen; full: 2 houses x 8 paths x 3 instructions = 48) and planning steps (None: R2R's 15)
+    # the Stage A run's rollouts, the smoke benchmark's overrides, the episodes of the one-process evaluations
+    # and of the workers' (None: all of val_unseen; full: 20 houses x 8 paths x 3 instructions = 480, 32 for
+    # each of 15 workers, so that their start is a small part of their time) and planning steps (None: R2R's 15)
     "full": {"updates": 5, "warmup": 2, "batch_rollouts": None, "steps": 9, "ghosts": 8, "words": 60,
-             "stage_a_rollouts": 400, "bench": {"val_unseen_scenes": 2, "r2r_unseen_paths": 8}, "episodes": None,
-             "planning_steps": None},
+             "stage_a_rollouts": 400, "bench": {"val_unseen_scenes": 20, "r2r_unseen_paths": 8}, "episodes": 48,
+             "worker_episodes": None, "planning_steps": None},
     "tiny": {"updates": 2, "warmup": 1, "batch_rollouts": 1, "steps": 3, "ghosts": 4, "words": 12,
-             "stage_a_rollouts": 8, "bench": {}, "episodes": 2, "planning_steps": 3},
+             "stage_a_rollouts": 8, "bench": {}, "episodes": 2, "worker_episodes": 2, "planning_steps": 3},
 }
 FULL_VAL_UNSEEN = 1839  # R2R-CE val_unseen episodes of the full profile (dgnav.data.benchmark)
 
@@ -274,7 +276,8 @@ class FreshModels:
 def evaluation(bench: Path, models: FreshModels, device: torch.device, size: dict, lockstep: int, workers: int,
                out: Path) -> tuple:
     """(episodes, seconds) of one evaluation of the fresh planner on the smoke val_unseen."""
-    config = EvalConfig(max_episodes=size["episodes"], max_planning_steps=size["planning_steps"])
+    config = EvalConfig(max_episodes=size["worker_episodes" if workers > 1 else "episodes"],
+                        max_planning_steps=size["planning_steps"])
     sync(device)
     t0 = time.perf_counter()
     if workers > 1:
@@ -418,7 +421,8 @@ def main() -> int:
                         help="torch CPU threads (default: all cores at full size, 1 at tiny size)")
     parser.add_argument("--lockstep", type=int, default=None, help="episodes at once (default 8; tiny 2)")
     parser.add_argument("--workers", type=int, default=None,
-                        help="evaluation processes of the last evaluation row (default 4; tiny 2)")
+                        help="evaluation processes of the last evaluation row (default: the cores less one, "
+                             "2 to 15, as environment.md's `dgnav eval` on a GPU node; tiny 2)")
     parser.add_argument("--out", help="also write the table to this file (rewritten after every row)")
     parser.add_argument("--killed-run", help=argparse.SUPPRESS)  # the resume part's child process: its folder
     args = parser.parse_args()
@@ -427,7 +431,7 @@ def main() -> int:
     device = resolve_device(args.device, "--device")
     torch.set_num_threads(args.threads or (1 if tiny else os.cpu_count() or 1))
     lockstep = args.lockstep or (2 if tiny else 8)
-    workers = args.workers or (2 if tiny else 4)
+    workers = args.workers or (2 if tiny else min(15, max(2, (os.cpu_count() or 2) - 1)))
     run = load_run_config(args.config)
     if args.killed_run:
         killed_run(Path(args.killed_run), run.train, device, size)
