@@ -25,8 +25,9 @@ Nothing needs a built benchmark or trained models; every part drives the code ``
    as environment.md runs ``dgnav eval`` on a GPU node;
    :func:`~dgnav.eval.evaluate.evaluate_parallel`: each worker renders on the CPU and batches its own
    episodes' planner calls on the device; its time includes starting the workers); episodes per
-   second, and at the fastest rate the full profile's val_unseen (estimated). The fresh models choose other waypoints than trained ones would, so the episodes
-   are not the trained agent's, but a step costs the same;
+   second, and at the fastest rate the full profile's val_unseen (estimated). The fresh models
+   choose other waypoints than trained ones would, so the episodes are not the trained agent's, but
+   a step costs the same;
 4. the peak GPU memory of each part run in this process, and in a last row every warning of
    nondeterminism in this process and the killed run (PyTorch's warn-only deterministic mode names
    the ops that have no deterministic kernel on the device; the training parts all run in these two).
