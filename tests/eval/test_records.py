@@ -1,3 +1,6 @@
+import pytest
+
+from dgnav.errors import DatasetError
 from dgnav.eval.records import append_record, read_records, write_records
 
 
@@ -7,6 +10,15 @@ def test_read_records_cuts_a_torn_last_line(tmp_path):
     assert [r["episode_id"] for r in read_records(path)] == ["1", "2"]
     assert path.read_bytes() == b'{"episode_id": "1"}\n{"episode_id": "2"}\n'
     assert read_records(tmp_path / "none.jsonl") == []
+
+
+def test_a_damaged_line_with_records_after_it_is_an_error_and_the_file_is_kept(tmp_path):
+    path = tmp_path / "records.jsonl"
+    data = b'{"episode_id": "1"}\n{"episode_id": "2", "met\n{"episode_id": "3"}\n'
+    path.write_bytes(data)
+    with pytest.raises(DatasetError, match=r"records.jsonl: line 2 .*1 line\(s\) follow"):
+        read_records(path)
+    assert path.read_bytes() == data
 
 
 def test_appended_and_written_records_read_back(tmp_path):

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from dgnav.errors import ConfigError
 from dgnav.eval.summary import compare_runs, path_clusters, power_note, summarise_records, summarise_seeds
 
 KEYS = ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")
@@ -33,6 +34,8 @@ def test_the_summary_counts_paths_and_houses_and_resamples_paths():
     seeds = summarise_seeds([s, s])
     assert (seeds["episodes"], seeds["paths"], seeds["houses"], seeds["seeds"]) == (36, 12, 3, 2)
     assert "SR_by_house" not in seeds
+    with pytest.raises(ConfigError, match="different episodes"):
+        summarise_seeds([s, summarise_records(recs[:-1])])
     # records of benchmark version 1 carry no path: each is its own cluster
     assert path_clusters([{"episode_id": "7", "scene_id": "h"}]) == ["episode/7"]
 
@@ -67,3 +70,14 @@ def test_the_power_note_gives_the_detectable_difference_of_the_comparisons():
     assert close["SR"]["detectable"] < 2.5 and "about 2.5 points" in power_note([close])
     same = power_note([compare_runs(a, a)])  # rows that never disagree give no estimate, only the floor
     assert "agree on every path" in same and "under 15.0 points" in same and "about 0.0" not in same
+
+
+def test_the_power_notes_floor_counts_episodes_where_a_path_has_several():
+    # 10 paths x 3 instructions; b wins one episode on each of 6 paths: +20 points, and p < 0.05
+    a = [record(f"{p}_{i}", str(p), "h", 0.0) for p in range(10) for i in range(3)]
+    b = [record(f"{p}_{i}", str(p), "h", float(p < 6 and i == 0)) for p in range(10) for i in range(3)]
+    c = compare_runs(a, b)
+    assert c["SR"]["diff"] == pytest.approx(20.0) and c["SR"]["p_value"] < 0.05
+    note = power_note([c])
+    assert "never below 20.0 points" in note  # 6 of 30 episodes, not 6 of 10 paths (60 points)
+    assert "under 20.0 points" in power_note([compare_runs(a, a)])

@@ -62,3 +62,7 @@ def test_the_paired_note_compares_each_row_with_the_reference_within_each_seed(t
     assert "better +50.00 [" in note and "(seed 0)" in note  # seed 0: 10 of 20 won
     assert "better +0.00 [+0.00, +0.00], p 1.0000 (seed 1)" in note  # seed 1: identical
     assert "(seed" not in paired_note(("the reference", ref[:1]), {"better": better[:1]}, (0,))
+    assert "left out" not in note
+    short = [folder("s0", [1] * 18)]  # an evaluation that holds 18 of the 20 episodes
+    assert "(on the 18 episodes both hold; 2 of one run only left out)" in paired_note(
+        ("the reference", ref[:1]), {"short": short}, (0,))

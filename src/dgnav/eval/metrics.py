@@ -71,7 +71,9 @@ def spl(success: bool, shortest_m: float, path_m: float) -> float:
 
 
 def dedupe_consecutive(points) -> np.ndarray:
-    """Drop points equal to their predecessor (turns in place), as VLN-CE's nDTW measure does."""
+    """Drop points equal to their predecessor (turns in place). VLN-CE's nDTW measure does this to
+    the agent's path only; :func:`episode_metrics` does it to the reference too, so |R| counts
+    places, not actions (docs/design.md 8)."""
     p = np.asarray(points, float)
     if len(p) < 2:
         return p

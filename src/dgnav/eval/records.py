@@ -11,23 +11,31 @@ import json
 import os
 from pathlib import Path
 
+from dgnav.errors import DatasetError
 from dgnav.io import atomic_write_bytes, dumps_json, json_safe
 
 
 def read_records(path: str | Path) -> list[dict]:
     """Complete records of a records.jsonl ([] when there is no file yet); a torn last line
-    (killed writer) is cut off the file."""
+    (killed writer) is cut off the file. A line that is not a record with others after it is no
+    torn write but damage: :class:`~dgnav.errors.DatasetError` naming the file and line, the file
+    left as it is."""
     path = Path(path)
     if not path.exists():
         return []
     data = path.read_bytes()
+    lines = data.splitlines(keepends=True)
     good_end, records = 0, []
-    for line in data.splitlines(keepends=True):
-        if not line.endswith(b"\n"):
-            break
+    for number, line in enumerate(lines, 1):
         try:
+            if not line.endswith(b"\n"):
+                raise ValueError("no line end")
             records.append(json.loads(line))
-        except json.JSONDecodeError:
+        except ValueError as exc:  # json.JSONDecodeError and UnicodeDecodeError are ValueErrors
+            if number < len(lines):
+                raise DatasetError(f"{path}: line {number} is not a JSON record ({exc}), and {len(lines) - number} "
+                                   f"line(s) follow it; a killed writer tears only the last line, so the file is "
+                                   f"damaged and left as it is") from exc
             break
         good_end += len(line)
     if good_end != len(data):

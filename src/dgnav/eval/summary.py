@@ -60,7 +60,11 @@ def summarise_seeds(summaries: list[dict]) -> dict:
         raise ConfigError("summarise_seeds needs at least one summary")
     if len(summaries) == 1:
         return summaries[0]
-    out = {key: min(s.get(key, 0) for s in summaries) for key in ("episodes", "paths", "houses")}
+    counts = {key: [s.get(key, 0) for s in summaries] for key in ("episodes", "paths", "houses")}
+    if any(len(set(v)) > 1 for v in counts.values()):
+        raise ConfigError(f"summarise_seeds: the seeds were evaluated on different episodes ({counts}); "
+                          "a mean over seeds needs the same episodes for each")
+    out = {key: v[0] for key, v in counts.items()}
     out["seeds"] = len(summaries)
     for k, v in summaries[0].items():
         if isinstance(v, dict) and "mean" in v and k != "SR_by_house":
@@ -105,12 +109,13 @@ def power_note(comparisons: list[dict], metric: str = "SR") -> str:
     (two-sided, paired, paths as clusters), as the range over the comparisons whose rows disagree
     somewhere. Rows that agree on every path give no estimate; the note then says so, with the floor
     any such test has: a sign-flip test on paths reaches p < 0.05 only with 6 or more discordant
-    paths (2 x 0.5^6 = 0.031), so no difference under 6 / paths can be detected, and a smaller
+    paths (2 x 0.5^6 = 0.031), each of which differs on at least one episode, so no difference under
+    6 / episodes can be detected (6 / paths where a path has one episode), and a smaller
     normal-approximation estimate (rows that differ on a few paths only) is reported as that floor."""
     found = [c for c in comparisons if c and metric in c]
     if not found:
         return ""
-    floor = 100.0 * 6 / max(found[0]["paths"], 1)
+    floor = 100.0 * 6 / max(found[0]["episodes"], 1)  # 6 paths differing on one episode each
     mde = sorted(max(c[metric]["detectable"], floor) for c in found if c[metric]["se"] > 0)  # none below the floor
     where = f"on these {counted(found[0])}"
     if not mde:

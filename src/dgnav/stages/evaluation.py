@@ -55,10 +55,13 @@ def paired_note(reference: tuple[str, list[Path]], others: dict[str, list[Path]]
     parts = []
     for label, folders in others.items():
         for seed, ref_dir, other_dir in zip(seeds, ref_folders, folders):
-            sr = compare_runs(read_records(Path(ref_dir) / "records.jsonl"),
-                              read_records(Path(other_dir) / "records.jsonl"))["SR"]
+            pair = compare_runs(read_records(Path(ref_dir) / "records.jsonl"),
+                                read_records(Path(other_dir) / "records.jsonl"))
+            sr, unpaired = pair["SR"], pair["only_a"] + pair["only_b"]
             parts.append(f"{label} {sr['diff']:+.2f} [{sr['low']:+.2f}, {sr['high']:+.2f}], p {sr['p_value']:.4f}"
-                         + (f" (seed {seed})" if len(seeds) > 1 else ""))
+                         + (f" (seed {seed})" if len(seeds) > 1 else "")
+                         + (f" (on the {pair['episodes']} episodes both hold; {unpaired} of one run only left out)"
+                            if unpaired else ""))
     seed_words = f"training seed {seeds[0]}" if len(seeds) == 1 else "each training seed"
     return (f"SR minus {ref_label}, paired over paths ({seed_words}; bootstrap 95 % and sign-flip p): "
             + "; ".join(parts) + ".")
