@@ -2,8 +2,8 @@
 # "A quarter-size planner reads the words in 17.5 minutes", beyond the paper): the sub-instruction
 # pointer, per-update cosine decay after 100 warm-up updates, every Stage A train step relabelled once
 # for another goal (dgnav.train.relabel) and twice the training paths (train.augment_paths: 20), on the
-# default planner (hidden 128; 2 graph, 1 text, 1 panorama layers; 1.2M parameters; the other configs'
-# planners had the preset "medium", 8.5M, until 2026-12-23). Quick val_unseen, training seeds
+# default planner (hidden 128; 2 graph, 1 text, 1 panorama layers; 1.18M parameters with the pointer; the other configs'
+# planners had the preset "medium", 8.3M, until 2026-12-23). Quick val_unseen, training seeds
 # 0 / 1 / 2: SR 23.3 / 24.2 / 23.3 % with shuffled gaps +17.1 / +18.8 / +15.8 (the plain recipe at the
 # "medium" size on the same data: 9.2 %, +1.7). On 2 CPU
 # cores it trains ~20 min a seed (3 epochs of 1535 updates), after a first run's recording of the 720

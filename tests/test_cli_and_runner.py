@@ -4,7 +4,8 @@ import sys
 import nbformat
 import pytest
 
-from dgnav.cli import main
+from dgnav.cli import build_parser, main
+from dgnav.cli.arguments import resolve_profile
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.notebook_runner import run_notebooks
 from dgnav.profiles import get_profile
@@ -32,6 +33,18 @@ def test_profiles(monkeypatch, tmp_path):
     monkeypatch.setenv("DGNAV_PROFILE", "huge")
     with pytest.raises(ConfigError, match="DGNAV_PROFILE"):
         get_profile()
+
+
+def test_every_subcommand_takes_its_profile_from_the_flag_or_else_dgnav_profile(monkeypatch, capsys):
+    monkeypatch.setenv("DGNAV_PROFILE", "smoke")
+    for argv in (["build-benchmark"], ["dataset-stats"], ["train", "--config", "configs/dgnav.yaml"], ["eval"],
+                 ["results"], ["notebooks"]):
+        assert resolve_profile(build_parser().parse_args(argv)).profile == "smoke", argv
+        assert resolve_profile(build_parser().parse_args(argv + ["--profile", "full"])).profile == "full", argv
+    monkeypatch.delenv("DGNAV_PROFILE")
+    assert resolve_profile(build_parser().parse_args(["eval"])).profile == "quick"
+    monkeypatch.setenv("DGNAV_PROFILE", "huge")
+    assert main(["dataset-stats"]) == 1 and "DGNAV_PROFILE" in capsys.readouterr().err
 
 
 def test_runner_executes_in_order_and_reports_failures(tmp_path):

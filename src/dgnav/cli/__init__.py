@@ -7,6 +7,7 @@ import argparse
 import sys
 
 from dgnav.cli import environment, experiment
+from dgnav.cli.arguments import resolve_profile
 from dgnav.errors import DgnavError
 
 
@@ -21,7 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        args.func(args)
+        resolve_profile(args).func(args)
     except DgnavError as exc:
         print(f"dgnav: error: {exc}", file=sys.stderr)
         return 1

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from dgnav.cli.arguments import add_profile
 from dgnav.errors import DgnavError
 from dgnav.io import json_safe, write_json
-from dgnav.profiles import PROFILES
 
 
 def _cmd_house(args) -> None:
@@ -102,7 +102,7 @@ def add_commands(sub) -> None:
     survey.set_defaults(func=_cmd_survey)
 
     bench = sub.add_parser("build-benchmark", help="generate houses, episodes and splits (VLN-CE format)")
-    bench.add_argument("--profile", choices=PROFILES, default="quick")
+    add_profile(bench)
     bench.add_argument("--seed", type=int, default=0)
     bench.add_argument("--out", help="output folder (default runs/<profile>/benchmark)")
     bench.add_argument("--workers", type=int, default=2, help="parallel scene builders (same output)")
@@ -110,12 +110,12 @@ def add_commands(sub) -> None:
     bench.set_defaults(func=_cmd_build_benchmark)
 
     stats = sub.add_parser("dataset-stats", help="per-split counts and distributions of a built benchmark")
-    stats.add_argument("--profile", choices=PROFILES, default="quick")
+    add_profile(stats)
     stats.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
     stats.set_defaults(func=_cmd_dataset_stats)
 
     teach = sub.add_parser("teacher-agent", help="teacher-driven map agent per gamma strategy (Table IV shape)")
-    teach.add_argument("--profile", choices=PROFILES, default="quick")
+    add_profile(teach)
     teach.add_argument("--root", help="benchmark folder (default runs/<profile>/benchmark)")
     teach.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
     teach.add_argument("--split", default="val_unseen")

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dgnav.cli.arguments import add_profile
 from dgnav.errors import DgnavError
-from dgnav.profiles import PROFILES
 
 
 def _print_table(rows: dict[str, dict], keys) -> None:
@@ -148,7 +148,7 @@ def add_commands(sub) -> None:
             ("train-view-encoder", "render labelled views; pretrain and evaluate the view encoder",
              "panoramas per train scene (val_unseen: a quarter)", _cmd_train_view_encoder)):
         pre = sub.add_parser(name, help=help_)
-        pre.add_argument("--profile", choices=PROFILES, default="quick")
+        add_profile(pre)
         pre.add_argument("--poses", type=int, help=poses_help)
         pre.add_argument("--epochs", type=int)
         pre.add_argument("--workers", type=int, default=2)
@@ -158,7 +158,7 @@ def add_commands(sub) -> None:
 
     tr = sub.add_parser("train", help="train a planner from a run config (configs/*.yaml): Stage A, then DAgger")
     tr.add_argument("--config", required=True)
-    tr.add_argument("--profile", choices=PROFILES, default="quick")
+    add_profile(tr)
     tr.add_argument("--resume", action="store_true", help="continue the run in its folder")
     tr.add_argument("--workers", type=int, default=2)
     tr.add_argument("--seed", type=int, default=None,
@@ -168,7 +168,7 @@ def add_commands(sub) -> None:
     tr.set_defaults(func=_cmd_train)
 
     ev = sub.add_parser("eval", help="evaluate a planner / random / teacher policy; resumable per-episode records")
-    ev.add_argument("--profile", choices=PROFILES, default="quick")
+    add_profile(ev)
     ev.add_argument("--name", default="dgnav", help="planner run name (policy planner)")
     ev.add_argument("--policy", choices=("planner", "random", "teacher"), default="planner")
     ev.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
@@ -202,15 +202,14 @@ def add_commands(sub) -> None:
     cmp.set_defaults(func=_cmd_compare)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")
-    nbs.add_argument("--profile", choices=PROFILES, default=None,
-                     help="default: $DGNAV_PROFILE or quick")
+    add_profile(nbs)
     nbs.add_argument("--notebooks", default="notebooks")
     nbs.add_argument("--cell-timeout", type=int, default=None,
                      help="seconds per cell (default per profile: smoke 600, quick 4 h, full 48 h)")
     nbs.add_argument("--only", nargs="*", help="run only notebooks whose names start with these")
     nbs.set_defaults(func=_cmd_notebooks)
     res = sub.add_parser("results", help="assemble the results page from a profile's notebook outputs")
-    res.add_argument("--profile", default="quick", choices=PROFILES)
+    add_profile(res)
     res.add_argument("--out", default="docs/results.md")
     res.add_argument("--readme", default=None,
                      help="a README whose Table I block to rewrite from the same run (default: ./README.md, if "

@@ -83,8 +83,8 @@ class PlannerConfig:
 
     @classmethod
     def preset(cls, name: str, **overrides) -> PlannerConfig:
-        """"dgnav" (the defaults: the CPU size, 1.2M parameters), "baseline" (ETPNav: no E_sem / E_inst),
-        "medium" (hidden 256, 4 graph / 2 text / 2 panorama layers, 8.5M: the CPU size until
+        """"dgnav" (the defaults: the CPU size, 1.13M parameters), "baseline" (ETPNav: no E_sem / E_inst),
+        "medium" (hidden 256, 4 graph / 2 text / 2 panorama layers, 8.3M: the CPU size until
         2026-12-23, kept for the experiments measured at it), "paper" (hidden 768, for GPUs)."""
         presets = {"dgnav": {}, "baseline": {"use_esem": False, "use_einst": False},
                    "medium": {"hidden": 256, "graph_layers": 4, "text_layers": 2, "pano_layers": 2},
