@@ -51,13 +51,42 @@ def test_presets_and_overrides():
     ("name: x\ncolour: red\n", "unknown key.*colour"),
     ("name: x\ntrain: {epochs: 0}\n", "epochs"),
     ("name: a/b\n", "plain folder name"),
-    ("[1, 2", "not valid YAML"),
+    ("name: ..\n", "plain folder name"),
+    ("[1, 2", "not valid UTF-8 YAML"),
+    # values that YAML parses but the field cannot take
+    ("name: x\nseed: abc\n", "seed must be an integer"),
+    ("name: x\nseed: -3\n", "seed must be an integer"),
+    ("name: x\nseed: 1.5\n", "seed must be an integer"),
+    ("name: x\nplanner: {hidden: -128, heads: -4}\n", "hidden, heads"),
+    ("name: x\nplanner: {heads: 0}\n", "hidden, heads"),
+    ("name: x\nplanner: {hidden: '128'}\n", r"PlannerConfig.hidden must be int, got '128' \(str\)"),
+    ("name: x\nplanner: {use_esem: 'no'}\n", "PlannerConfig.use_esem must be bool"),
+    ("name: x\nplanner: {omega_init: .nan}\n", "PlannerConfig.omega_init must be a finite number"),
+    ("name: x\ntrain: {epochs: 2.5}\n", "PlannerTrainConfig.epochs must be int"),
+    ("name: x\ntrain: {epochs: true}\n", "PlannerTrainConfig.epochs must be int"),
+    ("name: x\ntrain: {epochs: '3'}\n", "PlannerTrainConfig.epochs must be int"),
+    ("name: x\ntrain: {lr: .inf}\n", "PlannerTrainConfig.lr must be a finite number"),
+    ("name: x\ntrain: {weight_decay: -1}\n", "weight_decay >= 0"),
+    ("name: x\ntrain: {grad_clip: -5}\n", "grad_clip > 0"),
+    ("name: x\ntrain: {paraphrases: 2.5}\n", "PlannerTrainConfig.paraphrases must be int"),
+    ("name: x\ndagger: {iterations: 2, lr: -1.0}\n", "positive learning rates"),
+    ("name: x\ndagger: {iterations: 2, teacher: bogus}\n", "DAggerConfig.teacher"),
+    ("name: x\ndagger: {iterations: 2, gamma_fix: 7.0}\n", "DAggerConfig.gamma_fix"),
+    ("name: x\ndagger: {iterations: 0, itrations: 5}\n", "unknown key.*itrations"),
+    ("name: 123\n", "RunConfig.name must be str"),
 ])
 def test_bad_configs_name_the_field(tmp_path, text, match):
     p = tmp_path / "bad.yaml"
     p.write_text(text)
     with pytest.raises(ConfigError, match=match):
         load_run_config(p)
+
+
+def test_a_config_that_is_no_utf8_text_file_is_a_config_error(tmp_path):
+    (tmp_path / "latin1.yaml").write_bytes("name: caf\xe9\n".encode("latin-1"))
+    for path in (tmp_path / "latin1.yaml", tmp_path, tmp_path / "missing.yaml"):
+        with pytest.raises(ConfigError, match=str(path.name)):
+            load_run_config(path)
 
 
 def test_the_seed_is_set_once_for_every_stage(tmp_path):

@@ -31,6 +31,7 @@ from dgnav.errors import ConfigError
 from dgnav.model.policy import PlannerConfig
 from dgnav.train.stage_a_training import PlannerTrainConfig
 from dgnav.train.stage_b import DAggerConfig
+from dgnav.validation import check_field_types
 
 
 @dataclass(frozen=True)
@@ -45,8 +46,11 @@ class RunConfig:
     precision: str = "fp32"  # or "bf16" (autocast, CUDA only)
 
     def __post_init__(self):
-        if not self.name or "/" in self.name:
+        check_field_types(self)
+        if not self.name or "/" in self.name or "\\" in self.name or self.name in (".", ".."):
             raise ConfigError(f"RunConfig.name must be a plain folder name, got {self.name!r}")
+        if self.seed < 0:
+            raise ConfigError(f"RunConfig.seed must be >= 0, got {self.seed}")
         if self.dataset not in ("R2R_CE", "RxR_CE"):
             raise ConfigError(f"RunConfig.dataset must be R2R_CE or RxR_CE, got {self.dataset!r}")
         check_device(self.device, "RunConfig.device")
@@ -74,15 +78,20 @@ def seed_run_name(name: str, seed: int) -> str:
     return name if seed == 0 else f"{name}_seed{seed}"
 
 
-def _build(cls, data, where: str, fixed: dict | None = None):
-    """``cls(**data, **fixed)``; keys of ``fixed`` are set by the file's other sections, not here."""
+def _check_keys(cls, data, where: str, fixed: dict) -> None:
+    """``data`` is a mapping of ``cls``'s fields, less those of ``fixed``."""
     if not isinstance(data, dict):
         raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
-    fixed = fixed or {}
     known = {f.name for f in fields(cls)} - set(fixed)
     unknown = sorted(set(data) - known)
     if unknown:
         raise ConfigError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+
+
+def _build(cls, data, where: str, fixed: dict | None = None):
+    """``cls(**data, **fixed)``; keys of ``fixed`` are set by the file's other sections, not here."""
+    fixed = fixed or {}
+    _check_keys(cls, data, where, fixed)
     try:
         return cls(**data, **fixed)
     except (TypeError, ConfigError) as exc:
@@ -91,12 +100,12 @@ def _build(cls, data, where: str, fixed: dict | None = None):
 
 def load_run_config(path: str | Path) -> RunConfig:
     path = Path(path)
-    if not path.exists():
-        raise ConfigError(f"{path}: no such run config")
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such run config file")
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML ({exc})") from exc
+        data = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
+    except (yaml.YAMLError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not valid UTF-8 YAML ({exc})") from exc
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: expected a mapping at the top level")
     data = dict(data)
@@ -110,6 +119,8 @@ def load_run_config(path: str | Path) -> RunConfig:
     except (TypeError, ConfigError) as exc:
         raise ConfigError(f"{path}: planner: {exc}") from exc
     seed = data.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"{path}: seed must be an integer >= 0, got {seed!r}")
     train_data = data.pop("train", {}) or {}
     if not isinstance(train_data, dict):
         raise ConfigError(f"{path}: train: expected a mapping")
@@ -118,6 +129,7 @@ def load_run_config(path: str | Path) -> RunConfig:
     if not isinstance(dagger_data, dict):
         raise ConfigError(f"{path}: dagger: expected a mapping")
     dagger = None
+    _check_keys(DAggerConfig, dagger_data, f"{path}: dagger", {"seed": seed})  # also with iterations 0
     if dagger_data.get("iterations", 0):
         teacher = "ndtw" if data.get("dataset") == "RxR_CE" else "spl"
         dagger = _build(DAggerConfig, {"teacher": teacher, **dagger_data}, f"{path}: dagger", {"seed": seed})

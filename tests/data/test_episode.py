@@ -111,6 +111,7 @@ MALFORMED = {
     "bad tokens": (lambda d: EP(d)["instruction"].__setitem__("instruction_tokens", ["walk"]),
                    "instruction.instruction_tokens"),
     "duplicate id": (lambda d: d["episodes"][1].__setitem__("episode_id", 1), "duplicate"),
+    "duplicate id as a string": (lambda d: d["episodes"][1].__setitem__("episode_id", "1"), "duplicate"),
     "missing instruction": (lambda d: EP(d).pop("instruction"), "instruction"),
     "vocab not an object": (lambda d: d.__setitem__("instruction_vocab", [1]), "instruction_vocab"),
 }

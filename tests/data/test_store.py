@@ -6,13 +6,15 @@ import pytest
 
 from dgnav.data import store
 from dgnav.data.store import Benchmark
-from dgnav.errors import DatasetError
+from dgnav.errors import DatasetError, SceneError
 from tests.data.test_episode import VLNCE_R2R
+
+SCENE = VLNCE_R2R["episodes"][0]["scene_id"]
 
 
 @pytest.fixture
 def bench(tmp_path):
-    (tmp_path / "manifest.json").write_text("{}")
+    (tmp_path / "manifest.json").write_text(json.dumps({"scenes": {"train": [SCENE], "val_unseen": [], "test": []}}))
     path = tmp_path / "R2R_CE" / "train" / "train.json.gz"
     path.parent.mkdir(parents=True)
     path.write_bytes(gzip.compress(json.dumps({**VLNCE_R2R, "instruction_vocab": {"word_list": ["a"]}}).encode()))
@@ -42,3 +44,28 @@ def test_a_missing_split_names_its_file(bench):
     path.unlink()
     with pytest.raises(DatasetError, match="train.json.gz"):
         b.episodes("R2R_CE", "train")
+
+
+def test_an_episode_in_a_house_the_manifest_does_not_give_its_split_names_file_and_episode(bench):
+    b, path = bench
+    (b.root / "manifest.json").write_text(json.dumps({"scenes": {"train": ["house_000000"]}}))
+    with pytest.raises(DatasetError, match=r"train.json.gz: episode 1: field 'scene_id': .* not a train house"):
+        Benchmark(b.root).episodes("R2R_CE", "train")
+
+
+@pytest.mark.parametrize("text", ["{not json", "[]", "{}", '{"scenes": {"train": "house"}}'])
+def test_a_malformed_manifest_is_a_dataset_error_naming_it(tmp_path, text):
+    (tmp_path / "manifest.json").write_text(text)
+    with pytest.raises(DatasetError, match="manifest.json"):
+        Benchmark(tmp_path).scene_ids("train")
+
+
+def test_an_unreadable_scene_or_navgraph_file_is_a_scene_error_naming_it(bench):
+    b, _ = bench
+    (b.root / "scenes").mkdir()
+    (b.root / "scenes" / "house_1.json.gz").write_bytes(b"not gzip")
+    (b.root / "scenes" / "house_1.navgraph.json.gz").write_bytes(gzip.compress(b"{}"))
+    with pytest.raises(SceneError, match=r"house_1.json.gz: .*BadGzipFile"):
+        b.scene("house_1")
+    with pytest.raises(SceneError, match=r"house_1.navgraph.json.gz: KeyError\('scene_id'\)"):
+        b.navgraph("house_1")

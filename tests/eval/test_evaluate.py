@@ -159,3 +159,33 @@ def test_a_finished_folder_is_answered_whatever_the_worker_count(smoke_benchmark
     with pytest.raises(ConfigError, match="another config"):  # another evaluation is still refused
         evaluate_parallel(root, tmp_path, EvalConfig(policy="teacher", max_episodes=4), Broken(root), workers=2,
                           progress=False, min_per_worker=1)
+
+
+def test_bad_episodes_and_arguments_fail_before_anything_is_written(smoke_benchmark, tmp_path):
+    import dataclasses
+    import gzip
+    import shutil
+
+    from dgnav.data.episode import load_dataset, save_episodes
+    from dgnav.errors import DatasetError
+
+    root = tmp_path / "bench"
+    shutil.copytree(smoke_benchmark[0], root)
+    models, out = Models(oracle_factory(Benchmark(root))), tmp_path / "eval"
+    with pytest.raises(ConfigError, match="max_episodes must be >= 1"):
+        EvalConfig(max_episodes=0)
+    with pytest.raises(ConfigError, match="lockstep must be >= 1"):
+        evaluate(root, out, EvalConfig(policy="random"), models, progress=False, lockstep=0)
+    bench = Benchmark(root)
+    split, gt_path = bench.split_path("R2R_CE", "val_unseen"), bench.gt_path("R2R_CE", "val_unseen")
+    episodes, vocab = load_dataset(split)
+    gt = json.loads(gzip.decompress(gt_path.read_bytes()))
+    del gt[str(episodes[1].episode_id)]  # a ground-truth path missing
+    gt_path.write_bytes(gzip.compress(json.dumps(gt).encode()))
+    with pytest.raises(DatasetError, match=r"val_unseen_gt.json.gz: no ground-truth path for 1 episode"):
+        evaluate(root, out, EvalConfig(policy="random"), models, progress=False)
+    far = dataclasses.replace(episodes[2], start_position=(500.0, 0.0, 500.0))  # outside the house
+    save_episodes(split, episodes[:2] + [far] + episodes[3:], vocab)
+    with pytest.raises(DatasetError, match=rf"val_unseen.json.gz: episode {far.episode_id!r}: field 'start_position'"):
+        evaluate(root, out, EvalConfig(policy="random"), models, progress=False)
+    assert not out.exists()

@@ -223,9 +223,9 @@ def load_dataset(path: str | Path, scenes: Mapping | None = None) -> tuple[list[
     episodes, seen = [], set()
     for index, raw in enumerate(data["episodes"]):
         ep = _parse_episode(raw, path, index)
-        if ep.episode_id in seen:
-            _Checker(path, ep.episode_id).fail("episode_id", "duplicate episode_id in this file")
-        seen.add(ep.episode_id)
+        if str(ep.episode_id) in seen:  # everything downstream keys episodes on str(episode_id)
+            _Checker(path, ep.episode_id).fail("episode_id", "duplicate episode_id in this file (as a string)")
+        seen.add(str(ep.episode_id))
         episodes.append(ep)
     if scenes is not None:
         for ep in episodes:
@@ -279,7 +279,7 @@ def save_episodes(path: str | Path, episodes, vocab: dict | None = None) -> None
 
     The same episodes give byte-identical files.
     """
-    ids = [ep.episode_id for ep in episodes]
+    ids = [str(ep.episode_id) for ep in episodes]
     if len(set(ids)) != len(ids):
         raise DatasetError(f"{path}: duplicate episode_id among the episodes to save")
     data = {"episodes": [ep.to_dict() for ep in episodes]}

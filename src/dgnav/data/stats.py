@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from dgnav.data.episode import load_dataset
+from dgnav.data.store import DATASETS, Benchmark
+from dgnav.errors import DatasetError
 from dgnav.eval.metrics import path_length
-from dgnav.sim.scene_spec import SceneSpec
 
 # From docs/design.md (R2R-CE, VLN-CE paper): episode counts, average geodesic distance.
 R2R_CE_REFERENCE = {"train": 10819, "val_seen": 778, "val_unseen": 1839, "geodesic_mean_m": 10.0,
@@ -25,22 +26,22 @@ def _summary(values) -> str:
 
 
 def dataset_stats(root: str | Path) -> dict:
-    """Per dataset and split: counts, geodesic / path / instruction lengths, vocabulary, landmarks."""
-    import gzip
-
-    root = Path(root)
-    objects = {}
-    for p in sorted((root / "scenes").glob("house_*[0-9].json.gz")):
-        spec = SceneSpec.from_json(gzip.decompress(p.read_bytes()).decode())
-        objects[spec.scene_id] = {(o.color, o.category) for o in spec.objects}
+    """Per dataset and split: counts, geodesic / path / instruction lengths, vocabulary, landmarks.
+    ``root`` is a built benchmark (its manifest.json names the houses); a split folder without its
+    episode file, or a benchmark with none, is a DatasetError naming the path."""
+    bench = Benchmark(root)
+    house_ids = sorted({h for houses in bench.manifest["scenes"].values() for h in houses})
+    objects = {h: {(o.color, o.category) for o in bench.scene(h).objects} for h in house_ids}
     report = {}
-    for dataset in ("R2R_CE", "RxR_CE"):
-        for split_dir in sorted((root / dataset).glob("*")):
+    for dataset in DATASETS:
+        for split_dir in sorted(p for p in (bench.root / dataset).glob("*") if p.is_dir()):
             split = split_dir.name
             path = split_dir / f"{split}.json.gz"
             if not path.exists():
-                continue
+                raise DatasetError(f"{split_dir}: a split folder without its episode file {path.name}")
             episodes, vocab = load_dataset(path)
+            if vocab is not None and not isinstance(vocab.get("word_list"), list):
+                raise DatasetError(f"{path}: field 'instruction_vocab.word_list': missing or not a list")
             words = [len(e.instruction.instruction_text.split()) for e in episodes]
             landmarks = Counter()
             for e in episodes:
@@ -62,6 +63,8 @@ def dataset_stats(root: str | Path) -> dict:
                 "goals_per_start_hub": _summary(goals_per_hub),
                 "landmark_mentions": dict(landmarks.most_common(8)),
             }
+    if not report:
+        raise DatasetError(f"{bench.root}: no episode files under {' or '.join(DATASETS)}")
     return report
 
 

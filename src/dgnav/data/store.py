@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import gzip
 import json
+import zlib
 from collections import OrderedDict
 from functools import cached_property
 from pathlib import Path
@@ -19,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from dgnav.data import coords
-from dgnav.data.episode import Episode, load_dataset, load_gt
-from dgnav.errors import DatasetError
+from dgnav.data.episode import Episode, check_episode_in_scene, load_dataset, load_gt
+from dgnav.errors import DatasetError, SceneError
 from dgnav.sim.navgraph import NavGraph
 from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.scene_spec import SceneSpec
@@ -60,7 +61,15 @@ class Benchmark:
 
     @cached_property
     def manifest(self) -> dict:
-        return json.loads((self.root / "manifest.json").read_text())
+        path = self.root / "manifest.json"
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:  # json.JSONDecodeError and UnicodeDecodeError are ValueErrors
+            raise DatasetError(f"{path}: not a readable JSON manifest ({exc})") from exc
+        scenes = data.get("scenes") if isinstance(data, dict) else None
+        if not isinstance(scenes, dict) or not all(isinstance(v, list) for v in scenes.values()):
+            raise DatasetError(f"{path}: field 'scenes': expected an object of split -> list of house ids")
+        return data
 
     def scene_ids(self, split: str) -> list[str]:
         """Scene ids of a split (val_seen shares the train scenes)."""
@@ -69,15 +78,20 @@ class Benchmark:
             raise DatasetError(f"{self.root}: unknown split {split!r}")
         return list(self.manifest["scenes"][key])
 
-    def _read(self, name: str) -> str:
+    def _parse(self, name: str, parse):
+        """``parse`` of the text of the gzipped scene file ``name``; a :class:`SceneError` naming the file
+        when it is missing, not gzipped text, or not what ``parse`` reads."""
         path = self.root / "scenes" / name
         if not path.exists():
             raise DatasetError(f"{path}: missing from the benchmark")
-        return gzip.decompress(path.read_bytes()).decode()
+        try:
+            return parse(gzip.decompress(path.read_bytes()).decode())
+        except (SceneError, OSError, EOFError, ValueError, KeyError, TypeError, zlib.error) as exc:
+            raise SceneError(f"{path}: {exc!r}") from exc
 
     def scene(self, scene_id: str) -> SceneSpec:
         if scene_id not in self._scenes:
-            self._scenes[scene_id] = SceneSpec.from_json(self._read(f"{scene_id}.json.gz"))
+            self._scenes[scene_id] = self._parse(f"{scene_id}.json.gz", SceneSpec.from_json)
         return self._scenes[scene_id]
 
     def scenes(self, scene_ids) -> dict[str, SceneSpec]:
@@ -85,7 +99,7 @@ class Benchmark:
 
     def navgraph(self, scene_id: str) -> NavGraph:
         if scene_id not in self._graphs:
-            self._graphs[scene_id] = NavGraph.from_json(self._read(f"{scene_id}.navgraph.json.gz"))
+            self._graphs[scene_id] = self._parse(f"{scene_id}.navgraph.json.gz", NavGraph.from_json)
         return self._graphs[scene_id]
 
     def navmesh(self, scene_id: str, agent_radius_m: float = 0.1) -> NavMesh:
@@ -100,7 +114,23 @@ class Benchmark:
         return self.root / dataset / split / f"{split}.json.gz"
 
     def episodes(self, dataset: str, split: str) -> list[Episode]:
-        return split_dataset(self.split_path(dataset, split))[0]
+        """The split's episodes; one whose scene is not a house of the split in the manifest is a
+        :class:`DatasetError` naming the episode file, the episode and its scene."""
+        path = self.split_path(dataset, split)
+        episodes, known = split_dataset(path)[0], set(self.scene_ids(split))
+        for e in episodes:
+            if e.scene_id not in known:
+                raise DatasetError(f"{path}: episode {e.episode_id!r}: field 'scene_id': {e.scene_id!r} is not a "
+                                   f"{split} house of {self.root / 'manifest.json'}")
+        return episodes
+
+    def check_navigable(self, dataset: str, split: str, episodes) -> None:
+        """:func:`~dgnav.data.episode.check_episode_in_scene` for each of ``episodes`` (of that split):
+        start and goal navigable and connected, else a :class:`DatasetError` naming file and episode."""
+        path = self.split_path(dataset, split)
+        navmeshes = {s: self.navmesh(s) for s in sorted({e.scene_id for e in episodes})}
+        for e in episodes:
+            check_episode_in_scene(e, navmeshes, path)
 
     def gt_path(self, dataset: str, split: str) -> Path:
         return self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")

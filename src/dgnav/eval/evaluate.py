@@ -30,9 +30,10 @@ from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.records import append_record, read_records, write_records
 from dgnav.eval.regret import TeacherShadow
 from dgnav.eval.summary import summarise_records
-from dgnav.io import dumps_json, sha256_file
+from dgnav.io import atomic_write_bytes, dumps_json, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.sim.env import NavEnv
+from dgnav.validation import check_field_types
 
 POLICIES = ("planner", "random", "teacher")
 
@@ -52,6 +53,14 @@ class EvalConfig:
     teacher_mix: float = 0.0  # with teacher_shadow: ... and at each decision with this probability
 
     def __post_init__(self):
+        check_field_types(self)
+        if self.max_episodes is not None and self.max_episodes < 1:
+            raise ConfigError(f"EvalConfig.max_episodes must be >= 1 (None: all), got {self.max_episodes}")
+        if self.max_planning_steps is not None and self.max_planning_steps < 1:
+            raise ConfigError(f"EvalConfig.max_planning_steps must be >= 1 (None: the dataset's), "
+                              f"got {self.max_planning_steps}")
+        if self.seed < 0:
+            raise ConfigError(f"EvalConfig.seed must be >= 0, got {self.seed}")
         if self.policy not in POLICIES:
             raise ConfigError(f"EvalConfig.policy must be one of {POLICIES}, got {self.policy!r}")
         if self.teacher_first < 0 or (self.teacher_first and not self.teacher_shadow):
@@ -128,7 +137,24 @@ def _claim(out_dir: Path, meta: dict) -> None:
     if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
         raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other episodes, "
                           f"other model checkpoints or another sharding; use another folder (tag) or delete it")
-    meta_path.write_text(json.dumps(meta, indent=1, sort_keys=True))
+    atomic_write_bytes(meta_path, json.dumps(meta, indent=1, sort_keys=True).encode())
+
+
+def checked_episodes(bench: Benchmark, config: EvalConfig) -> tuple[list, dict[str, np.ndarray]]:
+    """The episodes ``config`` evaluates and the split's ground-truth paths (str(episode_id) ->
+    (K, 2)), checked before anything is written: each episode's scene a house of the split, its start
+    and goal navigable and connected, its ground-truth path present; else a DatasetError naming
+    the file and the episode."""
+    episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
+    if not episodes:
+        raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
+    bench.check_navigable(config.dataset, config.split, episodes)
+    gt = bench.gt_locations(config.dataset, config.split)
+    missing = [str(e.episode_id) for e in episodes if str(e.episode_id) not in gt]
+    if missing:
+        raise DatasetError(f"{bench.gt_path(config.dataset, config.split)}: no ground-truth path for "
+                           f"{len(missing)} episode(s), e.g. {missing[:5]}")
+    return episodes, gt
 
 
 def _finished(out_dir: Path, meta: dict, episodes) -> dict | None:
@@ -169,11 +195,11 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
     batched forward; the records are the same up to float rounding in the planner's scores
     (a near-tie may then flip), and they are appended as episodes finish."""
+    if lockstep < 1:
+        raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
     out_dir = Path(out_dir)
     bench = Benchmark(bench_root)
-    episodes = episode_subset(bench.episodes(config.dataset, config.split), config.max_episodes)
-    if not episodes:
-        raise DatasetError(f"{bench.split_path(config.dataset, config.split)}: no episodes")
+    episodes, gt = checked_episodes(bench, config)
     meta = _meta(bench_root, config, fingerprint, shard)
     if shard is None and (done := _finished(out_dir, meta, episodes)) is not None:
         return done  # e.g. made by evaluate_parallel
@@ -184,12 +210,9 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
         texts = [texts[i] for i in perm]
     records_path = out_dir / "records.jsonl"
     done = {r["episode_id"] for r in read_records(records_path)}
-    gt = bench.gt_locations(config.dataset, config.split)
     agent = MapAgentConfig(max_planning_steps=config.planning_steps, gamma=config.gamma)
     todo = [(k, e) for k, e in enumerate(episodes)
             if str(e.episode_id) not in done and (shard is None or k % shard[1] == shard[0])]
-    if lockstep < 1:
-        raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
     scenes = bench.scenes(sorted({e.scene_id for _, e in todo})) if todo else []
     envs = [NavEnv(scenes) for _ in range(min(lockstep, len(todo)))]
     bar = tqdm(total=len(todo), desc=f"eval {config.policy} {config.split}", disable=not progress)
@@ -253,8 +276,10 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
+    if lockstep < 1:
+        raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
     out_dir = Path(out_dir)
-    episodes = episode_subset(Benchmark(bench_root).episodes(config.dataset, config.split), config.max_episodes)
+    episodes, _ = checked_episodes(Benchmark(bench_root), config)  # before any worker starts or file is written
     workers = min(workers, max(1, len(episodes) // min_per_worker))
     if workers <= 1:  # (which answers a finished folder itself)
         return evaluate(bench_root, out_dir, config, make_models(), progress, fingerprint=fingerprint,

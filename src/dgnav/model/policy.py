@@ -46,6 +46,7 @@ from dgnav.model.planner_inputs import (
     metric_positions,
 )
 from dgnav.model.sub_instruction import SubInstructionPointer
+from dgnav.validation import check_field_types
 
 OFF_BY_DEFAULT = ("metric_positions", "sub_instruction_pointer")
 KIND = "planner"  # the kind of its checkpoints (dgnav.checkpoint)
@@ -72,6 +73,10 @@ class PlannerConfig:
     sub_instruction_pointer: bool = False  # point at the current sub-instruction (dgnav.model.sub_instruction)
 
     def __post_init__(self):
+        check_field_types(self)
+        if self.hidden < 1 or self.heads < 1 or (self.esem_hidden is not None and self.esem_hidden < 1):
+            raise ConfigError(f"PlannerConfig needs hidden, heads and esem_hidden (or None) >= 1, got "
+                              f"{self.hidden}, {self.heads}, {self.esem_hidden}")
         if self.hidden % self.heads or self.hidden % 2:
             raise ConfigError(f"PlannerConfig.hidden ({self.hidden}) must be even and divide by heads ({self.heads})")
         if min(self.graph_layers, self.text_dim, self.view_dim) < 1 or min(self.text_layers, self.pano_layers) < 0:

@@ -40,6 +40,7 @@ from dgnav.train.loop import FitSpec, check_schedule, fit
 from dgnav.train.stage_a_loss import StageALoss
 from dgnav.train.step_metrics import evaluate_steps
 from dgnav.train.step_samples import StepSamples
+from dgnav.validation import check_field_types
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,12 @@ class PlannerTrainConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
 
     def __post_init__(self):
+        check_field_types(self)
         if self.epochs < 1 or self.rollouts_per_batch < 1 or not self.lr > 0 or not self.omega_lr > 0:
             raise ConfigError("PlannerTrainConfig needs epochs, rollouts_per_batch >= 1 and positive learning rates")
+        if self.weight_decay < 0 or not self.grad_clip > 0 or self.seed < 0:
+            raise ConfigError(f"PlannerTrainConfig needs weight_decay >= 0, grad_clip > 0 and seed >= 0, got "
+                              f"{self.weight_decay}, {self.grad_clip}, {self.seed}")
         if self.paraphrases < 0:
             raise ConfigError(f"PlannerTrainConfig.paraphrases must be >= 0, got {self.paraphrases}")
         if self.augment_paths < 0:

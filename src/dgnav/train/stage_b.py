@@ -42,6 +42,7 @@ from dgnav.sim.env import NavEnv
 from dgnav.train.loop import deterministic_training
 from dgnav.train.run_log import RunLog
 from dgnav.train.step_samples import StepSamples
+from dgnav.validation import check_field_types
 
 
 @dataclass(frozen=True)
@@ -65,6 +66,17 @@ class DAggerConfig:
     seed: int = 0
 
     def __post_init__(self):
+        check_field_types(self)
+        if self.teacher not in ("spl", "ndtw"):
+            raise ConfigError(f"DAggerConfig.teacher must be 'spl' (R2R) or 'ndtw' (RxR), got {self.teacher!r}")
+        if not self.lr > 0 or not self.omega_lr > 0 or self.weight_decay < 0 or not self.grad_clip > 0:
+            raise ConfigError("DAggerConfig needs positive learning rates, weight_decay >= 0 and grad_clip > 0")
+        if min(self.max_planning_steps, self.max_bad_steps) < 1 or self.seed < 0:
+            raise ConfigError("DAggerConfig needs max_planning_steps and max_bad_steps >= 1 and seed >= 0")
+        try:
+            GammaConfig(gamma_fix=self.gamma_fix)
+        except ConfigError as exc:
+            raise ConfigError(f"DAggerConfig.gamma_fix: {exc}") from exc
         if min(self.iterations, self.episodes_per_iter, self.decay, self.updates_per_iter, self.batch_size,
                self.rollout_envs) < 1:
             raise ConfigError("DAggerConfig needs iterations, episodes_per_iter, decay, updates_per_iter, "
