@@ -79,8 +79,9 @@ class Benchmark:
         return list(self.manifest["scenes"][key])
 
     def _parse(self, name: str, parse):
-        """``parse`` of the text of the gzipped scene file ``name``; a :class:`SceneError` naming the file
-        when it is missing, not gzipped text, or not what ``parse`` reads."""
+        """``parse`` of the text of the gzipped scene file ``name``: a :class:`DatasetError` naming the
+        file when it is missing, a :class:`SceneError` naming it when it is not gzipped text or not
+        what ``parse`` reads."""
         path = self.root / "scenes" / name
         if not path.exists():
             raise DatasetError(f"{path}: missing from the benchmark")
