@@ -58,6 +58,7 @@ class Benchmark:
         self._scenes: dict[str, SceneSpec] = {}
         self._graphs: dict[str, NavGraph] = {}
         self._navmeshes: dict[str, NavMesh] = {}
+        self._gt: dict[tuple[str, str], dict[str, np.ndarray]] = {}
 
     @cached_property
     def manifest(self) -> dict:
@@ -137,9 +138,13 @@ class Benchmark:
         return self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
 
     def gt_locations(self, dataset: str, split: str) -> dict[str, np.ndarray]:
-        """str(episode_id) -> the ground-truth follower's positions (K, 2), floor frame."""
-        path = self.gt_path(dataset, split)
-        return {eid: coords.from_habitat_path(v["locations"]) for eid, v in load_gt(path).items()}
+        """str(episode_id) -> the ground-truth follower's positions (K, 2), floor frame; read once per
+        split by this Benchmark (the teacher policy asks for it at every episode)."""
+        if (dataset, split) not in self._gt:
+            path = self.gt_path(dataset, split)
+            self._gt[dataset, split] = {eid: coords.from_habitat_path(v["locations"])
+                                        for eid, v in load_gt(path).items()}
+        return dict(self._gt[dataset, split])
 
     def vocab(self, dataset: str) -> dict | None:
         vocab = split_dataset(self.split_path(dataset, "train"))[1]
