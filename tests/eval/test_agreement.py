@@ -52,10 +52,25 @@ def test_teacher_agreement_counts_steps_by_kind(rollouts):  # noqa: F811
     plain = teacher_agreement(model, samples)
     assert plain["all"]["agreement"] == pytest.approx(100 * evaluate_steps(model, samples)["accuracy"])
     shuffled = with_shuffled_words(samples, seed=1)
-    perm = np.random.default_rng(1).permutation(len(samples.words))
-    assert all(a is samples.words[p] for a, p in zip(shuffled.words, perm))
+    assert sorted(map(id, shuffled.words)) == sorted(map(id, samples.words))  # a permutation
     assert samples.words == [o[0] for o in samples.options]  # the original is left as it was
     assert shuffled.rollouts is samples.rollouts and teacher_agreement(model, shuffled)["all"]["steps"] == len(labels)
+
+
+def test_shuffled_words_never_come_from_the_rollouts_own_path():
+    # six rollouts on three paths, two instructions each: a plain permutation of six gives some
+    # rollout its own path's words with probability about 0.9
+    texts = [f"path {t} words {k}" for t in range(3) for k in range(2)]
+    data = [{"records": [StepRecord(1, [0], [[0]], np.zeros((3, 7), np.float32), np.zeros((3, 3), np.float32), 2)],
+             "episode_id": f"e{i}", "trajectory_id": str(i // 2), "instructions": [t]} for i, t in enumerate(texts)]
+    samples = StepSamples(data, {t: np.full((2, 4), i, np.float32) for i, t in enumerate(texts)})
+    for seed in range(20):
+        shuffled = with_shuffled_words(samples, seed)
+        got = [int(w[0, 0]) // 2 for w in shuffled.words]  # the path whose words each rollout reads
+        assert all(g != i // 2 for i, g in enumerate(got)), (seed, got)
+        assert sorted(int(w[0, 0]) for w in shuffled.words) == list(range(6))
+    same = with_shuffled_words(samples, 3)
+    assert all(a is b for a, b in zip(same.words, with_shuffled_words(samples, 3).words))  # fixed by the seed
 
 
 def _first_step(bearings_deg, dist_m, label_ghost, text):

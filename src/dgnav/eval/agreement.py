@@ -22,6 +22,7 @@ import re
 import numpy as np
 import torch
 
+from dgnav.eval.evaluate import shuffled_across_paths
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.step_samples import StepSamples
 
@@ -41,9 +42,12 @@ def first_turn(text: str) -> str:
 
 
 def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
-    """A shallow copy of ``samples`` whose rollouts read each other's words (a fixed permutation)."""
+    """A shallow copy of ``samples`` whose rollouts read each other's words: a fixed permutation
+    that gives no rollout the words of its own path (its ``trajectory_id``, else its
+    ``episode_id``; :func:`~dgnav.eval.evaluate.shuffled_across_paths`, as SR's shuffled control)."""
     out = copy.copy(samples)
-    perm = np.random.default_rng(seed).permutation(len(samples.words))
+    paths = [r.get("trajectory_id", r.get("episode_id", i)) for i, r in enumerate(samples.rollouts)]
+    perm = shuffled_across_paths(paths, np.random.default_rng(seed))
     out.words = [samples.words[p] for p in perm]
     return out
 
