@@ -95,6 +95,14 @@ def test_calibrate_and_json_round_trip():
     assert gamma_from_sigma(stats.sigma_low, g) == pytest.approx(0.5)
     assert gamma_from_sigma(stats.sigma_max, g) == pytest.approx(0.25)
     assert SigmaStats.from_json(stats.to_json()) == stats
+    # a calibration to another gamma range carries that range (and its top as gamma_fix)
+    wide = calibrate(sigmas, gamma_min=0.2, gamma_max=0.6)
+    for strategy in ("global_linear", "conditional_linear"):
+        g = GammaConfig.from_stats(wide, strategy)
+        assert (g.gamma_min, g.gamma_max, g.gamma_fix) == (0.2, 0.6, 0.6)
+        assert gamma_from_sigma(wide.sigma_max, g) == pytest.approx(0.2)
+    assert gamma_from_sigma(wide.sigma_low, GammaConfig.from_stats(wide, "global_linear")) == pytest.approx(0.6)
+    assert GammaConfig.from_stats(wide, "conditional_linear", gamma_fix=0.4).gamma_fix == 0.4
     with pytest.raises(ConfigError, match="version"):
         SigmaStats.from_json(stats.to_json().replace('"version": 1', '"version": 9'))
     with pytest.raises(ConfigError):

@@ -88,9 +88,12 @@ class GammaConfig:
 
     @classmethod
     def from_stats(cls, stats: SigmaStats, strategy: str, **overrides) -> GammaConfig:
-        """A config whose sigma_med, sigma_max, alpha, beta come from a calibration."""
-        return cls(strategy=strategy, sigma_med=stats.sigma_med, sigma_max=stats.sigma_max, alpha=stats.alpha,
-                   beta=stats.beta, dispersion_mode=stats.dispersion_mode, **overrides)
+        """A config whose sigma_med, sigma_max, alpha, beta and gamma range come from a calibration
+        (gamma_fix, the low-dispersion threshold, is the range's top); ``overrides`` win."""
+        calibrated = dict(sigma_med=stats.sigma_med, sigma_max=stats.sigma_max, alpha=stats.alpha, beta=stats.beta,
+                          gamma_min=stats.gamma_min, gamma_max=stats.gamma_max, gamma_fix=stats.gamma_max,
+                          dispersion_mode=stats.dispersion_mode)
+        return cls(strategy=strategy, **(calibrated | overrides))
 
 
 def _shape(x: float, config: GammaConfig) -> float:
