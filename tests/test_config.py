@@ -94,6 +94,11 @@ def test_the_seed_is_set_once_for_every_stage(tmp_path):
     p.write_text("name: x\nseed: 3\ndataset: RxR_CE\ndagger: {iterations: 2}\n")
     run = load_run_config(p)
     assert run.train.seed == 3 and run.dagger.seed == 3 and run.dagger.teacher == "ndtw"
+    assert run.dagger.max_planning_steps == 25  # RxR's budget, as in Stage A and evaluation
+    p.write_text("name: x\ndataset: RxR_CE\ndagger: {iterations: 2, max_planning_steps: 9}\n")
+    assert load_run_config(p).dagger.max_planning_steps == 9
+    p.write_text("name: x\ndagger: {iterations: 2}\n")
+    assert (load_run_config(p).dagger.teacher, load_run_config(p).dagger.max_planning_steps) == ("spl", 15)
     p.write_text("name: x\ntrain: {seed: 3}\n")
     with pytest.raises(ConfigError, match="unknown key.*seed"):
         load_run_config(p)

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import yaml
 
+from dgnav.data.store import PLANNING_STEPS, TEACHERS
 from dgnav.devices import check_device, check_precision
 from dgnav.errors import ConfigError
 from dgnav.model.policy import PlannerConfig
@@ -131,7 +132,8 @@ def load_run_config(path: str | Path) -> RunConfig:
     dagger = None
     _check_keys(DAggerConfig, dagger_data, f"{path}: dagger", {"seed": seed})  # also with iterations 0
     if dagger_data.get("iterations", 0):
-        teacher = "ndtw" if data.get("dataset") == "RxR_CE" else "spl"
-        dagger = _build(DAggerConfig, {"teacher": teacher, **dagger_data}, f"{path}: dagger", {"seed": seed})
+        dataset = data.get("dataset", "R2R_CE")
+        defaults = {"teacher": TEACHERS.get(dataset, "spl"), "max_planning_steps": PLANNING_STEPS.get(dataset, 15)}
+        dagger = _build(DAggerConfig, defaults | dagger_data, f"{path}: dagger", {"seed": seed})
     run = _build(RunConfig, data, str(path), {"planner": planner_cfg, "train": train, "dagger": dagger})
     return run

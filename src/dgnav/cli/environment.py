@@ -61,7 +61,7 @@ def _cmd_dataset_stats(args) -> None:
 
 def _cmd_teacher_agent(args) -> None:
     from dgnav.agent.teacher_eval import format_table, gamma_sweep, oracle_factory
-    from dgnav.data.store import Benchmark
+    from dgnav.data.store import PLANNING_STEPS, Benchmark
 
     bench = Benchmark(_benchmark_dir(args.profile, args.root))
     if args.waypoints == "oracle":
@@ -71,7 +71,7 @@ def _cmd_teacher_agent(args) -> None:
 
         predictor = load_predictor(args.waypoints)
         waypoints_for = lambda scene_id: predictor  # noqa: E731 (one predictor for every scene)
-    steps = args.planning_steps or (25 if args.dataset == "RxR_CE" else 15)
+    steps = args.planning_steps or PLANNING_STEPS[args.dataset]
     stats, summaries = gamma_sweep(bench, waypoints_for, args.dataset, args.split, args.max_episodes, args.seed,
                                    steps)
     print(f"sigma calibrated on {args.dataset} val_seen ({stats.n} steps): median {stats.sigma_med:.3f} rad, "

@@ -27,6 +27,8 @@ from dgnav.sim.navmesh import NavMesh
 from dgnav.sim.scene_spec import SceneSpec
 
 DATASETS = ("R2R_CE", "RxR_CE")
+PLANNING_STEPS = {"R2R_CE": 15, "RxR_CE": 25}  # each dataset's planning-step budget (docs/design.md 2.5)
+TEACHERS = {"R2R_CE": "spl", "RxR_CE": "ndtw"}  # each dataset's teacher (dgnav.agent.teacher.make_teacher)
 _PARSED: OrderedDict[tuple, tuple[tuple[Episode, ...], dict | None]] = OrderedDict()  # file version -> parsed
 
 

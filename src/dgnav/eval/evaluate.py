@@ -25,7 +25,7 @@ from tqdm.auto import tqdm
 from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
-from dgnav.data.store import Benchmark
+from dgnav.data.store import PLANNING_STEPS, TEACHERS, Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.records import append_record, read_records, write_records
 from dgnav.eval.regret import TeacherShadow
@@ -72,7 +72,7 @@ class EvalConfig:
 
     @property
     def planning_steps(self) -> int:
-        return self.max_planning_steps or (25 if self.dataset == "RxR_CE" else 15)
+        return self.max_planning_steps or PLANNING_STEPS[self.dataset]
 
     def to_dict(self) -> dict:
         """The config as claimed in eval_config.json; ``teacher_shadow``, ``teacher_first`` and
@@ -174,7 +174,7 @@ def episode_policy(config: EvalConfig, models: Models, bench: Benchmark, episode
                    keep_maps: bool = False):
     """The policy ``config`` names for one episode (planner, random ghost or teacher)."""
     if config.policy == "teacher":
-        return make_teacher("ndtw" if config.dataset == "RxR_CE" else "spl", bench.navmesh(episode.scene_id), episode,
+        return make_teacher(TEACHERS[config.dataset], bench.navmesh(episode.scene_id), episode,
                             bench.gt_locations(config.dataset, config.split).get(str(episode.episode_id)))
     if config.policy == "random":
         from dgnav.agent.policies import RandomGhostPolicy

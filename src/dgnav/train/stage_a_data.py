@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dgnav.data.store import PLANNING_STEPS, TEACHERS
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
@@ -21,9 +22,8 @@ def stage_a_configs(profile: str, dataset: str = "R2R_CE", seed: int = 0) -> dic
     from dgnav.train.offline import CollectConfig
 
     size = get_profile(profile)
-    steps = 25 if dataset == "RxR_CE" else 15
     return {split: CollectConfig(dataset=dataset, split=split, rollouts_per_path=rollouts, max_paths=cap,
-                                 max_planning_steps=steps, teacher="ndtw" if dataset == "RxR_CE" else "spl", seed=seed)
+                                 max_planning_steps=PLANNING_STEPS[dataset], teacher=TEACHERS[dataset], seed=seed)
             for split, rollouts, cap in (("train", size.rollouts_per_path, size.max_paths),
                                          ("val_seen", 1, size.val_paths))}
 
