@@ -98,8 +98,12 @@ x, y = torch.randn(44, 3), torch.randn(44, 1)
 model = Net()
 init = {k: v.tolist() for k, v in model.state_dict().items()}
 
+reps = torch.tensor([i % 3 + 1 for i in range(44)])  # sample i holds i % 3 + 1 items, as a unit holds steps
+
 def batch_loss(idx):  # two forwards in one loss, as the planner's options make
-    return torch.nn.functional.mse_loss(model.body(x[idx]), y[idx]) + 0.1 * model.body(-x[idx]).square().mean()
+    rows = idx.repeat_interleave(reps[idx])
+    (share,) = distributed.share_factors([len(rows)])  # the ranks hold different numbers of items
+    return share * torch.nn.functional.mse_loss(model.body(x[rows]), y[rows]) + 0.1 * model.body(-x[idx]).square().mean()
 
 spec = FitSpec("toy", {}, {"n": 44}, epochs=2, batch_size=batch, lr=0.05, weight_decay=0.01, seed=0,
                final_name="toy.pt", grad_clip=1.0, optimizer="adamw")
@@ -112,7 +116,8 @@ fit(model, 44, batch_loss, lambda: {}, out, spec, progress=False)
 @pytest.mark.slow
 def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(tmp_path):
     """DistributedDataParallel: 2 ranks x 3 samples a batch = 1 process x 6 (44 samples: the last
-    global batch holds 2, one a rank), to float rounding; the ranks' replicas are identical."""
+    global batch holds 2, one a rank), to float rounding, also where samples hold different numbers
+    of items (weighed by ``share_factors``); the ranks' replicas are identical."""
     (tmp_path / "same.py").write_text(SAME_BATCH)
     one = subprocess.run([sys.executable, str(tmp_path / "same.py"), str(tmp_path / "one"), "6"], timeout=240,
                          capture_output=True, text=True)

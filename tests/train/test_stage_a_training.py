@@ -10,7 +10,7 @@ from dgnav.agent.policies import PlannerPolicy, RandomGhostPolicy, RecordingTeac
 from dgnav.agent.teacher import GeodesicTeacher
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.batch import collate
-from dgnav.model.policy import PlannerConfig, load_planner
+from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
 from dgnav.sim.env import EnvConfig, NavEnv
 from dgnav.sim.navmesh import NavMesh
@@ -133,7 +133,7 @@ def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
     assert drawn == {"right", 100.0, 101.0, 102.0}
 
 
-def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(rollouts, tmp_path):
+def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(rollouts, tmp_path, monkeypatch):
     data, _ = rollouts
     assert all(r.position_xy is not None for r in data[0]["records"])  # the recording teacher keeps them
     n = len(data[0]["records"])
@@ -155,6 +155,20 @@ def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(roll
     assert cfg.to_dict()["pointer_weight"] == 0.5 and "pointer_weight" not in PlannerTrainConfig().to_dict()
     history = train_planner(samples, samples, tmp_path / "ptr", cfg, progress=False)
     assert math.isfinite(history["epochs"][-1]["val_loss"])
+
+    # under torchrun each term's mean is weighed by this rank's share of the global batch's items
+    from dgnav.train import distributed
+    from dgnav.train.stage_a_loss import StageALoss
+
+    model = DGNavPlanner(cfg.planner).eval()  # eval: no dropout, the same loss at every call
+    units = list(range(len(samples.units)))
+    spans = samples.pointer_targets(samples.unit_steps(units))
+    terms = {w: float(StageALoss(model, samples, replace(cfg, pointer_weight=w))(units)) for w in (0.0, 0.5)}
+    asked = []
+    monkeypatch.setattr(distributed, "share_factors", lambda counts: asked.append(counts) or [3.0, 0.5])
+    weighed = float(StageALoss(model, samples, cfg)(units))
+    assert asked == [[len(spans), int((spans[:, 0] >= 0).sum())]] and 0 < asked[0][1] < asked[0][0]
+    assert weighed == pytest.approx(3 * terms[0.0] + 0.5 * (terms[0.5] - terms[0.0]), rel=1e-5)
     with pytest.raises(ConfigError, match="pointer_weight"):
         PlannerTrainConfig(pointer_weight=-1.0)
 

@@ -18,7 +18,11 @@ and gloo otherwise; it is a no-op for a plain single process. The training loop
 * writes checkpoints, logs and TensorBoard scalars from rank 0 only.
 
 With equal shares DDP's mean over ranks is the mean over the global batch, so two ranks with
-``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``). A
+``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``). Where
+a sample holds a varying number of items (a Stage A unit: a rollout of 1-15 steps, a pack of
+relabelled steps), each rank scales its mean by :func:`share_factors`, so that the average over the
+ranks is still the mean over the global batch's steps. The logged training loss is the mean of the
+global batches' losses (:func:`mean_over_ranks`). A
 run whose sample count is not a multiple of the world size repeats that few samples an epoch.
 
     torchrun --standalone --nproc_per_node 2 -m dgnav.cli train --config configs/dgnav.yaml
@@ -126,6 +130,28 @@ def gather_objects(obj) -> list:
     out = [None] * dist.get_world_size()
     dist.all_gather_object(out, obj)
     return out
+
+
+def share_factors(counts) -> list[float]:
+    """For each of this rank's ``counts`` (the items a loss term averages over), ``world * count /
+    (the count summed over the ranks)``: a rank's mean times its factor, averaged over the ranks as
+    DDP averages gradients, is the mean over the global batch's items (0 where no rank has any).
+    1.0 each outside torchrun. A collective: every rank calls it with as many counts."""
+    if not dist.is_initialized():
+        return [1.0] * len(counts)
+    t = torch.tensor([float(c) for c in counts], dtype=torch.float64, device=_collective_device())
+    dist.all_reduce(t)
+    world = dist.get_world_size()
+    return [world * c / total if total else 0.0 for c, total in zip(counts, t.tolist())]
+
+
+def mean_over_ranks(value: float) -> float:
+    """The mean of ``value`` over the ranks (itself outside torchrun); a collective."""
+    if not dist.is_initialized():
+        return value
+    t = torch.tensor([value], dtype=torch.float64, device=_collective_device())
+    dist.all_reduce(t)
+    return t.item() / dist.get_world_size()
 
 
 def all_true(flag: bool) -> bool:

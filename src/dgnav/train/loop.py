@@ -190,7 +190,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             bad_in_row = 0
             if loss is not None:
                 loss.backward()  # under torchrun DDP averages the gradients across ranks here
-                losses.append(loss.item())
+                losses.append(distributed.mean_over_ranks(loss.item()))  # the global batch's loss
             if spec.grad_clip:
                 torch.nn.utils.clip_grad_norm_(params, spec.grad_clip)
             opt.step()
