@@ -103,7 +103,8 @@ reps = torch.tensor([i % 3 + 1 for i in range(44)])  # sample i holds i % 3 + 1 
 def batch_loss(idx):  # two forwards in one loss, as the planner's options make
     rows = idx.repeat_interleave(reps[idx])
     (share,) = distributed.share_factors([len(rows)])  # the ranks hold different numbers of items
-    return share * torch.nn.functional.mse_loss(model.body(x[rows]), y[rows]) + 0.1 * model.body(-x[idx]).square().mean()
+    fit_term = torch.nn.functional.mse_loss(model.body(x[rows]), y[rows])
+    return share * fit_term + 0.1 * model.body(-x[idx]).square().mean()
 
 spec = FitSpec("toy", {}, {"n": 44}, epochs=2, batch_size=batch, lr=0.05, weight_decay=0.01, seed=0,
                final_name="toy.pt", grad_clip=1.0, optimizer="adamw")

@@ -117,3 +117,54 @@ def test_training_on_a_gpu_holds_attention_to_its_math_kernel(monkeypatch):
     train(torch.nn.Linear(2, 2))
     assert seen == [every, math_only]
     assert fit.__wrapped__ and dagger.__wrapped__  # both train under it
+
+
+def _toy_spec(**kw):
+    return FitSpec("toy", {}, {"n": 12}, epochs=3, batch_size=3, lr=0.1, weight_decay=0.0, seed=0,
+                   final_name="toy.pt", **kw)
+
+
+def test_a_kill_between_the_checkpoint_and_the_logs_is_caught_up_on_resume(tmp_path, monkeypatch):
+    import json
+
+    torch.manual_seed(0)
+    x, y = torch.randn(12, 3), torch.randn(12, 1)
+    model = torch.nn.Linear(3, 1)
+    real = loop.write_json
+
+    def dies_at_the_last_history(path, obj):
+        if path.name == "history.json" and len(obj["epochs"]) == 3:
+            raise KeyboardInterrupt  # last.pt of epoch 3 is written, history.json and the logs are not
+        real(path, obj)
+
+    monkeypatch.setattr(loop, "write_json", dies_at_the_last_history)
+    with pytest.raises(KeyboardInterrupt):
+        fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
+            _toy_spec(), progress=False)
+    monkeypatch.setattr(loop, "write_json", real)
+    assert len(json.loads((tmp_path / "history.json").read_text())["epochs"]) == 2
+    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
+        _toy_spec(), progress=False)
+    assert [r["epoch"] for r in json.loads((tmp_path / "history.json").read_text())["epochs"]] == [1, 2, 3]
+    logged = [json.loads(x)["step"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert logged == [1, 2, 3]
+    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
+        _toy_spec(), progress=False)  # a finished run called again logs nothing twice
+    assert [json.loads(x)["step"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
+
+
+def test_selection_with_no_finite_validation_value_is_a_clear_error(tmp_path):
+    from dgnav.errors import DgnavError
+
+    torch.manual_seed(0)
+    x, y = torch.randn(12, 3), torch.randn(12, 1)
+    model = torch.nn.Linear(3, 1)
+    with pytest.raises(DgnavError, match="no epoch had a finite val_loss"):
+        fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]),
+            lambda: {"val_loss": float("nan")}, tmp_path, _toy_spec(select_min="val_loss"), progress=False)
+    values = iter([float("nan"), 2.0, float("nan")])  # a non-finite epoch is never the best
+    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]),
+        lambda: {"val_loss": next(values)}, tmp_path / "b", _toy_spec(select_min="val_loss"), progress=False)
+    import json
+
+    assert json.loads((tmp_path / "b" / "history.json").read_text())["best"]["epoch"] == 2

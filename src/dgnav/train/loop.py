@@ -10,7 +10,9 @@ transformers). After every epoch ``out_dir/last.pt`` (model, optimizer, schedule
 :mod:`dgnav.train.run_log`); a killed run restarts from ``last.pt`` and ends with
 the same model as an uninterrupted one. The final model is saved as ``out_dir/<final_name>``:
 the last epoch's, or with ``select_min`` the epoch with the lowest validation value (kept as
-``best.pt`` along the way; selection on a validation split, never on the reported one).
+``best.pt`` along the way; selection on a validation split, never on the reported one; a run in
+which no epoch's value is finite stops with a :class:`DgnavError`). A resumed run first brings
+``history.json`` and the logs up to ``last.pt`` (a kill between them left them an epoch behind).
 
 Under ``torchrun`` (:mod:`dgnav.train.distributed`) each global batch of ``batch_size`` per
 rank is dealt out to the ranks as DistributedSampler does, the loss runs inside
@@ -159,6 +161,9 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         ckpt_io.restore_rng(ranks[distributed.rank()], rng)  # each rank its own torch / python state
         history, start = state["history"], state["step"]
     log = RunLog(out_dir) if distributed.is_main() else None
+    if log is not None and start:  # a kill after last.pt may have left these an epoch behind it
+        write_json(out_dir / "history.json", json_safe(history))
+        log.catch_up([(row["epoch"], row) for row in history["epochs"]])
     params = [p for p in model.parameters() if p.requires_grad]
     objective = distributed.data_parallel(model, batch_loss)  # batch_loss itself outside torchrun
     bad_in_row = 0  # consecutive non-finite batches, across epochs
@@ -207,6 +212,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
             if progress and summary is not None:
                 tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
             if spec.select_min and row[spec.select_min] < history.get("best", {}).get("value", float("inf")):
+                # (a NaN never compares less, so a non-finite epoch is never the best)
                 history["best"] = {"epoch": epoch + 1, "key": spec.select_min, "value": row[spec.select_min]}
                 ckpt_io.save_checkpoint(out_dir / "best.pt", {"kind": spec.kind, "model": model.state_dict(),
                                                               "model_config": spec.model_config, "step": epoch + 1})
@@ -219,6 +225,9 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         distributed.barrier()
     if log is not None:
         log.close()
+    if spec.select_min and "best" not in history:
+        raise DgnavError(f"{out_dir}: no epoch had a finite {spec.select_min} to select on "
+                         f"({[row[spec.select_min] for row in history['epochs']]}); last.pt holds the last epoch")
     final = ckpt_io.load_checkpoint(out_dir / "best.pt" if spec.select_min else last, spec.kind)
     if distributed.is_main() and (start < spec.epochs or not (out_dir / spec.final_name).exists()):
         # (a finished run called again leaves its final file, and so its sha256, unchanged)

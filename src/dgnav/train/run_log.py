@@ -6,6 +6,7 @@ TensorBoard event files go to ``<run>/tensorboard/``; view them with
 
 from __future__ import annotations
 
+import json
 import numbers
 from pathlib import Path
 
@@ -30,6 +31,25 @@ class RunLog:
                 if isinstance(v, numbers.Real) and not isinstance(v, bool):
                     self._writer.add_scalar(k, float(v), step)
             self._writer.flush()
+
+    def logged_steps(self) -> set[int]:
+        """The steps ``metrics.jsonl`` holds (a torn last line, from a kill, is not one)."""
+        path = self.dir / "metrics.jsonl"
+        steps = set()
+        for line in path.read_text().splitlines() if path.exists() else ():
+            try:
+                steps.add(json.loads(line)["step"])
+            except (ValueError, KeyError, TypeError):
+                continue
+        return steps
+
+    def catch_up(self, rows) -> None:
+        """Log each ``(step, row)`` that ``metrics.jsonl`` does not hold yet, in order (a resumed
+        run's last checkpointed step, when a kill came between the checkpoint and the log)."""
+        done = self.logged_steps()
+        for step, row in rows:
+            if step not in done:
+                self.log(step, row)
 
     def close(self) -> None:
         if self._writer is not None:

@@ -154,6 +154,9 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     best_path = out_dir / "dagger_best.pt"
     bad_in_row = 0
     log = RunLog(out_dir)
+    if start:  # a kill after dagger_last.pt may have left these an iteration behind it
+        write_json(out_dir / "dagger_history.json", json_safe(history))
+        log.catch_up([(row["iteration"], row) for row in history["iterations"]])
     try:
         for it in tqdm(range(start, cfg.iterations), desc="DAgger", disable=not progress, initial=start,
                        total=cfg.iterations):
