@@ -11,7 +11,7 @@ from pathlib import Path
 import yaml
 
 from dgnav.errors import ConfigError
-from dgnav.io import json_safe
+from dgnav.io import atomic_write_bytes, json_safe
 from dgnav.profiles import get_profile
 from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
@@ -64,11 +64,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     distributed.setup(device)  # a no-op outside torchrun; NCCL for a CUDA device, else gloo
     options = stage_a_options(train_cfg)
     if distributed.is_main():  # rank 0 records the config and collects; the others then read the shards
-        out.mkdir(parents=True, exist_ok=True)
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
-        record = {**run.to_dict(), "device": str(device), "precision": precision, "profile": profile,
-                  "git_commit": commit} | ({"ranks": distributed.world_size()} if distributed.world_size() > 1 else {})
-        (out / "config.yaml").write_text(yaml.safe_dump(record, sort_keys=False))
+        record_run(out, dataclasses.replace(run, train=train_cfg), profile, device, precision, distributed.world_size())
         train, val = stage_a_samples(paths, run.dataset, workers, run.seed, progress, *options, device=device)
     distributed.barrier()
     if not distributed.is_main():
@@ -93,6 +89,20 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
                      progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"), precision=precision)
         result["dagger"] = dag["iterations"][-1]
     return result
+
+
+def record_run(out: Path, run, profile: str, device, precision: str, ranks: int = 1) -> None:
+    """Write ``out/config.yaml``: the run as trained (``run`` with the profile's sizes applied), its
+    device, precision, profile, git commit and ranks (when > 1). A resumed run keeps the record
+    of the run it continues (its ``last.pt`` is checked against the same training config)."""
+    path = out / "config.yaml"
+    if (out / "last.pt").exists() and path.exists():
+        return
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    record = {**run.to_dict(), "device": str(device), "precision": precision, "profile": profile,
+              "git_commit": commit} | ({"ranks": ranks} if ranks > 1 else {})
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_bytes(path, yaml.safe_dump(record, sort_keys=False).encode())
 
 
 def train_seeds(profile: str, config_path: str | Path, seeds=None, resume: bool = True, workers: int = 2,
