@@ -133,6 +133,18 @@ def test_each_rollout_draws_one_of_its_paths_instructions_per_epoch(rollouts):
     assert drawn == {"right", 100.0, 101.0, 102.0}
 
 
+def test_the_log_holds_the_omegas_in_use_and_the_annealed_dropout(rollouts, tmp_path):
+    data, _ = rollouts
+    samples = StepSamples(data, words())
+    anneal = replace(PLANNER, use_esem=False, geo_dropout_p=0.3)
+    for epochs, expected in ((3, [0.0, 0.15, 0.3]), (1, [0.3])):  # one epoch: at p, not at 0
+        cfg = PlannerTrainConfig(epochs=epochs, planner=anneal, geo_anneal=True)
+        rows = train_planner(samples, samples, tmp_path / str(epochs), cfg, progress=False)["epochs"]
+        assert [r["geo_dropout_p"] for r in rows] == pytest.approx(expected)
+        omegas = sorted(k for k in rows[0] if k.startswith("omega"))
+        assert omegas == [f"omega_inst_l{k}" for k in range(PLANNER.graph_layers)]  # E_sem is off: not logged
+
+
 def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(rollouts, tmp_path, monkeypatch):
     data, _ = rollouts
     assert all(r.position_xy is not None for r in data[0]["records"])  # the recording teacher keeps them

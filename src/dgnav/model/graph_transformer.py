@@ -35,7 +35,8 @@ from dgnav.model.edge_fusion import DynamicEdgeFusion, GeometricEdge
 
 
 def annealed_geo_dropout(step: int, total_steps: int, p_max: float) -> float:
-    """Geometric annealing: the dropout probability rises linearly from 0 to ``p_max``."""
+    """Geometric annealing: the dropout probability rises linearly from 0 at step 0 to ``p_max`` at
+    ``total_steps``; a schedule of no steps (one epoch) is at its end, ``p_max``."""
     if total_steps <= 0:
         return p_max
     return p_max * min(max(step, 0) / total_steps, 1.0)

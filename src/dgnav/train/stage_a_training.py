@@ -122,8 +122,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
 
     def start_epoch(epoch: int) -> None:
         train.draw_instructions(cfg.seed, epoch)
-        if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p
-            model.graph.geo_dropout_p = annealed_geo_dropout(epoch, max(cfg.epochs - 1, 1), cfg.planner.geo_dropout_p)
+        if cfg.geo_anneal:  # rises linearly per epoch from 0 to geo_dropout_p (one epoch: at p)
+            model.graph.geo_dropout_p = annealed_geo_dropout(epoch, cfg.epochs - 1, cfg.planner.geo_dropout_p)
 
     batch_loss = StageALoss(model, train, cfg)
     train_config = cfg.to_dict() | ({"data": data} if data else {})
@@ -132,10 +132,15 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                    select_min="val_loss" if cfg.select_best else None, schedule=cfg.lr_schedule,
                    warmup_updates=cfg.warmup_updates)
 
-    def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas
+    used = [k for k, on in ((0, cfg.planner.use_esem), (1, cfg.planner.use_einst)) if on]
+
+    def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas in use
         row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}
         for layer, omega in enumerate(model.graph.omegas()):
-            row[f"omega_sem_l{layer}"], row[f"omega_inst_l{layer}"] = (float(w) for w in omega.detach())
+            for k in used:  # (a switched-off term's omega is in no forward; only weight decay moves it)
+                row[f"omega_{('sem', 'inst')[k]}_l{layer}"] = float(omega[k].detach())
+        if cfg.geo_anneal:
+            row["geo_dropout_p"] = model.graph.geo_dropout_p  # the epoch's, on the annealing schedule
         return row
 
     return fit(model, len(train.units), batch_loss, report, out_dir, spec, progress,

@@ -18,8 +18,8 @@ def draw_omegas(histories: dict[str, dict]) -> Figure:
         planner = history.get("config", {}).get("planner", {})
         omega_init = planner.get("omega_init", 0.1)
         terms = [(t, style) for t, style, key in (("sem", "-", "use_esem"), ("inst", "--", "use_einst"))
-                 if planner.get(key, True)]  # a switched-off term's omega is never trained: not drawn
-        layers = sorted({int(k.rsplit("_l", 1)[1]) for k in rows[0] if k.startswith("omega_sem_l")})
+                 if planner.get(key, True)]  # a switched-off term's omega takes no part: not drawn
+        layers = sorted({int(k.rsplit("_l", 1)[1]) for k in rows[0] if k.startswith(("omega_sem_l", "omega_inst_l"))})
         epochs = np.arange(len(rows) + 1)
         for layer in layers:
             color = f"C{layer}"
