@@ -135,3 +135,7 @@ def test_another_training_seed_trains_into_its_own_folder_on_the_same_stage_a_da
     assert other.train.seed == 2 and other.dagger.seed == 2
     assert other.seed == 0  # the Stage A recordings are shared
     assert other.planner == run.planner
+    p.write_text("name: dgnav\nseed: 3\n")  # the config's own seed names the folder too
+    own = load_run_config(p)
+    assert own.with_training_seed(3).name == "dgnav_seed3" and own.with_training_seed(3).train.seed == 3
+    assert own.with_training_seed(0).name == "dgnav" and own.with_training_seed(0).seed == 3  # Stage A's data

@@ -61,11 +61,13 @@ class RunConfig:
 
     def with_training_seed(self, seed: int) -> RunConfig:
         """The same run trained with another seed (initialisation, batch order, DAgger), into
-        ``planners/<name>_seed<k>`` (:func:`seed_run_name`); the Stage A data keep ``self.seed``."""
-        if seed == self.train.seed:
+        ``planners/<name>_seed<k>`` (:func:`seed_run_name`, also where the config's own seed is k);
+        the Stage A data keep ``self.seed``."""
+        name = seed_run_name(self.name, seed)
+        if seed == self.train.seed and name == self.name:
             return self
         dagger = None if self.dagger is None else dataclasses.replace(self.dagger, seed=seed)
-        return dataclasses.replace(self, name=seed_run_name(self.name, seed),
+        return dataclasses.replace(self, name=name,
                                    train=dataclasses.replace(self.train, seed=seed), dagger=dagger)
 
     def to_dict(self) -> dict:

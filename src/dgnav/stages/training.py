@@ -43,8 +43,7 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
     device = resolve_device(run.device if device is None else device, field)
     precision = check_precision(run.precision if precision is None else precision, device,
                                 "--precision" if precision is not None else "RunConfig.precision")
-    if seed is not None:
-        run = run.with_training_seed(seed)
+    run = run.with_training_seed(run.train.seed if seed is None else seed)  # its folder: <name>[_seed<k>]
     paths = RunPaths(profile)
     out = paths.planner_dir(run.name)
     if (out / "last.pt").exists() and not resume and not (out / "planner.pt").exists():
