@@ -215,6 +215,14 @@ def killed_run(folder: Path, train_cfg: PlannerTrainConfig, device: torch.device
     train_planner(train, val, folder, cfg, progress=False, device=device)
 
 
+def _counting_epochs(draw_instructions, epochs: list):
+    """``StepSamples.draw_instructions`` (called at every epoch's start) that also appends the epoch, 1-based."""
+    def draw(seed: int, epoch: int) -> None:
+        epochs.append(epoch + 1)
+        draw_instructions(seed, epoch)
+    return draw
+
+
 def resume_rows(table: Table, train_cfg: PlannerTrainConfig, device: torch.device, size: dict, tmp: Path,
                 child_args: list, nondeterminism: set) -> None:
     """Part 2b: a Stage A run killed after epoch 1 and resumed in this process, against an uninterrupted
@@ -228,17 +236,21 @@ def resume_rows(table: Table, train_cfg: PlannerTrainConfig, device: torch.devic
     step = load_checkpoint(killed / "last.pt")["step"]
     if killed_warnings(killed).exists():
         nondeterminism.update(killed_warnings(killed).read_text().splitlines())
+    trained = {killed: [], straight: []}  # the epochs (1-based) each run trains: every epoch draws its words
     for folder in (killed, straight):  # the first resumes from epoch `step`, the second starts afresh
         train, val, cfg = resume_setup(train_cfg, size)
+        train.draw_instructions = _counting_epochs(train.draw_instructions, trained[folder])
         train_planner(train, val, folder, cfg, progress=False, device=device)
     a, b = (load_checkpoint(f / "planner.pt")["model"] for f in (killed, straight))
     same = sum(torch.equal(a[k], b[k]) for k in a)
     worst = max(float((a[k].double() - b[k].double()).abs().max()) for k in a)
-    # the killed run died between its checkpoint and its log line; the resumed one logs only the epochs
-    # it trains (a fresh start on the same folder would log epoch 1)
+    # the killed run died between its checkpoint and its log line: the resumed one trains the epochs
+    # after `step` only, and its log catches up with the checkpoint's
     logged = [json.loads(line)["step"] for line in (killed / "metrics.jsonl").read_text().splitlines()]
-    resumed = f"resumed at epoch {step + 1}" if logged == list(range(step + 1, RESUME_EPOCHS + 1)) else \
-        f"NOT resumed: metrics.jsonl logs epochs {logged}"
+    resumed = f"resumed at epoch {step + 1}" if trained[killed] == list(range(step + 1, RESUME_EPOCHS + 1)) else \
+        f"NOT resumed: trained epochs {trained[killed]}"
+    if logged != list(range(1, RESUME_EPOCHS + 1)):
+        resumed += f", but metrics.jsonl logs epochs {logged}"
     weights = "final weights bit-identical" if same == len(a) else \
         f"{len(a) - same} of {len(a)} tensors differ, by at most {worst:.2e}"
     table.row(f"Stage A killed (SIGKILL) after epoch {step} of {RESUME_EPOCHS}, resumed",
