@@ -19,7 +19,7 @@ FIGURES = {
     "06": ["fig5_gamma_global_vs_conditional.png", "fig6_gamma_mappings.png", "fig7_gamma_sigmoid_vs_exponential.png"],
     "09": ["fig8_fixed_vs_dynamic_gamma.png", "fig9_geometry_vs_dgnav.png", "omegas.png"],
 }
-TABLES = ["table1", "table3", "table4", "table_sigma_modes", "table5", "table6"]
+TABLES = ["table1", "table1_test", "table3", "table4", "table_sigma_modes", "table5", "table6"]
 
 
 @pytest.mark.parametrize("name", [f for names in FIGURES.values() for f in names])

@@ -18,8 +18,8 @@ from dgnav.errors import DgnavError
 from dgnav.io import atomic_write_bytes
 
 #: (table file stem, the notebook that writes it)
-TABLES = (("table1", "05"), ("table3", "06"), ("table4", "06"), ("table_sigma_modes", "06"), ("table5", "07"),
-          ("table6", "08"))
+TABLES = (("table1", "05"), ("table1_test", "05"), ("table3", "06"), ("table4", "06"), ("table_sigma_modes", "06"),
+          ("table5", "07"), ("table6", "08"))
 #: (figure file, caption, notebook)
 FIGURES = (
     ("episode.png", "An episode of the benchmark: reference path on the navigation graph", "01"),
