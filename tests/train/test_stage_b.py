@@ -110,3 +110,25 @@ def test_dagger_takes_the_precision_and_refuses_bf16_on_the_cpu(tmp_path):
     with pytest.raises(ConfigError, match="'bf16' autocasts on CUDA only"):
         run(tmp_path, precision="bf16")
     assert not list(tmp_path.iterdir())
+
+
+def test_the_ndtw_teacher_follows_the_dense_ground_truth_as_in_stage_a(tmp_path, monkeypatch):
+    import dgnav.train.stage_b as stage_b
+    from dgnav.agent.teacher import GeodesicTeacher
+
+    followed = {}
+
+    def recording(policy, navmesh, episode, reference_xy=None):
+        followed[episode.episode_id] = (policy, reference_xy)
+        return GeodesicTeacher(navmesh, episode.goal_xy)
+
+    monkeypatch.setattr(stage_b, "make_teacher", recording)
+    torch.manual_seed(0)
+    cfg = DAggerConfig(iterations=1, episodes_per_iter=3, updates_per_iter=1, batch_size=4, max_planning_steps=3,
+                       val_every=0, teacher="ndtw")
+    dense = {"e0": np.array([[1.0, 1.0], [5.0, 2.0]]), "e2": np.array([[1.0, 1.0], [4.0, 0.8]])}
+    dagger(DGNavPlanner(PLANNER), ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval(),
+           lambda s: FanWaypoints(), Bench(), episodes(), words_of, tmp_path, cfg, progress=False, references=dense)
+    assert sorted(followed) == ["e0", "e1", "e2"]
+    assert followed["e0"][0] == "ndtw" and followed["e0"][1] is dense["e0"] and followed["e2"][1] is dense["e2"]
+    assert followed["e1"][1] is None  # not in the references: its own reference path

@@ -85,7 +85,8 @@ def train_run(profile: str, config_path: str | Path, resume: bool = False, worke
         dag = dagger(planner, load_view_encoder(paths.view_encoder, device), lambda s: predictor, bench,
                      bench.episodes(run.dataset, "train"), words_lookup(paths, planner.config.text_layer, device),
                      out / "dagger", run.dagger,
-                     progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"), precision=precision)
+                     progress=progress, val_episodes=bench.episodes(run.dataset, "val_seen"), precision=precision,
+                     references=bench.gt_locations(run.dataset, "train") if run.dagger.teacher == "ndtw" else None)
         result["dagger"] = dag["iterations"][-1]
     return result
 

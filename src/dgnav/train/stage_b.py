@@ -122,14 +122,18 @@ def validate(planner, view_encoder, waypoints_for, envs, episodes, words_of, age
 
 @deterministic_training
 def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_dir, config: DAggerConfig | None = None,
-           progress: bool = True, val_episodes=None, precision: str = "fp32") -> dict:
+           progress: bool = True, val_episodes=None, precision: str = "fp32", references: dict | None = None) -> dict:
     """Fine-tune ``planner`` in place on ``episodes`` (of a :class:`~dgnav.data.store.Benchmark`);
     ``precision`` "bf16" runs its rollouts and its updates' forward passes under autocast (CUDA only).
+    ``references`` (episode id -> the dense ground-truth path, xy) is what the "ndtw" teacher
+    follows, as in Stage A (:meth:`~dgnav.data.store.Benchmark.gt_locations`); an episode it lacks
+    follows its reference path.
 
     With ``val_episodes`` (val_seen) and ``config.val_every``, the greedy planner is validated
     periodically; the best checkpoint by val SPL is kept as ``dagger_best.pt`` and becomes
     ``planner.pt`` (else the last iteration does)."""
     cfg = config or DAggerConfig()
+    references = references or {}
     out_dir = Path(out_dir)
     device, actor = module_device(planner), OnDevice(planner, precision)  # actor: the rollouts' planner (CPU in, out)
     rng = np.random.default_rng(cfg.seed)
@@ -166,7 +170,7 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
             jobs = []
             for e, w, seed in zip(chosen, words, rng.integers(2 ** 63, size=len(chosen))):
                 episode_rng = np.random.default_rng(seed)  # its own stream: lock-step order does not matter
-                teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e)
+                teacher = make_teacher(cfg.teacher, bench.navmesh(e.scene_id), e, references.get(str(e.episode_id)))
                 jobs.append({"episode": e, "waypoints": waypoints_for(e.scene_id), "rng": episode_rng,
                              "policy": DAggerPolicy(actor, view_encoder, w, teacher, ratio, episode_rng)})
             recs = run_episodes(envs, jobs, PlannerPolicy.decide_batch, agent)  # batched rollouts
