@@ -1,12 +1,13 @@
 """The epoch loop's learning-rate schedules (per-epoch cosine, per-update warm-up + cosine) and its
 deterministic kernels."""
 
+import json
 import math
 
 import pytest
 import torch
 
-from dgnav.errors import ConfigError
+from dgnav.errors import ConfigError, DgnavError
 from dgnav.train import loop
 from dgnav.train.loop import FitSpec, deterministic_algorithms, deterministic_training, fit, update_lr_factor
 from dgnav.train.stage_a_training import PlannerTrainConfig
@@ -124,12 +125,20 @@ def _toy_spec(**kw):
                    final_name="toy.pt", **kw)
 
 
-def test_a_kill_between_the_checkpoint_and_the_logs_is_caught_up_on_resume(tmp_path, monkeypatch):
-    import json
-
+def _toy_problem():
+    """A linear model on 12 samples and its batch loss."""
     torch.manual_seed(0)
     x, y = torch.randn(12, 3), torch.randn(12, 1)
     model = torch.nn.Linear(3, 1)
+    return model, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx])
+
+
+def _logged_steps(folder):
+    return [json.loads(line)["step"] for line in (folder / "metrics.jsonl").read_text().splitlines()]
+
+
+def test_a_kill_between_the_checkpoint_and_the_logs_is_caught_up_on_resume(tmp_path, monkeypatch):
+    model, loss = _toy_problem()
     real = loop.write_json
 
     def dies_at_the_last_history(path, obj):
@@ -139,32 +148,22 @@ def test_a_kill_between_the_checkpoint_and_the_logs_is_caught_up_on_resume(tmp_p
 
     monkeypatch.setattr(loop, "write_json", dies_at_the_last_history)
     with pytest.raises(KeyboardInterrupt):
-        fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
-            _toy_spec(), progress=False)
+        fit(model, 12, loss, lambda: {}, tmp_path, _toy_spec(), progress=False)
     monkeypatch.setattr(loop, "write_json", real)
-    assert len(json.loads((tmp_path / "history.json").read_text())["epochs"]) == 2
-    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
-        _toy_spec(), progress=False)
+    assert len(json.loads((tmp_path / "history.json").read_text())["epochs"]) == 2 and _logged_steps(tmp_path) == [1, 2]
+    fit(model, 12, loss, lambda: {}, tmp_path, _toy_spec(), progress=False)
     assert [r["epoch"] for r in json.loads((tmp_path / "history.json").read_text())["epochs"]] == [1, 2, 3]
-    logged = [json.loads(x)["step"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines()]
-    assert logged == [1, 2, 3]
-    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]), lambda: {}, tmp_path,
-        _toy_spec(), progress=False)  # a finished run called again logs nothing twice
-    assert [json.loads(x)["step"] for x in (tmp_path / "metrics.jsonl").read_text().splitlines()] == [1, 2, 3]
+    assert _logged_steps(tmp_path) == [1, 2, 3]
+    fit(model, 12, loss, lambda: {}, tmp_path, _toy_spec(), progress=False)  # finished: nothing logged twice
+    assert _logged_steps(tmp_path) == [1, 2, 3]
 
 
 def test_selection_with_no_finite_validation_value_is_a_clear_error(tmp_path):
-    from dgnav.errors import DgnavError
-
-    torch.manual_seed(0)
-    x, y = torch.randn(12, 3), torch.randn(12, 1)
-    model = torch.nn.Linear(3, 1)
+    model, loss = _toy_problem()
     with pytest.raises(DgnavError, match="no epoch had a finite val_loss"):
-        fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]),
-            lambda: {"val_loss": float("nan")}, tmp_path, _toy_spec(select_min="val_loss"), progress=False)
+        fit(model, 12, loss, lambda: {"val_loss": float("nan")}, tmp_path, _toy_spec(select_min="val_loss"),
+            progress=False)
     values = iter([float("nan"), 2.0, float("nan")])  # a non-finite epoch is never the best
-    fit(model, 12, lambda idx: torch.nn.functional.mse_loss(model(x[idx]), y[idx]),
-        lambda: {"val_loss": next(values)}, tmp_path / "b", _toy_spec(select_min="val_loss"), progress=False)
-    import json
-
+    fit(model, 12, loss, lambda: {"val_loss": next(values)}, tmp_path / "b", _toy_spec(select_min="val_loss"),
+        progress=False)
     assert json.loads((tmp_path / "b" / "history.json").read_text())["best"]["epoch"] == 2
