@@ -111,7 +111,7 @@ def test_across_seeds():
 
 
 def test_instruction_shuffle_never_keeps_the_same_path():
-    from dgnav.eval.evaluate import shuffled_across_paths
+    from dgnav.eval.shuffle import shuffled_across_paths
 
     ids = [k // 3 for k in range(30)]  # 10 paths with 3 instructions each
     perm = shuffled_across_paths(ids, np.random.default_rng(0))

@@ -14,8 +14,10 @@ import gzip
 import json
 import zlib
 from collections import OrderedDict
+from collections.abc import Mapping
 from functools import cached_property
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 
@@ -139,14 +141,15 @@ class Benchmark:
     def gt_path(self, dataset: str, split: str) -> Path:
         return self.split_path(dataset, split).with_name(f"{split}_gt.json.gz")
 
-    def gt_locations(self, dataset: str, split: str) -> dict[str, np.ndarray]:
+    def gt_locations(self, dataset: str, split: str) -> Mapping[str, np.ndarray]:
         """str(episode_id) -> the ground-truth follower's positions (K, 2), floor frame; read once per
-        split by this Benchmark (the teacher policy asks for it at every episode)."""
+        split by this Benchmark (the teacher policy asks for it at every episode), handed out as a
+        read-only view of that one copy."""
         if (dataset, split) not in self._gt:
             path = self.gt_path(dataset, split)
             self._gt[dataset, split] = {eid: coords.from_habitat_path(v["locations"])
                                         for eid, v in load_gt(path).items()}
-        return dict(self._gt[dataset, split])
+        return MappingProxyType(self._gt[dataset, split])
 
     def vocab(self, dataset: str) -> dict | None:
         vocab = split_dataset(self.split_path(dataset, "train"))[1]

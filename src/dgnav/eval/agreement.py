@@ -22,7 +22,7 @@ import re
 import numpy as np
 import torch
 
-from dgnav.eval.evaluate import shuffled_across_paths
+from dgnav.eval.shuffle import shuffled_across_paths
 from dgnav.model.policy import DGNavPlanner
 from dgnav.train.step_samples import StepSamples
 
@@ -44,7 +44,7 @@ def first_turn(text: str) -> str:
 def with_shuffled_words(samples: StepSamples, seed: int = 0) -> StepSamples:
     """A shallow copy of ``samples`` whose rollouts read each other's words: a fixed permutation
     that gives no rollout the words of its own path (its ``trajectory_id``, else its
-    ``episode_id``; :func:`~dgnav.eval.evaluate.shuffled_across_paths`, as SR's shuffled control)."""
+    ``episode_id``; :func:`~dgnav.eval.shuffle.shuffled_across_paths`, as SR's shuffled control)."""
     out = copy.copy(samples)
     paths = [r.get("trajectory_id", r.get("episode_id", i)) for i, r in enumerate(samples.rollouts)]
     perm = shuffled_across_paths(paths, np.random.default_rng(seed))

@@ -29,6 +29,7 @@ from dgnav.data.store import PLANNING_STEPS, TEACHERS, Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.records import append_record, read_records, write_records
 from dgnav.eval.regret import TeacherShadow
+from dgnav.eval.shuffle import shuffled_across_paths
 from dgnav.eval.summary import summarise_records
 from dgnav.io import atomic_write_bytes, dumps_json, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
@@ -102,22 +103,6 @@ def episode_subset(episodes: list, max_episodes: int | None) -> list:
         return list(episodes)
     keep = np.unique(np.linspace(0, len(episodes) - 1, max(max_episodes, 1)).round().astype(int))
     return [episodes[i] for i in keep]
-
-
-def shuffled_across_paths(trajectory_ids, rng: np.random.Generator) -> np.ndarray:
-    """A permutation p with trajectory_ids[p[i]] != trajectory_ids[i] for every i (when possible):
-    no episode keeps its own instruction or another instruction of the same path."""
-    t = np.asarray([str(x) for x in trajectory_ids])
-    n = len(t)
-    perm = rng.permutation(n)
-    for _ in range(20 * n):
-        bad = np.flatnonzero(t[perm] == t)
-        if bad.size == 0:
-            return perm
-        i, j = int(bad[0]), int(rng.integers(n))
-        if t[perm[j]] != t[i] and t[perm[i]] != t[j]:
-            perm[i], perm[j] = perm[j], perm[i]
-    raise DatasetError("cannot shuffle instructions across paths: one path holds most episodes")
 
 
 def _meta(bench_root, config: EvalConfig, fingerprint: dict | None, shard) -> dict:

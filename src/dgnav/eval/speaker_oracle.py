@@ -35,7 +35,7 @@ from dgnav.data.instructions import generate_instruction
 from dgnav.data.path_facts import analyse_path
 from dgnav.data.store import Benchmark
 from dgnav.errors import ConfigError, DatasetError
-from dgnav.eval.evaluate import shuffled_across_paths
+from dgnav.eval.shuffle import shuffled_across_paths
 from dgnav.sim.semantics import COLORS, OBJECT_CATEGORIES, ROOM_TYPES
 
 WORD_CLASSES = {

@@ -139,19 +139,22 @@ def share_factors(counts) -> list[float]:
     1.0 each outside torchrun. A collective: every rank calls it with as many counts."""
     if not dist.is_initialized():
         return [1.0] * len(counts)
-    t = torch.tensor([float(c) for c in counts], dtype=torch.float64, device=_collective_device())
-    dist.all_reduce(t)
     world = dist.get_world_size()
-    return [world * c / total if total else 0.0 for c, total in zip(counts, t.tolist())]
+    return [world * c / total if total else 0.0 for c, total in zip(counts, _summed(counts))]
 
 
 def mean_over_ranks(value: float) -> float:
     """The mean of ``value`` over the ranks (itself outside torchrun); a collective."""
     if not dist.is_initialized():
         return value
-    t = torch.tensor([value], dtype=torch.float64, device=_collective_device())
+    return _summed([value])[0] / dist.get_world_size()
+
+
+def _summed(values) -> list[float]:
+    """Each of ``values`` summed over the ranks (float64; a collective)."""
+    t = torch.tensor([float(v) for v in values], dtype=torch.float64, device=_collective_device())
     dist.all_reduce(t)
-    return t.item() / dist.get_world_size()
+    return t.tolist()
 
 
 def all_true(flag: bool) -> bool:
