@@ -1,6 +1,8 @@
 import json
 from pathlib import Path
 
+import pytest
+
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.report import PAGE_RUNS, _training_commits, language_check, row_comparison
 from dgnav.stages import eval_tag
@@ -70,20 +72,35 @@ Power: a note.
 """
 
 
-def test_the_readme_block_is_rewritten_from_table_1_and_only_between_its_markers(tmp_path):
+def test_the_readme_blocks_are_rewritten_from_their_tables_and_only_between_their_markers(tmp_path):
+    from dgnav.errors import DgnavError
     from dgnav.report import readme_table, update_readme
 
     assert readme_table(TABLE1).splitlines() == [
         "| method | TL | NE ↓ | OSR ↑ | SR ↑ | SPL ↑ |", "|---|---|---|---|---|---|",
         "| DGNav | 1.00 [0.50, 1.50] | 2.00 | 3.00 | 4.00 | 5.00 |",
         "| DGNav (paper) | 11.64 | 4.66 | 65.00 | 59.00 | 50.00 |"]
+    held_out = TABLE1.replace("| DGNav | 1.00", "| DGNav | 77.70")
+    tables = {"table1": TABLE1, "table1_test": held_out}
     readme = tmp_path / "README.md"
-    readme.write_text("intro\n<!-- results: table1 -->\n| old | table |\n<!-- /results -->\nafter\n")
-    assert update_readme(readme, TABLE1)
+    readme.write_text("intro\n<!-- results: table1 -->\n| old | table |\n<!-- /results -->\nmiddle\n"
+                      "<!-- results: table1_test -->\n| older |\n<!-- /results -->\nafter\n")
+    assert update_readme(readme, tables) == ["table1", "table1_test"]
     text = readme.read_text()
-    assert text.startswith("intro\n<!-- results: table1 -->\n| method | TL |") and "old" not in text
-    assert text.endswith("| 50.00 |\n<!-- /results -->\nafter\n")
-    assert update_readme(readme, TABLE1) and readme.read_text() == text  # idempotent
+    first, second = text.split("middle\n")
+    assert first.startswith("intro\n<!-- results: table1 -->\n| method | TL |") and "old" not in text
+    assert "| DGNav | 1.00" in first and "77.70" not in first
+    assert first.endswith("| 50.00 |\n<!-- /results -->\n")
+    assert "| DGNav | 77.70" in second and second.endswith("| 50.00 |\n<!-- /results -->\nafter\n")
+    assert update_readme(readme, tables) and readme.read_text() == text  # idempotent
+    only_first = tmp_path / "ONE.md"
+    only_first.write_text("<!-- results: table1 -->\n<!-- /results -->\n")
+    assert update_readme(only_first, tables) == ["table1"]
     plain = tmp_path / "PLAIN.md"
     plain.write_text("no markers\n")
-    assert not update_readme(plain, TABLE1) and plain.read_text() == "no markers\n"
+    assert not update_readme(plain, tables) and plain.read_text() == "no markers\n"
+    unclosed = tmp_path / "UNCLOSED.md"
+    unclosed.write_text("<!-- /results -->\n<!-- results: table1 -->\n| old |\n")
+    with pytest.raises(DgnavError, match="UNCLOSED.md.*no <!-- /results --> after it"):
+        update_readme(unclosed, tables)
+    assert unclosed.read_text() == "<!-- /results -->\n<!-- results: table1 -->\n| old |\n"

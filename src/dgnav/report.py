@@ -90,13 +90,21 @@ def row_comparison(profile: str, a: str, b: str, label: str) -> str:
     return f"{label}, on the same val_unseen ({counted(c)}): {_paired(c)}."
 
 
-#: the README's block that :func:`update_readme` rewrites, and the Table I columns it shows
-README_MARKERS = ("<!-- results: table1 -->", "<!-- /results -->")
+#: the README's blocks that :func:`update_readme` rewrites (notebook 05's tables), the marker that ends
+#: each, and the Table I columns they show
+README_TABLES = ("table1", "table1_test")
+README_END = "<!-- /results -->"
 README_COLUMNS = ("TL", "NE ↓", "OSR ↑", "SR ↑", "SPL ↑")
 
 
+def readme_marker(stem: str) -> str:
+    """The comment that opens the README's block for table ``stem``: ``<!-- results: STEM -->``."""
+    return f"<!-- results: {stem} -->"
+
+
 def readme_table(table1_md: str, columns=README_COLUMNS) -> str:
-    """Table I's markdown table (notebook 05's ``table1.md``) cut to its first column and ``columns``."""
+    """A Table I markdown table (notebook 05's ``table1.md``, ``table1_test.md``) cut to its first column and
+    ``columns``."""
     rows = [[c.strip() for c in line.strip().strip("|").split("|")] for line in table1_md.splitlines()
             if line.startswith("|")]
     if len(rows) < 3 or any(c not in rows[0] for c in columns):
@@ -107,17 +115,25 @@ def readme_table(table1_md: str, columns=README_COLUMNS) -> str:
     return "\n".join(lines)
 
 
-def update_readme(readme: str | Path, table1_md: str) -> bool:
-    """Rewrite the table between :data:`README_MARKERS` in ``readme`` from Table I (so the front page
-    shows the run the results page shows); False, and nothing written, where the markers are missing."""
+def update_readme(readme: str | Path, tables: dict[str, str]) -> list[str]:
+    """Rewrite each block from :func:`readme_marker` ``(stem)`` to the next :data:`README_END` in ``readme``
+    from ``tables[stem]`` (so the front page shows the run the results page shows). Returns the stems
+    rewritten; where none has a block, nothing is written."""
     readme = Path(readme)
     text = readme.read_text() if readme.exists() else ""
-    start, end = (text.find(m) for m in README_MARKERS)
-    if start < 0 or end < start:
-        return False
-    block = f"{README_MARKERS[0]}\n{readme_table(table1_md)}\n"
-    atomic_write_bytes(readme, (text[:start] + block + text[end:]).encode())
-    return True
+    done = []
+    for stem, md in tables.items():
+        start = text.find(readme_marker(stem))
+        if start < 0:
+            continue
+        end = text.find(README_END, start)
+        if end < 0:
+            raise DgnavError(f"{readme}: {readme_marker(stem)} has no {README_END} after it")
+        text = text[:start] + f"{readme_marker(stem)}\n{readme_table(md)}\n" + text[end:]
+        done.append(stem)
+    if done:
+        atomic_write_bytes(readme, text.encode())
+    return done
 
 
 def _training_commits(run: Path, profile: str) -> str:
@@ -157,7 +173,7 @@ def _spread_note(profile: str) -> str:
 def write_results(profile: str = "quick", out: str | Path = "docs/results.md", runs_root: str | Path = "runs",
                   readme: str | Path | None = None) -> Path:
     """Assemble the results page of ``profile``; figures go to ``<out dir>/figures/``. ``readme``: a
-    README whose Table I block (:func:`update_readme`) is rewritten from the same run."""
+    README whose Table I blocks (:func:`update_readme`) are rewritten from the same run."""
     run = Path(runs_root) / profile
     out = Path(out)
     fig_dir = out.parent / "figures"
@@ -197,6 +213,8 @@ def write_results(profile: str = "quick", out: str | Path = "docs/results.md", r
             shutil.copyfile(src, fig_dir / name)
         lines += [f"**{caption}**", "", f"![{caption}](figures/{name})", ""]
     atomic_write_bytes(out, "\n".join(lines).encode())
-    if readme is not None and not update_readme(readme, (run / "tables" / "table1.md").read_text()):
-        raise DgnavError(f"{readme}: no {README_MARKERS[0]} ... {README_MARKERS[1]} block to write Table I into")
+    if readme is not None and not update_readme(
+            readme, {stem: (run / "tables" / f"{stem}.md").read_text() for stem in README_TABLES}):
+        raise DgnavError(f"{readme}: no {readme_marker(README_TABLES[0])} ... {README_END} block to write "
+                         "Table I into")
     return out

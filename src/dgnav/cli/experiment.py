@@ -118,14 +118,14 @@ def _cmd_notebooks(args) -> None:
 
 
 def _cmd_results(args) -> None:
-    from dgnav.report import README_MARKERS, write_results
+    from dgnav.report import README_TABLES, readme_marker, write_results
 
     ours = Path("README.md")  # the repository's, when run from its root
     readme = args.readme if args.readme is not None else (
         str(ours) if args.profile == "quick" and Path(args.out) == Path("docs/results.md") and ours.exists()
-        and README_MARKERS[0] in ours.read_text() else None)
+        and any(readme_marker(stem) in ours.read_text() for stem in README_TABLES) else None)
     print(f"wrote {write_results(args.profile, args.out, readme=readme or None)}"
-          + (f" and the Table I block of {readme}" if readme else ""))
+          + (f" and the Table I blocks of {readme}" if readme else ""))
 
 
 
@@ -212,6 +212,6 @@ def add_commands(sub) -> None:
     add_profile(res)
     res.add_argument("--out", default="docs/results.md")
     res.add_argument("--readme", default=None,
-                     help="a README whose Table I block to rewrite from the same run (default: ./README.md, if "
-                          "it has the block, for the quick profile written to docs/results.md; '' for none)")
+                     help="a README whose Table I blocks to rewrite from the same run (default: ./README.md, if "
+                          "it has one, for the quick profile written to docs/results.md; '' for none)")
     res.set_defaults(func=_cmd_results)
