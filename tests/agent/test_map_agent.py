@@ -63,6 +63,29 @@ def test_teacher_walks_to_the_goal_and_stops():
     assert all(g == 0.5 for g in rec.gammas)
 
 
+class AheadTrustingTheStart:
+    """Takes the ghost farthest along +x each step and gives the start node (0) all the stop probability,
+    so at the end of the budget the agent walks back to the start to stop."""
+
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        ids = graph.ghost_ids()
+        return ids[int(np.argmax(graph.ghost_positions()[:, 0]))], float(current == 0)
+
+
+@pytest.mark.parametrize("max_steps, end_reason, called_stop", [(500, "budget", True), (15, "step_cap", False)])
+def test_a_step_cap_on_the_walk_to_the_stop_node_ends_the_episode_as_step_cap(max_steps, end_reason, called_stop):
+    """Two hops of 5 forward steps along +x, then the walk back to node 0 (12 turns, then 9 steps: it
+    counts as reached within 0.25 m) and STOP: 32 actions, so a cap of 15 ends the episode on the walk,
+    before STOP (docs/design.md 2.1 step 8)."""
+    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8), max_steps=max_steps))
+    cfg = MapAgentConfig(max_planning_steps=3, gamma=GammaConfig(gamma_fix=0.5))
+    rec = run_episode(env, Episode(), FanWaypoints(), AheadTrustingTheStart(), cfg, np.random.default_rng(0))
+    env.close()
+    assert rec.planning_steps == 3 and rec.num_visited == 3
+    assert (rec.end_reason, rec.called_stop, rec.metrics["SR"]) == (end_reason, called_stop, 0.0)
+    assert rec.steps == min(max_steps, 32)
+
+
 def test_budget_exhausted_goes_to_the_best_visited_node():
     rec = run(steps=2)
     assert rec.end_reason == "budget" and rec.called_stop

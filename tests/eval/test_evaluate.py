@@ -88,16 +88,24 @@ def test_sharded_evaluation_merges_to_the_sequential_records(smoke_benchmark, tm
 
 
 @pytest.mark.slow
-def test_lockstep_evaluation_gives_the_sequential_records(smoke_benchmark, tmp_path):
+def test_lockstep_evaluation_gives_the_sequential_records_and_summary(smoke_benchmark, tmp_path, monkeypatch):
+    """Lockstep appends records as episodes finish (here out of order); the finished folder holds them in
+    episode order, so the clustered bootstrap intervals equal the sequential run's, not just the means."""
     root = smoke_benchmark[0]
-    cfg = EvalConfig(policy="random", max_episodes=5)
+    cfg = EvalConfig(policy="random", max_episodes=12)
     seq = evaluate(root, tmp_path / "seq", cfg, OracleModels(root)(), progress=False)
+    finished = []
+    import dgnav.eval.evaluate as ev
+
+    append = ev.append_record
+    monkeypatch.setattr(ev, "append_record", lambda path, rec: (finished.append(rec["episode_id"]), append(path, rec)))
     lock = evaluate(root, tmp_path / "lock", cfg, OracleModels(root)(), progress=False, lockstep=3)
-    a = {r["episode_id"]: r for r in read_records(tmp_path / "seq" / "records.jsonl")}
-    b = {r["episode_id"]: r for r in read_records(tmp_path / "lock" / "records.jsonl")}  # in finishing order
-    assert a.keys() == b.keys() and len(a) == 5
-    assert all(a[k]["trajectory"] == b[k]["trajectory"] and a[k]["metrics"] == b[k]["metrics"] for k in a)
-    assert seq["SR"] == lock["SR"]
+    a = read_records(tmp_path / "seq" / "records.jsonl")
+    b = read_records(tmp_path / "lock" / "records.jsonl")
+    assert len(a) == 12 and finished != [r["episode_id"] for r in a]  # they finished out of order
+    assert [r["episode_id"] for r in a] == [r["episode_id"] for r in b]
+    assert all(x["trajectory"] == y["trajectory"] and x["metrics"] == y["metrics"] for x, y in zip(a, b))
+    assert seq == lock
 
 
 def test_a_failing_worker_surfaces_its_traceback(smoke_benchmark, tmp_path):

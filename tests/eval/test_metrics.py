@@ -93,7 +93,9 @@ def test_episode_metrics_by_hand():
 
 
 
-def test_oracle_distance_function_is_used_for_osr_only():
+def test_osr_scores_every_point_with_the_geodesic_ne_uses():
+    """A wall makes every geodesic 2 m longer than the straight line: (8, 0) is 2 m from the goal as the
+    crow flies but 4 m along the floor, so it is no oracle success."""
     from dgnav.eval.metrics import episode_metrics
 
     class Ep:
@@ -103,10 +105,21 @@ def test_oracle_distance_function_is_used_for_osr_only():
 
     traj = np.array([[0.0, 0.0], [8.0, 0.0], [6.0, 0.0]])
     euclid = lambda a, b: float(np.linalg.norm(np.asarray(a) - np.asarray(b)))  # noqa: E731
-    detour = lambda a, b: euclid(a, b) + 2.0  # noqa: E731 (a wall: every geodesic 2 m longer)
-    m = episode_metrics(traj, True, Ep(), detour, oracle_geodesic_fn=euclid)
-    assert m["NE"] == 6.0 and m["SR"] == 0.0 and m["OSR"] == 1.0  # (8, 0) is 2 m from the goal by the oracle
-    assert episode_metrics(traj, True, Ep(), detour)["OSR"] == 0.0  # ... and 4 m by the exact distance
+    detour = lambda a, b: euclid(a, b) + 2.0  # noqa: E731
+    m = episode_metrics(traj, True, Ep(), detour)
+    assert m["NE"] == 6.0 and m["SR"] == 0.0 and m["OSR"] == 0.0
+    assert episode_metrics(traj, True, Ep(), euclid)["OSR"] == 1.0
+
+
+@pytest.mark.parametrize("shape", [(4, 3), (8,), (0, 2)])
+def test_episode_metrics_refuses_anything_but_floor_positions(shape):
+    from dgnav.eval.metrics import episode_metrics
+
+    class Ep:
+        goal_xy, reference_path_xy, geodesic_distance_m = (1.0, 0.0), np.zeros((2, 2)), 1.0
+
+    with pytest.raises(ValueError, match=r"floor positions \(K >= 1, 2\), got shape"):
+        episode_metrics(np.zeros(shape), True, Ep(), lambda a, b: 0.0)
 
 
 def test_osr_queries_only_points_within_the_success_distance_in_a_straight_line():
@@ -125,6 +138,6 @@ def test_osr_queries_only_points_within_the_success_distance_in_a_straight_line(
         return float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
 
     traj = np.array([[0.0, 0.0], [5.0, 0.0], [7.5, 0.0], [9.0, 0.0], [6.0, 0.0]])
-    m = episode_metrics(traj, False, Ep(), oracle, oracle_geodesic_fn=oracle)
+    m = episode_metrics(traj, False, Ep(), oracle)
     assert m["OSR"] == 1.0 and m["SR"] == 0.0
     assert asked == [(6.0, 0.0), (7.5, 0.0), (9.0, 0.0)]  # NE's final point, then the two within 3 m

@@ -201,12 +201,13 @@ def episode_loop(env: NavEnv, episode, waypoints, policy, config: MapAgentConfig
             break
     if end_reason != "step_cap":
         called_stop = controller.go_to_node_and_stop(graph, current, int(np.argmax(graph.stop_probs)))
+        if not called_stop:  # the cap ran out on the walk to the stop node (docs/design.md 2.1 step 8)
+            end_reason = "step_cap"
     nav, trajectory = env.navmesh(), np.array(env.trajectory)
     goal = np.asarray(episode.goal_xy, float)
     near_goal = trajectory[np.linalg.norm(trajectory - goal, axis=1) <= SUCCESS_DISTANCE_M]
     nav.prepare_field(goal, np.concatenate([trajectory[-1:], near_goal]))  # where NE and OSR ask
-    metrics = episode_metrics(trajectory, called_stop, episode, nav.geodesic_distance,
-                              reference_xy=reference_xy, oracle_geodesic_fn=nav.distance_to_goal)
+    metrics = episode_metrics(trajectory, called_stop, episode, nav.geodesic_distance, reference_xy=reference_xy)
     return EpisodeRecord(
         episode_id=str(episode.episode_id), trajectory_id=str(episode.trajectory_id), scene_id=episode.scene_id,
         metrics=metrics,

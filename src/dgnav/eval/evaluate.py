@@ -142,6 +142,13 @@ def checked_episodes(bench: Benchmark, config: EvalConfig) -> tuple[list, dict[s
     return episodes, gt
 
 
+def in_episode_order(records: list[dict], episodes) -> list[dict]:
+    """``records`` sorted into the order of ``episodes`` (lockstep appends them as episodes finish; the
+    clustered bootstrap numbers clusters by first appearance, so its intervals depend on the order)."""
+    order = {str(e.episode_id): k for k, e in enumerate(episodes)}
+    return sorted(records, key=lambda rec: order[rec["episode_id"]])
+
+
 def _finished(out_dir: Path, meta: dict, episodes) -> dict | None:
     """The summary of ``out_dir`` when it already holds the records of every one of ``episodes`` for
     the evaluation ``meta`` describes, whatever number of workers made them (the records are the
@@ -152,7 +159,7 @@ def _finished(out_dir: Path, meta: dict, episodes) -> dict | None:
     records = read_records(out_dir / "records.jsonl")
     if {r["episode_id"] for r in records} != {str(e.episode_id) for e in episodes}:
         return None
-    return summarise_records(records)
+    return summarise_records(in_episode_order(records, episodes))
 
 
 def episode_policy(config: EvalConfig, models: Models, bench: Benchmark, episode, words, rng,
@@ -175,11 +182,13 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     """Run (or finish) an evaluation into ``out_dir``; returns the summary of all its records.
 
     ``shard=(r, n)`` keeps the episodes whose index k has k % n == r. Episode k's seed is
-    (seed, k) whatever the sharding, so shards merge into exactly the unsharded records.
+    (seed, k) whatever the sharding, so shards merge into the unsharded records (exactly, but for float
+    rounding in the planner's scores: a shard's worker runs one torch thread).
     ``lockstep`` > 1 runs that many episodes at once in lock-step
     (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
     batched forward; the records are the same up to float rounding in the planner's scores
-    (a near-tie may then flip), and they are appended as episodes finish."""
+    (a near-tie may then flip). Records are appended as episodes finish and, once every episode is done,
+    rewritten in episode order (:func:`in_episode_order`)."""
     if lockstep < 1:
         raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
     out_dir = Path(out_dir)
@@ -234,8 +243,11 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
         bar.close()
         for env in envs:
             env.close()
-    mine = {str(e.episode_id) for k, e in enumerate(episodes) if shard is None or k % shard[1] == shard[0]}
-    return summarise_records([r for r in read_records(records_path) if r["episode_id"] in mine])
+    mine = [e for k, e in enumerate(episodes) if shard is None or k % shard[1] == shard[0]]
+    ids = {str(e.episode_id) for e in mine}
+    records = in_episode_order([r for r in read_records(records_path) if r["episode_id"] in ids], mine)
+    write_records(records_path, records)
+    return summarise_records(records)
 
 
 def _run_shard(args) -> int:
@@ -278,11 +290,10 @@ def evaluate_parallel(bench_root, out_dir, config: EvalConfig, make_models, work
     with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
         list(tqdm(pool.map(_run_shard, jobs), total=workers, desc=f"eval shards ({config.policy})",
                   disable=not progress))
-    order = {str(e.episode_id): k for k, e in enumerate(episodes)}
     records = {rec["episode_id"]: rec for r in range(workers)
                for rec in read_records(out_dir / f"shard_{r}" / "records.jsonl")}
-    if set(records) != set(order):
-        raise DatasetError(f"{out_dir}: the shards hold {len(records)} of {len(order)} episodes")
-    records = sorted(records.values(), key=lambda rec: order[rec["episode_id"]])
+    if set(records) != {str(e.episode_id) for e in episodes}:
+        raise DatasetError(f"{out_dir}: the shards hold {len(records)} of {len(episodes)} episodes")
+    records = in_episode_order(list(records.values()), episodes)
     write_records(out_dir / "records.jsonl", records)
     return summarise_records(records)

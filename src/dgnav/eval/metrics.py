@@ -5,14 +5,14 @@ Definitions (docs/design.md 2.5; Anderson et al. 2018, Ilharco et al. 2019), per
 * TL, trajectory length: sum of the lengths of the agent's steps.
 * NE, navigation error: geodesic distance from the final position to the goal.
 * SR, success: 1 if the agent called STOP with NE <= d_s (d_s = 3 m), else 0.
-* OSR, oracle success: 1 if any visited position was within d_s of the goal (geodesic; only
-  positions within d_s in a straight line are queried, since no geodesic is shorter).
+* OSR, oracle success: 1 if any visited position was within d_s of the goal (the same geodesic
+  as NE; only positions within d_s in a straight line are queried, since no geodesic is shorter).
 * SPL = SR * g / max(g, TL), g the start-goal geodesic distance.
 * nDTW = exp(-DTW(P, R) / (|R| * d_s)), DTW computed exactly by dynamic programming over
   Euclidean point distances (the reference code uses fastdtw, an approximation).
 * SDTW = SR * nDTW.
 
-Points are (K, 2) or (K, 3) arrays in metres.
+Points are (K, 2) or (K, 3) arrays in metres; :func:`episode_metrics` takes floor points (K, 2).
 """
 
 from __future__ import annotations
@@ -83,30 +83,28 @@ def dedupe_consecutive(points) -> np.ndarray:
 
 def episode_metrics(trajectory, called_stop: bool, episode,
                     geodesic_fn: Callable[[np.ndarray, np.ndarray], float],
-                    success_distance_m: float = SUCCESS_DISTANCE_M, reference_xy=None,
-                    oracle_geodesic_fn: Callable[[np.ndarray, np.ndarray], float] | None = None) -> dict[str, float]:
+                    success_distance_m: float = SUCCESS_DISTANCE_M, reference_xy=None) -> dict[str, float]:
     """All metrics of one episode.
 
     ``trajectory``: the agent's positions (K, 2) in the floor frame, first the start.
     ``episode``: has ``goal_xy`` (2,), ``reference_path_xy`` (R, 2) and ``geodesic_distance_m``.
-    ``geodesic_fn(a, b)``: geodesic distance between floor points (``inf`` if unreachable).
-    ``oracle_geodesic_fn``: optional faster distance for the OSR check over every trajectory
-    point (e.g. the navmesh's fast-marching ``distance_to_goal``); NE always uses ``geodesic_fn``.
+    ``geodesic_fn(a, b)``: geodesic distance between floor points (``inf`` if unreachable), for NE and
+    for OSR's points alike (a faster estimate, such as the navmesh's fast-marching ``distance_to_goal``,
+    runs about 0.1 m long near the goal and would count a near miss as a miss).
     ``reference_xy``: the path nDTW compares with; VLN-CE uses the dense ground-truth
     ``locations`` of ``{split}_gt.json.gz`` (one point per action). Default: the episode's
     (sparse) ``reference_path_xy``, which makes nDTW much lower for a dense trajectory.
     """
-    traj = np.asarray(trajectory, float).reshape(-1, 2)
-    if len(traj) == 0:
-        raise ValueError("episode_metrics needs at least the start position")
+    traj = np.asarray(trajectory, float)
+    if traj.ndim != 2 or traj.shape[1] != 2 or len(traj) == 0:
+        raise ValueError(f"episode_metrics needs floor positions (K >= 1, 2), got shape {traj.shape}")
     goal = np.asarray(episode.goal_xy, float)
     points = dedupe_consecutive(traj)
     ne = float(geodesic_fn(points[-1], goal))
-    along = oracle_geodesic_fn or geodesic_fn
     # a geodesic is never shorter than the straight line, so only points within d_s of the goal
     # as the crow flies can be within d_s along the floor: the others need no geodesic query
     near = points[:-1][np.linalg.norm(points[:-1] - goal, axis=1) <= success_distance_m]
-    distances = np.array([along(p, goal) for p in near] + [ne])
+    distances = np.array([geodesic_fn(p, goal) for p in near] + [ne])
     success = bool(called_stop) and ne <= success_distance_m
     tl = path_length(traj)
     ref = episode.reference_path_xy if reference_xy is None else dedupe_consecutive(reference_xy)
