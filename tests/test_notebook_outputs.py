@@ -16,7 +16,7 @@ FIGURES = {
     "01": ["episode.png", "start_panorama.png"],
     "02": ["waypoint_heatmap.png"],
     "04": ["fig3_sigma_histogram.png", "fig3_sigma_histogram_circular.png"],
-    "06": ["fig5_gamma_global_vs_conditional.png", "fig6_gamma_mappings.png", "fig7_gamma_sigmoid_vs_exponential.png"],
+    "06": ["fig5_gamma_global_vs_conditional.png", "fig6_gamma_sigmoid_vs_exponential.png", "fig7_gamma_mappings.png"],
     "09": ["fig8_fixed_vs_dynamic_gamma.png", "fig9_geometry_vs_dgnav.png", "omegas.png"],
 }
 TABLES = ["table1", "table1_test", "table3", "table4", "table_sigma_modes", "table5", "table6"]

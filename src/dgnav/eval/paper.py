@@ -15,7 +15,7 @@ def _row(keys: str, values) -> dict[str, float]:
 
 TABLE_I = {  # R2R-CE val_unseen
     "ETPNav (paper)": _row("TL NE OSR SR SPL", (11.99, 4.71, 65, 57, 49)),
-    "DGNav (paper)": _row("TL NE OSR SR SPL", (11.64, 4.66, 65, 59, 50)),
+    "DGNav (paper, dynamic gamma)": _row("TL NE OSR SR SPL", (11.64, 4.66, 65, 59, 50)),  # = its Table IV "Dynamic"
 }
 
 TABLE_III = {  # (strategy, function) -> N_node NE OSR SR SPL

@@ -1,5 +1,5 @@
 """Figures of the adaptive threshold: the sigma_t distribution (paper Fig. 3), the mapping
-shapes gamma(sigma) (Fig. 6 / 7) and gamma_t histograms (Fig. 5). Read saved values only."""
+shapes gamma(sigma) (Fig. 7) and gamma_t histograms (Figs. 5 and 6). Read saved values only."""
 
 from __future__ import annotations
 
@@ -45,7 +45,7 @@ def draw_gamma_mappings(stats: SigmaStats, strategies=("global_linear", "conditi
                label=f"sigma_max = {stats.sigma_max:.2f}")
     ax.set_xlabel("sigma_t (rad)")
     ax.set_ylabel("gamma_t (m)")
-    ax.set_title("Fig. 6: merge threshold mappings gamma(sigma), calibrated on val_seen", fontsize=9)
+    ax.set_title("Fig. 7: merge threshold mappings gamma(sigma), calibrated on val_seen", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
