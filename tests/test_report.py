@@ -101,6 +101,11 @@ def test_the_readme_blocks_are_rewritten_from_their_tables_and_only_between_thei
     assert not update_readme(plain, tables) and plain.read_text() == "no markers\n"
     unclosed = tmp_path / "UNCLOSED.md"
     unclosed.write_text("<!-- /results -->\n<!-- results: table1 -->\n| old |\n")
-    with pytest.raises(DgnavError, match="UNCLOSED.md.*no <!-- /results --> after it"):
+    with pytest.raises(DgnavError, match="UNCLOSED.md.*no <!-- /results --> before the next block"):
         update_readme(unclosed, tables)
     assert unclosed.read_text() == "<!-- /results -->\n<!-- results: table1 -->\n| old |\n"
+    swallowing = tmp_path / "SWALLOWING.md"  # table1's end is lost: its rewrite must not eat table1_test's block
+    swallowing.write_text(text := "<!-- results: table1 -->\nprose\n<!-- results: table1_test -->\n<!-- /results -->\n")
+    with pytest.raises(DgnavError, match="SWALLOWING.md: <!-- results: table1 --> has no"):
+        update_readme(swallowing, tables)
+    assert swallowing.read_text() == text

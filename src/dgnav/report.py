@@ -90,16 +90,16 @@ def row_comparison(profile: str, a: str, b: str, label: str) -> str:
     return f"{label}, on the same val_unseen ({counted(c)}): {_paired(c)}."
 
 
-#: the README's blocks that :func:`update_readme` rewrites (notebook 05's tables), the marker that ends
-#: each, and the Table I columns they show
+#: the README's blocks that :func:`update_readme` rewrites (notebook 05's tables), how a block's
+#: opening marker starts and the marker that ends it, and the Table I columns they show
 README_TABLES = ("table1", "table1_test")
-README_END = "<!-- /results -->"
+README_OPEN, README_END = "<!-- results:", "<!-- /results -->"
 README_COLUMNS = ("TL", "NE ↓", "OSR ↑", "SR ↑", "SPL ↑")
 
 
 def readme_marker(stem: str) -> str:
     """The comment that opens the README's block for table ``stem``: ``<!-- results: STEM -->``."""
-    return f"<!-- results: {stem} -->"
+    return f"{README_OPEN} {stem} -->"
 
 
 def readme_table(table1_md: str, columns=README_COLUMNS) -> str:
@@ -127,8 +127,9 @@ def update_readme(readme: str | Path, tables: dict[str, str]) -> list[str]:
         if start < 0:
             continue
         end = text.find(README_END, start)
-        if end < 0:
-            raise DgnavError(f"{readme}: {readme_marker(stem)} has no {README_END} after it")
+        following = text.find(README_OPEN, start + 1)  # the next block's start, if any
+        if end < 0 or 0 <= following < end:
+            raise DgnavError(f"{readme}: {readme_marker(stem)} has no {README_END} before the next block")
         text = text[:start] + f"{readme_marker(stem)}\n{readme_table(md)}\n" + text[end:]
         done.append(stem)
     if done:

@@ -86,6 +86,17 @@ def test_a_step_cap_on_the_walk_to_the_stop_node_ends_the_episode_as_step_cap(ma
     assert rec.steps == min(max_steps, 32)
 
 
+def test_osr_asks_the_geodesic_ne_uses_not_the_fast_marching_estimate(monkeypatch):
+    """The walk passes 1.5 m from the goal and ends back near the start, 3.75 m away: an oracle success by
+    NE's geodesic however long the navmesh's fast estimate (``distance_to_goal``) runs."""
+    monkeypatch.setattr(NavMesh, "distance_to_goal", lambda self, xy, goal_xy: math.inf)
+    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
+    cfg = MapAgentConfig(max_planning_steps=3, gamma=GammaConfig(gamma_fix=0.5))
+    rec = run_episode(env, Episode(), FanWaypoints(), AheadTrustingTheStart(), cfg, np.random.default_rng(0))
+    env.close()
+    assert rec.metrics["NE"] == pytest.approx(3.75) and (rec.metrics["OSR"], rec.metrics["SR"]) == (1.0, 0.0)
+
+
 def test_budget_exhausted_goes_to_the_best_visited_node():
     rec = run(steps=2)
     assert rec.end_reason == "budget" and rec.called_stop

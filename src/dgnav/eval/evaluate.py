@@ -187,8 +187,8 @@ def evaluate(bench_root, out_dir, config: EvalConfig, models: Models, progress: 
     ``lockstep`` > 1 runs that many episodes at once in lock-step
     (:func:`~dgnav.agent.map_agent.run_episodes`), the planner deciding for all of them in one
     batched forward; the records are the same up to float rounding in the planner's scores
-    (a near-tie may then flip). Records are appended as episodes finish and, once every episode is done,
-    rewritten in episode order (:func:`in_episode_order`)."""
+    (a near-tie may then flip). Records are appended as episodes finish and, when the run ends,
+    rewritten in episode order (:func:`in_episode_order`), the order the summary takes them in."""
     if lockstep < 1:
         raise ConfigError(f"evaluate: lockstep must be >= 1, got {lockstep}")
     out_dir = Path(out_dir)
