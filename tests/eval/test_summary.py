@@ -4,8 +4,15 @@ import json
 
 import pytest
 
-from dgnav.errors import ConfigError
-from dgnav.eval.summary import compare_runs, path_clusters, power_note, summarise_records, summarise_seeds
+from dgnav.errors import ConfigError, DatasetError
+from dgnav.eval.summary import (
+    compare_runs,
+    compare_seed_means,
+    path_clusters,
+    power_note,
+    summarise_records,
+    summarise_seeds,
+)
 
 KEYS = ("TL", "NE", "OSR", "SR", "SPL", "nDTW", "SDTW")
 
@@ -51,6 +58,25 @@ def test_compare_runs_pairs_shared_episodes():
     assert out["episodes"] == 3 and out["only_a"] == 1 and out["only_b"] == 0
     assert out["SR"]["diff"] == pytest.approx(200 / 3) and out["NE"]["diff"] == pytest.approx(-2 / 3)
     assert (out["paths"], out["houses"]) == (3, 1)
+
+
+def test_compare_seed_means_averages_each_episode_over_the_seeds_before_pairing():
+    def recs(srs, ids="1234"):  # episodes 1, 2 on path p1; 3, 4 on path p2
+        return [{"episode_id": i, "trajectory_id": "p1" if i in "12" else "p2", "scene_id": "h",
+                 "metrics": {"SR": s}} for i, s in zip(ids, srs)]
+
+    a = [recs([0, 0, 1, 1]), recs([0, 0, 0, 1])]  # seed means 0, 0, 0.5, 1
+    b = [recs([1, 0, 1, 1]), recs([1, 1, 0, 1])]  # seed means 1, 0.5, 0.5, 1
+    out = compare_seed_means(a, b)
+    assert (out["episodes"], out["paths"], out["seeds"]) == (4, 2, 2)
+    assert out["SR"]["diff"] == pytest.approx(37.5) and out["SR"]["clusters"] == 2
+    assert compare_seed_means(a[:1], b[:1])["SR"]["diff"] == compare_runs(a[0], b[0], ("SR",))["SR"]["diff"]
+    short = compare_seed_means(a, [b[0], recs([1, 1, 0], "123")])  # episode 4 missing at one seed
+    assert short["episodes"] == 3 and short["SR"]["diff"] == pytest.approx(100 * (1 + 0.5 + 0) / 3)
+    with pytest.raises(ConfigError, match="same, non-zero number of seeds"):
+        compare_seed_means(a, b[:1])
+    with pytest.raises(DatasetError, match="share no episode"):
+        compare_seed_means(a[:1], [recs([1], "9")])
 
 
 def test_the_power_note_gives_the_detectable_difference_of_the_comparisons():

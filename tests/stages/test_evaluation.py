@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 import torch
 
 from dgnav.model.graph_transformer import NodeGate
@@ -58,11 +59,39 @@ def test_the_paired_note_compares_each_row_with_the_reference_within_each_seed(t
     ref = [folder("ref0", [0] * 20), folder("ref1", [1] * 20)]
     better = [folder("b0", [1] * 10 + [0] * 10), folder("b1", [1] * 20)]
     note = paired_note(("the reference", ref), {"better": better}, (0, 1))
-    assert note.startswith("SR minus the reference, paired over paths (each training seed;")
+    assert note.startswith("SR minus the reference, paired over paths (each training seed, then each episode's SR "
+                           "averaged over the seeds;")
     assert "better +50.00 [" in note and "(seed 0)" in note  # seed 0: 10 of 20 won
     assert "better +0.00 [+0.00, +0.00], p 1.0000 (seed 1)" in note  # seed 1: identical
+    assert "better +25.00 [" in note and "(mean of the 2 seeds)" in note  # per episode: 1 or 0.5 against 0.5
     assert "(seed" not in paired_note(("the reference", ref[:1]), {"better": better[:1]}, (0,))
     assert "left out" not in note
     short = [folder("s0", [1] * 18)]  # an evaluation that holds 18 of the 20 episodes
     assert "(on the 18 episodes both hold; 2 of one run only left out)" in paired_note(
         ("the reference", ref[:1]), {"short": short}, (0,))
+
+
+def test_evaluate_many_evaluates_every_row_at_every_seed_in_seed_order(tmp_path, monkeypatch):
+    import json
+
+    import dgnav.stages.evaluation as evaluation
+
+    calls = []
+
+    def fake_evaluate_run(profile, name, gamma=None, **kwargs):  # one folder per planner and row
+        calls.append((name, gamma))
+        folder = tmp_path / f"{name}_{gamma}"
+        folder.mkdir()
+        sr = 1.0 if name.endswith("seed1") else 0.0
+        (folder / "records.jsonl").write_text("".join(
+            json.dumps({"episode_id": str(k), "trajectory_id": str(k), "scene_id": "h", "gammas": [gamma, None],
+                        "metrics": {"SR": sr}}) + "\n" for k in range(4)))
+        return {"episodes": 4, "paths": 4, "houses": 1, "SR": {"mean": 100 * sr}}, folder
+
+    monkeypatch.setattr(evaluation, "evaluate_run", fake_evaluate_run)
+    out = evaluation.evaluate_many("quick", "dgnav_reading", {"low": 0.25, "high": 0.5}, seeds=(0, 1))
+    assert calls == [("dgnav_reading", 0.25), ("dgnav_reading_seed1", 0.25),
+                     ("dgnav_reading", 0.5), ("dgnav_reading_seed1", 0.5)]
+    assert [d.name for d in out["low"]["dirs"]] == ["dgnav_reading_0.25", "dgnav_reading_seed1_0.25"]
+    assert out["high"]["gammas"] == [0.5] * 8  # every step of both seeds, the None left out
+    assert out["low"]["summary"]["SR"] == {"mean": 50.0, "std": pytest.approx(70.7107, abs=1e-4), "seeds": 2}

@@ -7,6 +7,8 @@
   (:mod:`dgnav.eval.stats`).
 * :func:`summarise_seeds`: several training seeds' summaries -> mean +- std across seeds.
 * :func:`compare_runs`: paired difference of two evaluations on the episodes both hold.
+* :func:`compare_seed_means`: the same for two trained rows over several seeds, each episode's
+  value averaged over the seeds first.
 * :func:`format_summary` (one line) and :func:`leaderboard` (VLN-CE leaderboard format).
 """
 
@@ -148,3 +150,29 @@ def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "S
         out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
                                    [scale * b[e]["metrics"][k] for e in common], clusters)
     return out
+
+
+def compare_seed_means(runs_a: list[list[dict]], runs_b: list[list[dict]], metric: str = "SR") -> dict:
+    """Paired comparison (b - a) of two rows evaluated at the same training seeds (records by seed,
+    in the same seed order): each episode's ``metric`` (success-type in %) is averaged over the
+    seeds on each side, then compared as :func:`compare_runs` does, paths resampled and
+    sign-flipped whole, on the episodes every run holds. It conditions on these seeds: it tests
+    the rows' difference averaged over them, not over a new draw of seeds."""
+    from dgnav.eval.stats import paired_comparison
+
+    if not runs_a or len(runs_a) != len(runs_b):
+        raise ConfigError(f"compare_seed_means needs the same, non-zero number of seeds on each side, "
+                          f"got {len(runs_a)} and {len(runs_b)}")
+    by_id = [{r["episode_id"]: r for r in records} for records in (*runs_a, *runs_b)]
+    common = sorted(set.intersection(*(set(d) for d in by_id)))
+    if not common:
+        raise DatasetError("compare_seed_means: the runs share no episode")
+    scale = 100.0 if metric in PERCENT else 1.0
+
+    def seed_mean(runs: list[dict]) -> list[float]:
+        return [scale * float(np.mean([run[e]["metrics"][metric] for run in runs])) for e in common]
+
+    n = len(runs_a)
+    clusters = path_clusters([by_id[0][e] for e in common])
+    return {"episodes": len(common), "paths": len(set(clusters)), "seeds": n,
+            metric: paired_comparison(seed_mean(by_id[:n]), seed_mean(by_id[n:]), clusters)}

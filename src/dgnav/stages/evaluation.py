@@ -46,23 +46,32 @@ def power_note_of(reference, others, metric: str = "SR") -> str:
 
 def paired_note(reference: tuple[str, list[Path]], others: dict[str, list[Path]], seeds) -> str:
     """A table's note on each trained row against the ``reference`` row, paired over paths within each
-    training seed (:func:`~dgnav.eval.summary.compare_runs`): ``reference`` is (label, folders by seed),
+    training seed (:func:`~dgnav.eval.summary.compare_runs`) and, with several seeds, over their mean
+    (:func:`~dgnav.eval.summary.compare_seed_means`): ``reference`` is (label, folders by seed),
     ``others`` label -> folders by seed, as :func:`evaluate_seeds` returns them."""
     from dgnav.eval.records import read_records
-    from dgnav.eval.summary import compare_runs
+    from dgnav.eval.summary import compare_runs, compare_seed_means
+
+    def interval(sr: dict) -> str:
+        return f"{sr['diff']:+.2f} [{sr['low']:+.2f}, {sr['high']:+.2f}], p {sr['p_value']:.4f}"
 
     ref_label, ref_folders = reference
+    ref_runs = [read_records(Path(d) / "records.jsonl") for d in ref_folders]
     parts = []
     for label, folders in others.items():
-        for seed, ref_dir, other_dir in zip(seeds, ref_folders, folders):
-            pair = compare_runs(read_records(Path(ref_dir) / "records.jsonl"),
-                                read_records(Path(other_dir) / "records.jsonl"))
-            sr, unpaired = pair["SR"], pair["only_a"] + pair["only_b"]
-            parts.append(f"{label} {sr['diff']:+.2f} [{sr['low']:+.2f}, {sr['high']:+.2f}], p {sr['p_value']:.4f}"
+        runs = [read_records(Path(d) / "records.jsonl") for d in folders]
+        for seed, ref_records, records in zip(seeds, ref_runs, runs):
+            pair = compare_runs(ref_records, records)
+            unpaired = pair["only_a"] + pair["only_b"]
+            parts.append(f"{label} {interval(pair['SR'])}"
                          + (f" (seed {seed})" if len(seeds) > 1 else "")
                          + (f" (on the {pair['episodes']} episodes both hold; {unpaired} of one run only left out)"
                             if unpaired else ""))
-    seed_words = f"training seed {seeds[0]}" if len(seeds) == 1 else "each training seed"
+        if len(seeds) > 1:
+            pooled = compare_seed_means(ref_runs[:len(seeds)], runs[:len(seeds)])
+            parts.append(f"{label} {interval(pooled['SR'])} (mean of the {len(seeds)} seeds)")
+    seed_words = (f"training seed {seeds[0]}" if len(seeds) == 1 else
+                  "each training seed, then each episode's SR averaged over the seeds")
     return (f"SR minus {ref_label}, paired over paths ({seed_words}; bootstrap 95 % and sign-flip p): "
             + "; ".join(parts) + ".")
 
@@ -156,17 +165,20 @@ def write_leaderboard(folder: Path) -> Path:
 
 
 def evaluate_many(profile: str, name: str, gammas: dict, dataset: str = "R2R_CE", split: str = "val_unseen",
-                  max_episodes: int | None = None, workers: int = 1, progress: bool = True) -> dict[str, dict]:
-    """:func:`evaluate_run` of planner ``name`` under each gamma config (a table's rows);
-    returns row -> {"summary", "dir", "gammas" (every step's gamma_t)}."""
+                  max_episodes: int | None = None, workers: int = 1, progress: bool = True,
+                  seeds=None) -> dict[str, dict]:
+    """:func:`evaluate_seeds` of planner ``name`` under each gamma config (a table's rows), at each
+    training seed (default: the profile's); returns row -> {"summary" (over the seeds), "dirs" (one
+    folder per seed, in seed order), "gammas" (every step's gamma_t, all seeds)}."""
     from dgnav.eval.records import read_records
 
     out = {}
     for row, gamma in gammas.items():
-        summary, folder = evaluate_run(profile, name, gamma=gamma, dataset=dataset, split=split,
-                                       max_episodes=max_episodes, workers=workers, progress=progress)
-        gammas_t = [g for r in read_records(folder / "records.jsonl") for g in r["gammas"] if g is not None]
-        out[row] = {"summary": summary, "dir": folder, "gammas": gammas_t}
+        summary, folders = evaluate_seeds(profile, name, seeds, gamma=gamma, dataset=dataset, split=split,
+                                          max_episodes=max_episodes, workers=workers, progress=progress)
+        gammas_t = [g for folder in folders for r in read_records(folder / "records.jsonl")
+                    for g in r["gammas"] if g is not None]
+        out[row] = {"summary": summary, "dirs": folders, "gammas": gammas_t}
     return out
 
 
