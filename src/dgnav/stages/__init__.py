@@ -8,7 +8,7 @@ reuses what is already there when its config matches, and returns a small dict o
 * :func:`pretrain_view_encoder`  -> view_encoder/view_encoder.pt, accuracy on val_unseen views
 * :func:`train_run`              -> planners/<name>/planner.pt from configs/<name>.yaml
 * :func:`evaluate_run`           -> eval/<name>/<tag>/records.jsonl and summary.json
-* :func:`evaluate_many`          -> the same for each gamma config of an ablation table
+* :func:`evaluate_many`          -> the same for each gamma config of an ablation table, at each training seed
 * :func:`calibrate_sigma`        -> sigma_stats.json from a run's val_seen sigma_t
 * :func:`agreement_run`          -> a planner's teacher agreement on val_seen rollouts, true and shuffled words
 """
