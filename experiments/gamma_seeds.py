@@ -9,13 +9,16 @@ row of notebook 06 (Table III's four strategy / function rows, Table IV's fixed 
 random and dynamic gamma on R2R-CE and RxR-CE, the circular sigma_t) on all of quick val_unseen,
 reusing the evaluations that exist. Per row it prints SR by seed and N_node, then each row minus
 the dynamic (conditional linear) row, paired over paths within each seed and over the seeds' mean
-(:func:`dgnav.stages.paired_note`).
+(:func:`dgnav.stages.paired_note`), and the smallest difference of the seeds' mean the paths
+detect (80 % power, 5 % level; :func:`dgnav.eval.summary.compare_seed_means`).
 """
 
 from __future__ import annotations
 
 import sys
 
+from dgnav.eval.records import read_records
+from dgnav.eval.summary import compare_seed_means
 from dgnav.mapping.adaptive import GammaConfig, table_iii_configs, table_iv_configs
 from dgnav.stages import evaluate_many, load_sigma_stats, paired_note
 
@@ -37,6 +40,9 @@ def main(name: str, seeds: tuple[int, ...], profile: str = "quick") -> None:
             print(f"  {row:<24} SR {s['SR']['mean']:5.2f}{spread}, N_node {s['num_nodes']['mean']:5.2f}")
         others = {row: r["dirs"] for row, r in rows.items() if row != reference}
         print(paired_note((reference, rows[reference]["dirs"]), others, seeds))
+        runs = {row: [read_records(d / "records.jsonl") for d in r["dirs"]] for row, r in rows.items()}
+        detectable = [compare_seed_means(runs[reference], runs[row])["SR"]["detectable"] for row in others]
+        print(f"  the seeds' mean detects a paired SR difference of {min(detectable):.2f}-{max(detectable):.2f} points")
 
 
 if __name__ == "__main__":
