@@ -38,6 +38,17 @@ def test_there_are_the_seven_models_of_the_ablations_and_the_reading_recipe():
         plain, sub_instruction_pointer=True, hidden=256, graph_layers=4, text_layers=2, pano_layers=2)
 
 
+@pytest.mark.parametrize("name, esem, einst", [("baseline_reading", False, False), ("esem_reading", True, False),
+                                                ("einst_reading", False, True)])
+def test_table_v_on_the_reading_recipe_changes_only_the_edge_terms(name, esem, einst):
+    reading = load_run_config(CONFIG_DIR / "dgnav_reading.yaml")
+    run = load_run_config(CONFIG_DIR.parent / "experiments" / "configs" / f"{name}.yaml")
+    assert run.name == name
+    assert (run.planner.use_esem, run.planner.use_einst) == (esem, einst)
+    assert run.planner == replace(reading.planner, use_esem=esem, use_einst=einst)
+    assert run.train == replace(reading.train, planner=run.planner)
+
+
 def test_presets_and_overrides():
     base = load_run_config(CONFIG_DIR / "baseline.yaml")
     assert not base.planner.use_esem and not base.planner.use_einst
