@@ -19,14 +19,19 @@ from dgnav.eval.records import read_records
 from dgnav.stages import evaluate_seeds, paired_note
 
 
+def sr_by_seed(folders) -> list[float]:
+    """SR (%) of each evaluation folder, in the order given (one per training seed)."""
+    return [100.0 * np.mean([r["metrics"]["SR"] for r in read_records(f / "records.jsonl")]) for f in folders]
+
+
 def main(reference: str, other: str, seeds: tuple[int, ...], shuffle: bool, profile: str = "quick") -> None:
     runs = {reference: evaluate_seeds(profile, reference, seeds, workers=2),
             other: evaluate_seeds(profile, other, seeds, workers=2)}
     if shuffle:
         runs[f"{other}, shuffled words"] = evaluate_seeds(profile, other, seeds, shuffle=True, workers=2)
     for label, (summary, folders) in runs.items():
-        by_seed = [100.0 * np.mean([r["metrics"]["SR"] for r in read_records(f / "records.jsonl")]) for f in folders]
-        print(f"{label:<40} SR {' / '.join(f'{v:.2f}' for v in by_seed)} (mean {summary['SR']['mean']:.2f}), "
+        sr = " / ".join(f"{v:.2f}" for v in sr_by_seed(folders))
+        print(f"{label:<40} SR {sr} (mean {summary['SR']['mean']:.2f}), "
               f"SPL mean {summary['SPL']['mean']:.2f}")
     print(paired_note((reference, runs[reference][1]), {label: r[1] for label, r in runs.items() if label != reference},
                       seeds))

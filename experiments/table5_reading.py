@@ -18,10 +18,9 @@ from __future__ import annotations
 import json
 import sys
 
-import numpy as np
+from seed_pairs import sr_by_seed  # experiments/ is sys.path[0] when run as a script
 
 from dgnav.config import seed_run_name
-from dgnav.eval.records import read_records
 from dgnav.eval.tables import PAPER_COLUMNS, ColumnGroup, ResultTable
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.profiles import get_profile
@@ -52,9 +51,8 @@ def main(seeds: tuple[int, ...], profile: str = "quick") -> None:
         table.add([ROWS[(sem, inst)], "yes" if sem else "-", "yes" if inst else "-"], summary)
     print(table.markdown())
     for key, (_, folders) in evals.items():
-        by_seed = [100.0 * np.mean([r["metrics"]["SR"] for r in read_records(f / "records.jsonl")]) for f in folders]
         omegas = "; ".join(f"seed {s}: {last_omegas(profile, ROWS[key], s)}" for s in seeds)
-        print(f"{ROWS[key]:<18} SR {' / '.join(f'{v:.2f}' for v in by_seed)}; omegas {omegas}")
+        print(f"{ROWS[key]:<18} SR {' / '.join(f'{v:.2f}' for v in sr_by_seed(folders))}; omegas {omegas}")
     folders = {ROWS[key]: f for key, (_, f) in evals.items()}
     print(power_note_of(folders["baseline_reading"], list(folders.values())))
     for reference in ("baseline_reading", "dgnav_reading"):
