@@ -49,6 +49,16 @@ def test_table_v_on_the_reading_recipe_changes_only_the_edge_terms(name, esem, e
     assert run.train == replace(reading.train, planner=run.planner)
 
 
+@pytest.mark.parametrize("name, dropout_p, anneal", [("gating_reading", 0.0, False), ("gating_dropout_reading", 0.3, False),
+                                                     ("gating_anneal_reading", 0.3, True)])
+def test_table_vi_on_the_reading_recipe_changes_only_the_training_strategy(name, dropout_p, anneal):
+    reading = load_run_config(CONFIG_DIR / "dgnav_reading.yaml")
+    run = load_run_config(CONFIG_DIR.parent / "experiments" / "configs" / f"{name}.yaml")
+    assert run.name == name
+    assert run.planner == replace(reading.planner, node_gating=True, geo_dropout_p=dropout_p)
+    assert run.train == replace(reading.train, planner=run.planner, geo_anneal=anneal)
+
+
 def test_presets_and_overrides():
     base = load_run_config(CONFIG_DIR / "baseline.yaml")
     assert not base.planner.use_esem and not base.planner.use_einst
