@@ -49,7 +49,8 @@ def test_table_v_on_the_reading_recipe_changes_only_the_edge_terms(name, esem, e
     assert run.train == replace(reading.train, planner=run.planner)
 
 
-@pytest.mark.parametrize("name, dropout_p, anneal", [("gating_reading", 0.0, False), ("gating_dropout_reading", 0.3, False),
+@pytest.mark.parametrize("name, dropout_p, anneal", [("gating_reading", 0.0, False),
+                                                     ("gating_dropout_reading", 0.3, False),
                                                      ("gating_anneal_reading", 0.3, True)])
 def test_table_vi_on_the_reading_recipe_changes_only_the_training_strategy(name, dropout_p, anneal):
     reading = load_run_config(CONFIG_DIR / "dgnav_reading.yaml")
