@@ -55,6 +55,7 @@ def test_with_cuda_auto_takes_it_and_torchrun_ranks_take_their_own(two_gpus, mon
     with pytest.raises(ConfigError, match="cuda:2 asked for, but this machine has 2 CUDA device"):
         resolve_device("cuda:2")
     monkeypatch.setenv("LOCAL_RANK", "1")
+    monkeypatch.setattr(torch.cuda, "current_device", lambda: pytest.fail("asked, which starts CUDA on GPU 0"))
     assert resolve_device("auto") == resolve_device("cuda") == torch.device("cuda", 1)
     assert resolve_device("cuda:0") == torch.device("cuda", 0)  # an explicit index wins
 

@@ -53,7 +53,9 @@ def resolve_device(spec="auto", field: str = "device") -> torch.device:
         raise ConfigError(f"{field} {spec!r}: torch sees no CUDA device on this machine (torch {torch.__version__}"
                           f"{', a CPU-only build' if torch.version.cuda is None else ''}); use cpu or auto")
     if spec in ("auto", "cuda"):
-        index = int(os.environ.get("LOCAL_RANK", torch.cuda.current_device()))  # torchrun: one GPU per rank
+        # torchrun: one GPU per rank; current_device() only without it (it would start CUDA here)
+        local_rank = os.environ.get("LOCAL_RANK")
+        index = int(local_rank) if local_rank is not None else torch.cuda.current_device()
     else:
         index = int(spec.split(":")[1])
     if index >= torch.cuda.device_count():

@@ -106,9 +106,15 @@ def batch_loss(idx):  # two forwards in one loss, as the planner's options make
     fit_term = torch.nn.functional.mse_loss(model.body(x[rows]), y[rows])
     return share * fit_term + 0.1 * model.body(-x[idx]).square().mean()
 
+epochs_done = []
+
+def evaluate():  # falls every epoch, so the best epoch (select_min, which every rank must know) is the last
+    epochs_done.append(1)
+    return {"val_loss": -float(len(epochs_done))}
+
 spec = FitSpec("toy", {}, {"n": 44}, epochs=2, batch_size=batch, lr=0.05, weight_decay=0.01, seed=0,
-               final_name="toy.pt", grad_clip=1.0, optimizer="adamw")
-fit(model, 44, batch_loss, lambda: {}, out, spec, progress=False)
+               final_name="toy.pt", grad_clip=1.0, optimizer="adamw", select_min="val_loss")
+fit(model, 44, batch_loss, evaluate, out, spec, progress=False)
 (out / f"rank{distributed.rank()}.json").write_text(json.dumps(
     {"init": init, "final": {k: v.tolist() for k, v in model.state_dict().items()}}))
 """
@@ -118,7 +124,7 @@ fit(model, 44, batch_loss, lambda: {}, out, spec, progress=False)
 def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(tmp_path):
     """DistributedDataParallel: 2 ranks x 3 samples a batch = 1 process x 6 (44 samples: the last
     global batch holds 2, one a rank), to float rounding, also where samples hold different numbers
-    of items (weighed by ``share_factors``); the ranks' replicas are identical."""
+    of items (weighed by ``share_factors``), and selecting the best epoch; the ranks' replicas are identical."""
     (tmp_path / "same.py").write_text(SAME_BATCH)
     one = subprocess.run([sys.executable, str(tmp_path / "same.py"), str(tmp_path / "one"), "6"], timeout=240,
                          capture_output=True, text=True)
@@ -149,3 +155,32 @@ def test_under_torchrun_each_rank_needs_its_own_gpu(monkeypatch):
     monkeypatch.setenv("LOCAL_RANK", "1")
     with pytest.raises(ConfigError, match="local rank 1 was given cuda:0: each rank needs its own GPU"):
         distributed.setup(torch.device("cuda", 0))  # refused before any process group is joined
+
+
+def test_on_gpus_the_view_encoders_batchnorm_becomes_syncbatchnorm_with_the_same_weights():
+    """What NCCL's data_parallel does to the view encoder (SyncBatchNorm itself needs GPUs): its
+    BatchNorm layers are swapped in place, the optimizer's parameters stay the model's, the
+    checkpoint keys are unchanged, and without a process group it computes what BatchNorm does."""
+    import copy
+
+    import torch
+
+    from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
+    from dgnav.train import distributed
+
+    torch.manual_seed(0)
+    plain = ViewEncoder(ViewEncoderConfig(channels=(4, 8), feature_dim=6))
+    synced = copy.deepcopy(plain)
+    params = list(synced.parameters())
+    assert distributed.sync_batch_norm(synced) is synced
+    kinds = {type(m) for m in synced.modules()}
+    assert torch.nn.SyncBatchNorm in kinds and torch.nn.BatchNorm2d not in kinds
+    assert all(a is b for a, b in zip(synced.parameters(), params, strict=True))
+    assert list(synced.state_dict()) == list(plain.state_dict())
+    rgb, depth = torch.randint(0, 255, (5, 16, 16, 3), dtype=torch.uint8), 4 * torch.rand(5, 16, 16)
+    for training in (True, False):  # batch statistics (which move the running ones), then the running ones
+        assert torch.allclose(plain.train(training)(rgb, depth), synced.train(training)(rgb, depth), atol=1e-6)
+    assert torch.equal(plain.cnn[1].running_var, synced.cnn[1].running_var)
+    ViewEncoder(synced.config).load_state_dict(synced.state_dict())  # a plain encoder loads its checkpoint
+    with pytest.raises(TypeError, match="got a BatchNorm layer itself"):
+        distributed.sync_batch_norm(torch.nn.BatchNorm1d(3))

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
 from pathlib import Path
 
 import yaml
@@ -13,6 +12,7 @@ import yaml
 from dgnav.errors import ConfigError
 from dgnav.io import atomic_write_bytes, json_safe
 from dgnav.profiles import get_profile
+from dgnav.provenance import git_commit
 from dgnav.run_paths import RunPaths
 from dgnav.train.stage_a_data import stage_a_fingerprint, stage_a_samples
 
@@ -98,9 +98,8 @@ def record_run(out: Path, run, profile: str, device, precision: str, ranks: int 
     path = out / "config.yaml"
     if (out / "last.pt").exists() and path.exists():
         return
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     record = {**run.to_dict(), "device": str(device), "precision": precision, "profile": profile,
-              "git_commit": commit} | ({"ranks": ranks} if ranks > 1 else {})
+              "git_commit": git_commit()} | ({"ranks": ranks} if ranks > 1 else {})
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, yaml.safe_dump(record, sort_keys=False).encode())
 

@@ -18,7 +18,9 @@ and gloo otherwise; it is a no-op for a plain single process. The training loop
 * writes checkpoints, logs and TensorBoard scalars from rank 0 only.
 
 With equal shares DDP's mean over ranks is the mean over the global batch, so two ranks with
-``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``). Where
+``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``); on
+GPUs BatchNorm layers become SyncBatchNorm for this (:func:`sync_batch_norm`), on gloo they keep
+per-rank batch statistics. Where
 a sample holds a varying number of items (a Stage A unit: a rollout of 1-15 steps, a pack of
 relabelled steps), each rank scales its mean by :func:`share_factors`, so that the average over the
 ranks is still the mean over the global batch's steps. The logged training loss is the mean of the
@@ -113,10 +115,24 @@ def data_parallel(model: torch.nn.Module, batch_loss):
     final for the start (e.g. restored on resume): DDP broadcasts rank 0's weights when built."""
     if not dist.is_initialized():
         return batch_loss
+    if dist.get_backend() == "nccl":
+        sync_batch_norm(model)
     # device_ids None: the module's one device (CPU or this rank's GPU) is used, and the batch's
     # sample indices stay on the CPU, where the loss looks its samples up
     return torch.nn.parallel.DistributedDataParallel(_Objective(model, batch_loss), device_ids=None,
                                                      find_unused_parameters=True)
+
+
+def sync_batch_norm(model: torch.nn.Module) -> torch.nn.Module:
+    """Swap the model's BatchNorm layers (the view encoder's), in place, for
+    :class:`torch.nn.SyncBatchNorm`: batch statistics over the global batch, as one process computes
+    them, with the same parameters and buffers (an optimizer built over the model keeps them). Done
+    under NCCL only: SyncBatchNorm runs on GPUs, so on gloo each rank normalises by its own share's
+    statistics (DDP then keeps rank 0's running statistics) and 2 ranks match 1 process only for
+    models without BatchNorm."""
+    if isinstance(model, torch.nn.modules.batchnorm._BatchNorm):
+        raise TypeError("sync_batch_norm swaps BatchNorm layers inside a model; got a BatchNorm layer itself")
+    return torch.nn.SyncBatchNorm.convert_sync_batchnorm(model)
 
 
 def _collective_device() -> torch.device:

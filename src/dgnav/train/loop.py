@@ -208,12 +208,15 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)
         rng_ranks = distributed.gather_objects(ckpt_io.rng_state(rng))  # a collective: every rank calls it
+        # every rank keeps the same history (their validation rows are equal), so every rank knows
+        # the best epoch at the end; only rank 0 writes files
+        best = bool(spec.select_min) and row[spec.select_min] < history.get("best", {}).get("value", float("inf"))
+        if best:  # (a NaN never compares less, so a non-finite epoch is never the best)
+            history["best"] = {"epoch": epoch + 1, "key": spec.select_min, "value": row[spec.select_min]}
         if distributed.is_main():
             if progress and summary is not None:
                 tqdm.write(f"epoch {epoch + 1}: train loss {row['train_loss']:.3f}, {summary(row)}")
-            if spec.select_min and row[spec.select_min] < history.get("best", {}).get("value", float("inf")):
-                # (a NaN never compares less, so a non-finite epoch is never the best)
-                history["best"] = {"epoch": epoch + 1, "key": spec.select_min, "value": row[spec.select_min]}
+            if best:
                 ckpt_io.save_checkpoint(out_dir / "best.pt", {"kind": spec.kind, "model": model.state_dict(),
                                                               "model_config": spec.model_config, "step": epoch + 1})
             ckpt_io.save_checkpoint(last, {
