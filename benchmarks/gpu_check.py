@@ -448,6 +448,8 @@ def main() -> int:
     where = ["cpu"] + ([str(device)] if device.type != "cpu" else [])
     threads = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else "no GPU"
+    if device.type == "cuda":  # torch's default leaves TF32 off: the fp32 rows are full-precision matmuls
+        name += f", fp32 matmuls {'in TF32' if torch.backends.cuda.matmul.allow_tf32 else 'full FP32 (TF32 off)'}"
     table = Table(f"GPU check, size {args.size}: {name}; torch {torch.__version__} (CUDA {torch.version.cuda}); "
                   f"{os.cpu_count()} CPU cores, torch {threads}; commit {checkout_commit()}; "
                   f"{time.strftime('%Y-%m-%d')}", args.out)
