@@ -8,8 +8,8 @@ instead of the plain one: ``dgnav_reading`` and ``gating_reading``, ``gating_dro
 ``gating_anneal_reading`` (``experiments/configs/<name>.yaml``, trained beforehand with ``dgnav train
 --profile quick --config ... --seed K``). Each is evaluated, as in notebook 08, with the calibrated
 dynamic gamma on all of quick R2R-CE val_unseen (reusing evaluations that exist). It prints the table
-(means over the seeds) beside the paper's rows, SR and the mean node gate by seed, then each row
-against DGNav, paired over paths within each seed and over the seeds' mean
+(means over the seeds) beside the paper's rows, SR and the node gate (mean, 99th percentile, largest)
+by seed, then each row against DGNav, paired over paths within each seed and over the seeds' mean
 (:func:`dgnav.stages.paired_note`).
 """
 
@@ -28,6 +28,31 @@ ROWS = {(False, False, False): "dgnav_reading", (True, False, False): "gating_re
         (True, True, False): "gating_dropout_reading", (True, True, True): "gating_anneal_reading"}
 
 
+def gate_spread(profile: str, name: str, seed: int, rollouts: int = 64) -> tuple[float, float]:
+    """The 99th percentile and the largest element of a gated planner's node gate sigmoid(MLP(V)) over the
+    graph tokens of the first ``rollouts`` Stage A val_seen rollouts (those :func:`node_gate_means`
+    averages): whether a mean near the start hides tokens the gate does scale."""
+    import torch
+
+    from dgnav.config import seed_run_name
+    from dgnav.model.planner_inputs import NODE_PAD
+    from dgnav.model.policy import load_planner
+    from dgnav.run_paths import RunPaths
+    from dgnav.train.stage_a_data import stage_a_samples
+
+    paths = RunPaths(profile)
+    _, val = stage_a_samples(paths, "R2R_CE", progress=False)
+    planner = load_planner(paths.planner(seed_run_name(name, seed)), "cpu").eval()
+    values = []
+    with torch.no_grad():
+        for start in range(0, min(rollouts, len(val.rollouts)), 16):
+            x, _ = val.rollout_batch(range(start, min(start + 16, rollouts, len(val.rollouts))))
+            gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
+            values.append(gate[x.node_type != NODE_PAD].flatten())  # (real tokens x D,)
+    flat = torch.cat(values)
+    return float(torch.quantile(flat, 0.99)), float(flat.max())
+
+
 def main(seeds: tuple[int, ...], profile: str = "quick") -> None:
     dynamic = GammaConfig.from_stats(load_sigma_stats(profile), "conditional_linear")
     evals = {flags: evaluate_seeds(profile, name, seeds, gamma=dynamic, workers=2) for flags, name in ROWS.items()}
@@ -42,7 +67,12 @@ def main(seeds: tuple[int, ...], profile: str = "quick") -> None:
     gates = {seed: node_gate_means(profile, gated, seed) for seed in seeds}  # seed -> name -> mean gate
     for flags, (_, folders) in evals.items():
         name = ROWS[flags]
-        gate = " / ".join(f"{gates[s][name]:.2e}" for s in seeds) if name in gated else "-"
+        gate = "-"
+        if name in gated:
+            spread = [gate_spread(profile, name, s) for s in seeds]
+            gate = (" / ".join(f"{gates[s][name]:.2e}" for s in seeds) + " (99th percentile "
+                    + " / ".join(f"{p99:.2e}" for p99, _ in spread) + ", largest "
+                    + " / ".join(f"{top:.2e}" for _, top in spread) + ")")
         print(f"{name:<24} SR {' / '.join(f'{v:.2f}' for v in sr_by_seed(folders))}; mean node gate {gate}")
     folders = {ROWS[flags]: f for flags, (_, f) in evals.items()}
     print(power_note_of(folders["dgnav_reading"], list(folders.values())))
