@@ -22,16 +22,16 @@ from seed_pairs import sr_by_seed  # experiments/ is sys.path[0] when run as a s
 from dgnav.eval import paper
 from dgnav.eval.tables import PAPER_COLUMNS, ColumnGroup, ResultTable
 from dgnav.mapping.adaptive import GammaConfig
-from dgnav.stages import evaluate_seeds, load_sigma_stats, node_gate_means, paired_note, power_note_of
+from dgnav.stages import evaluate_seeds, load_sigma_stats, paired_note, power_note_of
 
 ROWS = {(False, False, False): "dgnav_reading", (True, False, False): "gating_reading",
         (True, True, False): "gating_dropout_reading", (True, True, True): "gating_anneal_reading"}
 
 
-def gate_spread(profile: str, name: str, seed: int, rollouts: int = 64) -> tuple[float, float]:
-    """The 99th percentile and the largest element of a gated planner's node gate sigmoid(MLP(V)) over the
-    graph tokens of the first ``rollouts`` Stage A val_seen rollouts (those :func:`node_gate_means`
-    averages): whether a mean near the start hides tokens the gate does scale."""
+def gate_spread(profile: str, name: str, seed: int, rollouts: int = 64) -> tuple[float, float, float]:
+    """The mean (:func:`dgnav.stages.node_gate_means`'), 99th percentile and largest element of a gated
+    planner's node gate sigmoid(MLP(V)) over the graph tokens of the first ``rollouts`` Stage A val_seen
+    rollouts: whether a mean near the start (3.35e-4) hides features the gate does scale."""
     import torch
 
     from dgnav.config import seed_run_name
@@ -50,7 +50,7 @@ def gate_spread(profile: str, name: str, seed: int, rollouts: int = 64) -> tuple
             gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
             values.append(gate[x.node_type != NODE_PAD].flatten())  # (real tokens x D,)
     flat = torch.cat(values)
-    return float(torch.quantile(flat, 0.99)), float(flat.max())
+    return float(flat.mean()), float(torch.quantile(flat, 0.99)), float(flat.max())
 
 
 def main(seeds: tuple[int, ...], profile: str = "quick") -> None:
@@ -63,17 +63,13 @@ def main(seeds: tuple[int, ...], profile: str = "quick") -> None:
     for flags, values in paper.TABLE_VI.items():
         table.add(["paper"] + ["yes" if f else "-" for f in flags], values)
     print(table.markdown())
-    gated = [name for flags, name in ROWS.items() if flags[0]]
-    gates = {seed: node_gate_means(profile, gated, seed) for seed in seeds}  # seed -> name -> mean gate
     for flags, (_, folders) in evals.items():
-        name = ROWS[flags]
         gate = "-"
-        if name in gated:
-            spread = [gate_spread(profile, name, s) for s in seeds]
-            gate = (" / ".join(f"{gates[s][name]:.2e}" for s in seeds) + " (99th percentile "
-                    + " / ".join(f"{p99:.2e}" for p99, _ in spread) + ", largest "
-                    + " / ".join(f"{top:.2e}" for _, top in spread) + ")")
-        print(f"{name:<24} SR {' / '.join(f'{v:.2f}' for v in sr_by_seed(folders))}; mean node gate {gate}")
+        if flags[0]:  # gated
+            spread = [gate_spread(profile, ROWS[flags], s) for s in seeds]  # (mean, p99, largest) by seed
+            gate = ", ".join(f"{label} {' / '.join(f'{row[i]:.2e}' for row in spread)}"
+                             for i, label in enumerate(("mean", "99th percentile", "largest")))
+        print(f"{ROWS[flags]:<24} SR {' / '.join(f'{v:.2f}' for v in sr_by_seed(folders))}; node gate {gate}")
     folders = {ROWS[flags]: f for flags, (_, f) in evals.items()}
     print(power_note_of(folders["dgnav_reading"], list(folders.values())))
     print(paired_note(("dgnav_reading", folders["dgnav_reading"]),
