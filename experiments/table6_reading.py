@@ -22,34 +22,27 @@ from seed_pairs import sr_by_seed  # experiments/ is sys.path[0] when run as a s
 from dgnav.eval import paper
 from dgnav.eval.tables import PAPER_COLUMNS, ColumnGroup, ResultTable
 from dgnav.mapping.adaptive import GammaConfig
-from dgnav.stages import evaluate_seeds, load_sigma_stats, paired_note, power_note_of
+from dgnav.stages import evaluate_seeds, load_sigma_stats, node_gate_values, paired_note, power_note_of
 
 ROWS = {(False, False, False): "dgnav_reading", (True, False, False): "gating_reading",
         (True, True, False): "gating_dropout_reading", (True, True, True): "gating_anneal_reading"}
 
 
-def gate_spread(profile: str, name: str, seed: int, rollouts: int = 64) -> tuple[float, float, float]:
+def gate_spread(profile: str, name: str, seed: int) -> tuple[float, float, float]:
     """The mean (:func:`dgnav.stages.node_gate_means`'), 99th percentile and largest element of a gated
-    planner's node gate sigmoid(MLP(V)) over the graph tokens of the first ``rollouts`` Stage A val_seen
-    rollouts: whether a mean near the start (3.35e-4) hides features the gate does scale."""
+    planner's node gate over the graph tokens of 64 Stage A val_seen rollouts
+    (:func:`dgnav.stages.node_gate_values`): whether a mean near the start (3.35e-4) hides features the
+    gate does scale."""
     import torch
 
     from dgnav.config import seed_run_name
-    from dgnav.model.planner_inputs import NODE_PAD
     from dgnav.model.policy import load_planner
     from dgnav.run_paths import RunPaths
     from dgnav.train.stage_a_data import stage_a_samples
 
     paths = RunPaths(profile)
     _, val = stage_a_samples(paths, "R2R_CE", progress=False)
-    planner = load_planner(paths.planner(seed_run_name(name, seed)), "cpu").eval()
-    values = []
-    with torch.no_grad():
-        for start in range(0, min(rollouts, len(val.rollouts)), 16):
-            x, _ = val.rollout_batch(range(start, min(start + 16, rollouts, len(val.rollouts))))
-            gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
-            values.append(gate[x.node_type != NODE_PAD].flatten())  # (real tokens x D,)
-    flat = torch.cat(values)
+    flat = node_gate_values(load_planner(paths.planner(seed_run_name(name, seed)), "cpu").eval(), val)
     return float(flat.mean()), float(torch.quantile(flat, 0.99)), float(flat.max())
 
 

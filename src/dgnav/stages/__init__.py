@@ -24,6 +24,7 @@ from dgnav.stages.evaluation import (
     load_sigma_stats,
     node_gate_means,
     node_gate_note,
+    node_gate_values,
     paired_note,
     power_note_of,
     sigma_stats_path,
@@ -34,5 +35,6 @@ from dgnav.stages.training import train_run, train_seeds, training_seeds
 
 __all__ = ["agreement_run", "calibrate_sigma", "differing_traces", "eval_tag",
            "evaluate_many", "evaluate_run", "evaluate_seeds", "load_sigma_stats", "node_gate_means", "node_gate_note",
+           "node_gate_values",
            "paired_note", "power_note_of", "pretrain_view_encoder", "pretrain_waypoints", "sigma_stats_path",
            "trace_episode", "train_run", "train_seeds", "training_seeds"]

@@ -270,12 +270,9 @@ def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64, devi
     """Planner name -> the mean of its node gate sigmoid(MLP(V)) (:class:`~dgnav.model.graph_transformer.NodeGate`)
     over the graph tokens of the first ``rollouts`` Stage A val_seen rollouts, in eval mode, on
     ``device`` (a :mod:`dgnav.devices` setting); planners without a gate are left out. Every gate
-    starts at sigmoid(-8) ~ 3.4e-4."""
-    import torch
-
+    starts at sigmoid(-8) ~ 3.4e-4 (:func:`node_gate_values`)."""
     from dgnav.config import seed_run_name
     from dgnav.devices import resolve_device
-    from dgnav.model.planner_inputs import NODE_PAD
     from dgnav.model.policy import load_planner
 
     paths = RunPaths(profile)
@@ -285,17 +282,27 @@ def node_gate_means(profile: str, names, seed: int = 0, rollouts: int = 64, devi
     out = {}
     for name in names:
         planner = load_planner(paths.planner(seed_run_name(name, seed)), device).eval()
-        if planner.graph.gate is None:
-            continue
-        total, count = 0.0, 0
-        with torch.no_grad():
-            for start in range(0, min(rollouts, len(val.rollouts)), 16):
-                x, _ = val.rollout_batch(range(start, min(start + 16, rollouts, len(val.rollouts))))
-                gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
-                real = x.node_type != NODE_PAD  # (B, N)
-                total, count = total + float(gate[real].sum()), count + int(real.sum()) * gate.shape[-1]
-        out[name] = total / max(count, 1)
+        if planner.graph.gate is not None:
+            values = node_gate_values(planner, val, rollouts)
+            out[name] = float(values.mean()) if len(values) else 0.0
     return out
+
+
+def node_gate_values(planner, val, rollouts: int = 64):
+    """Every element of a gated ``planner``'s node gate sigmoid(MLP(V)) over the graph tokens (padding
+    left out) of the first ``rollouts`` rollouts of Stage A samples ``val``, flat (tokens x D,), in
+    eval mode, on the planner's device."""
+    import torch
+
+    from dgnav.model.planner_inputs import NODE_PAD
+
+    values, n = [], min(rollouts, len(val.rollouts))
+    with torch.no_grad():
+        for start in range(0, n, 16):
+            x, _ = val.rollout_batch(range(start, min(start + 16, n)))
+            gate = planner.graph.gate.value(planner.input_tokens(x)[3])  # (B, N, D)
+            values.append(gate[x.node_type != NODE_PAD].flatten())  # (real tokens x D,)
+    return torch.cat(values) if values else torch.zeros(0)
 
 
 def node_gate_note(means: dict[str, float], start: float = 1 / (1 + math.exp(8))) -> str:
