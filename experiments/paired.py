@@ -2,8 +2,8 @@
 
     python experiments/paired.py A B [A2 B2 ...]
 
-Names are planner folders under runs/quick/eval/ (a path relative to it reaches another run
-folder, e.g. ../../../../exp_door/runs/quick/eval/dgnav).
+Names are planner folders under runs/quick/eval/ (a path relative to it reaches
+the evaluations of another run folder, e.g. a copy of runs/ made for an experiment).
 """
 import sys
 from pathlib import Path

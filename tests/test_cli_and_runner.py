@@ -87,3 +87,44 @@ def test_the_help_loads_no_torch():
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "--device DEVICE" in done.stdout and "cuda or cuda:N" in done.stdout
+
+
+def test_calibrate_writes_the_stats_that_eval_then_reads_by_default(monkeypatch, tmp_path, capsys):
+    """`dgnav calibrate` is notebook 04's stage; `dgnav eval --gamma <adaptive>` reads its file unless
+    --sigma-stats names another, and says which command writes it when it is missing."""
+    import dgnav.stages as stages
+    from dgnav.mapping.adaptive import calibrate
+
+    monkeypatch.chdir(tmp_path)  # runs/ is relative to the working directory
+    stats = calibrate([0.1, 0.2, 0.3, 0.4, 0.5] * 20)
+    calls = []
+
+    def fake_calibrate(profile, name, dataset, mode, max_quantile, workers=1):
+        calls.append((profile, name, dataset, mode, max_quantile, workers))
+        path = stages.sigma_stats_path(profile, mode)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(stats.to_json())
+        return stats, [0.1] * 100
+
+    evaluated = []
+    monkeypatch.setattr(stages, "calibrate_sigma", fake_calibrate)
+    monkeypatch.setattr(stages, "evaluate_run", lambda profile, name, policy, gamma, *a, **k: evaluated.append(gamma)
+                        or ({"SR": 0.0}, tmp_path))
+    monkeypatch.setattr("dgnav.eval.summary.format_summary", lambda summary: "SR 0")
+
+    assert main(["eval", "--profile", "smoke", "--gamma", "conditional_linear", "--device", "cpu"]) == 1
+    err = capsys.readouterr().err
+    assert "runs/smoke/sigma_stats.json is missing" in err and "dgnav calibrate --profile smoke" in err
+    assert evaluated == []
+
+    assert main(["calibrate", "--profile", "smoke", "--name", "dgnav", "--workers", "1"]) == 0
+    assert calls == [("smoke", "dgnav", "R2R_CE", "linear", 0.99, 1)]
+    assert "100 steps" in capsys.readouterr().out
+    assert main(["eval", "--profile", "smoke", "--gamma", "conditional_linear", "--device", "cpu"]) == 0
+    assert evaluated[-1].strategy == "conditional_linear" and evaluated[-1].sigma_med == stats.sigma_med
+
+    other = tmp_path / "other.json"
+    other.write_text(calibrate([1.0, 2.0, 3.0] * 20).to_json())
+    assert main(["eval", "--profile", "smoke", "--gamma", "sigmoid", "--sigma-stats", str(other),
+                 "--device", "cpu"]) == 0
+    assert evaluated[-1].sigma_med == 2.0

@@ -91,7 +91,7 @@ def add_commands(sub) -> None:
     """Register house, survey-houses, build-benchmark, dataset-stats and teacher-agent."""
     house = sub.add_parser("house", help="generate a house and draw it from above (PNG)")
     house.add_argument("--seed", type=int, default=0)
-    house.add_argument("--out", help="PNG path (default house_<seed>.png)")
+    house.add_argument("--out", help="PNG path (default house_<seed, 6 digits>.png, e.g. house_000007.png)")
     house.add_argument("--json", help="also write the SceneSpec JSON here")
     house.add_argument("--shade", action="store_true", help="shade non-navigable space")
     house.set_defaults(func=_cmd_house)

@@ -62,14 +62,16 @@ def _cmd_train(args) -> None:
 def _cmd_eval(args) -> None:
     from dgnav.eval.summary import format_summary
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
-    from dgnav.stages import evaluate_run
+    from dgnav.stages import evaluate_run, sigma_stats_path
 
     if args.gamma in ("fixed", "random"):
         gamma = GammaConfig(strategy=args.gamma, gamma_fix=args.gamma_fix)
     else:
-        if not args.sigma_stats:
-            raise DgnavError(f"--gamma {args.gamma} needs --sigma-stats (a SigmaStats JSON from calibration)")
-        gamma = GammaConfig.from_stats(SigmaStats.from_json(Path(args.sigma_stats).read_text()), args.gamma)
+        stats = Path(args.sigma_stats) if args.sigma_stats else sigma_stats_path(args.profile)
+        if not stats.exists():
+            raise DgnavError(f"--gamma {args.gamma} needs sigma statistics: {stats} is missing (write it with "
+                             f"`dgnav calibrate --profile {args.profile}`, or name a file with --sigma-stats)")
+        gamma = GammaConfig.from_stats(SigmaStats.from_json(stats.read_text()), args.gamma)
     shadow = bool(args.teacher_shadow or args.teacher_first or args.teacher_mix)  # the what-ifs need the shadow
     device, precision = _device(args)
     summary, out = evaluate_run(args.profile, args.name, args.policy, gamma, args.dataset, args.split, args.shuffle,
@@ -90,6 +92,18 @@ def _cmd_eval(args) -> None:
 
             print("the way back (off route, where the teacher returns to an earlier ghost):",
                   ", ".join(f"{k} {v:g}" for k, v in backtrack_ranks(records).items() if v is not None))
+
+
+def _cmd_calibrate(args) -> None:
+    from dgnav.stages import calibrate_sigma, sigma_stats_path
+
+    stats, sigmas = calibrate_sigma(args.profile, args.name, args.dataset, args.dispersion_mode, args.max_quantile,
+                                    workers=args.workers)
+    print(f"sigma_t of {args.name} on {args.dataset} val_seen ({len(sigmas)} steps, {args.dispersion_mode}): "
+          f"median {stats.sigma_med:.4f}, {stats.max_quantile:g} quantile {stats.sigma_max:.4f}, "
+          f"mean {stats.mean:.4f}, std {stats.std:.4f}, normality p {stats.normality_p:.3g}; "
+          f"gamma = {stats.alpha:.3f} * sigma + {stats.beta:.3f} in [{stats.gamma_min:g}, {stats.gamma_max:g}] m "
+          f"-> {sigma_stats_path(args.profile, args.dispersion_mode)}")
 
 
 def _cmd_compare(args) -> None:
@@ -141,7 +155,7 @@ def _device_options(parser, default) -> None:
 
 
 def add_commands(sub) -> None:
-    """Register train-waypoints, train-view-encoder, train, eval, compare, notebooks and results."""
+    """Register train-waypoints, train-view-encoder, train, eval, calibrate, compare, notebooks and results."""
     for name, help_, poses_help, func in (
             ("train-waypoints", "generate depth/heatmap pairs; train and evaluate the predictor",
              "training poses per train scene (val_unseen: a quarter)", _cmd_train_waypoints),
@@ -176,7 +190,8 @@ def add_commands(sub) -> None:
     ev.add_argument("--gamma", choices=("fixed", "random", "global_linear", "conditional_linear", "sigmoid",
                                         "exponential"), default="fixed")
     ev.add_argument("--gamma-fix", type=float, default=0.5)
-    ev.add_argument("--sigma-stats", help="SigmaStats JSON for the adaptive strategies")
+    ev.add_argument("--sigma-stats", help="SigmaStats JSON for the adaptive strategies "
+                                          "(default: runs/<profile>/sigma_stats.json, from dgnav calibrate)")
     ev.add_argument("--shuffle", action="store_true", help="give each episode another episode's instruction")
     ev.add_argument("--waypoints", choices=("learned", "oracle"), default="learned")
     ev.add_argument("--max-episodes", type=int)
@@ -195,6 +210,20 @@ def add_commands(sub) -> None:
                          "(implies --teacher-shadow)")
     _device_options(ev, "auto")
     ev.set_defaults(func=_cmd_eval)
+
+    from dgnav.mapping.adaptive import DISPERSION_MODES  # numpy only: --help stays fast
+
+    cal = sub.add_parser("calibrate", help="fit the sigma_t statistics the adaptive gamma strategies need, on a "
+                                           "fixed-gamma planner's val_seen rollouts (notebook 04)")
+    add_profile(cal)
+    cal.add_argument("--name", default="baseline",
+                     help="planner run name (default: the ETPNav baseline, as notebook 04)")
+    cal.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
+    cal.add_argument("--dispersion-mode", choices=DISPERSION_MODES, default="linear",
+                     help="how sigma_t spreads the waypoint angles (docs/design.md 2.3; default linear)")
+    cal.add_argument("--max-quantile", type=float, default=0.99, help="the quantile taken as sigma_max")
+    cal.add_argument("--workers", type=int, default=2)
+    cal.set_defaults(func=_cmd_calibrate)
 
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")
     cmp.add_argument("run_a", help="an evaluation folder or records.jsonl")

@@ -105,7 +105,7 @@ def load_sigma_stats(profile: str, dispersion_mode: str = "linear"):
 
     path = sigma_stats_path(profile, dispersion_mode)
     if not path.exists():
-        raise DgnavError(f"{path} is missing: run notebook 04 (calibrate_sigma) for profile {profile!r} first")
+        raise DgnavError(f"{path} is missing: run notebook 04 or `dgnav calibrate --profile {profile}` first")
     return SigmaStats.from_json(path.read_text())
 
 
