@@ -25,3 +25,18 @@ def test_no_git_or_no_checkout_gives_unknown(tmp_path, monkeypatch):
 
     monkeypatch.setattr(provenance.subprocess, "run", no_git)
     assert provenance.git_commit(short=True) == "unknown"
+
+
+def test_a_failing_rev_parse_is_unknown_even_when_git_echoes_the_name(monkeypatch):
+    # a checkout with no commit yet: git prints "HEAD" on stdout and exits 128
+    monkeypatch.setattr(provenance.subprocess, "run",
+                        lambda cmd, **kw: subprocess.CompletedProcess(cmd, 128, stdout="HEAD\n", stderr="fatal"))
+    assert provenance.git_commit() == "unknown"
+
+
+def test_a_git_that_cannot_run_is_unknown(monkeypatch):
+    def denied(*a, **kw):
+        raise PermissionError("git")
+
+    monkeypatch.setattr(provenance.subprocess, "run", denied)
+    assert provenance.git_commit() == "unknown"

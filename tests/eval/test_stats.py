@@ -117,3 +117,23 @@ def test_instruction_shuffle_never_keeps_the_same_path():
     perm = shuffled_across_paths(ids, np.random.default_rng(0))
     assert sorted(perm.tolist()) == list(range(30))
     assert all(ids[p] != ids[i] for i, p in enumerate(perm))
+
+
+def test_the_cluster_bootstrap_resamples_the_pooled_mean_with_unequal_clusters():
+    # 10 paths of 1 episode that succeed, 10 of 9 that fail: pooled mean 0.1, mean of path means 0.5
+    values = np.r_[np.ones(10), np.zeros(90)]
+    clusters = np.r_[np.arange(10), np.repeat(np.arange(10, 20), 9)]
+    m, lo, hi = bootstrap_ci(values, clusters, n_boot=4000)
+    assert m == 0.1 and lo < 0.1 < hi < 0.25
+
+
+def test_the_paired_standard_error_is_the_clustered_one():
+    """The power notes' detectable difference rests on this se: with 3 instructions a path that
+    agree, the clustered se is about sqrt(3) times the episodes' one."""
+    wins = np.zeros(40)
+    wins[:8], wins[8:10] = 1, -1
+    d = np.repeat(wins, 3)
+    a, b = np.where(d < 0, 1.0, 0.0), np.where(d > 0, 1.0, 0.0)
+    paths = np.repeat(np.arange(40), 3)
+    naive, clustered = paired_comparison(a, b), paired_comparison(a, b, paths)
+    assert clustered["se"] == mean_standard_error(b - a, paths) > 1.5 * naive["se"]

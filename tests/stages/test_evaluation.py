@@ -1,12 +1,14 @@
 """Evaluation stages' table notes, on hand-made inputs."""
 
 import math
+from types import SimpleNamespace
 
 import pytest
 import torch
 
+import dgnav.stages.evaluation as evaluation
 from dgnav.model.graph_transformer import NodeGate
-from dgnav.stages import node_gate_note
+from dgnav.stages import node_gate_means, node_gate_note, node_gate_values
 
 
 def test_the_node_gate_starts_at_sigmoid_minus_8_and_its_value_is_what_it_multiplies_by():
@@ -95,3 +97,64 @@ def test_evaluate_many_evaluates_every_row_at_every_seed_in_seed_order(tmp_path,
     assert [d.name for d in out["low"]["dirs"]] == ["dgnav_reading_0.25", "dgnav_reading_seed1_0.25"]
     assert out["high"]["gammas"] == [0.5] * 8  # every step of both seeds, the None left out
     assert out["low"]["summary"]["SR"] == {"mean": 50.0, "std": pytest.approx(70.7107, abs=1e-4), "seeds": 2}
+
+class _Val:
+    """Stage A samples stand-in: rollout i has 2 graph tokens, the second one padding when i is odd."""
+
+    def __init__(self, n):
+        self.rollouts, self.calls = list(range(n)), []
+
+    def rollout_batch(self, ids):
+        ids = list(ids)
+        self.calls.append(ids)
+        node_type = torch.tensor([[1, 3 if i % 2 else 2] for i in ids])  # NODE_PAD = 3
+        return SimpleNamespace(node_type=node_type, ids=torch.tensor(ids, dtype=torch.float)), None
+
+    def to(self, device):
+        return self
+
+
+class _Planner:
+    """Gate = identity on tokens whose value is the rollout id (padding tokens hold -1)."""
+
+    def __init__(self, gated=True):
+        self.graph = SimpleNamespace(gate=SimpleNamespace(value=lambda v: v) if gated else None)
+
+    def input_tokens(self, x):
+        v = x.ids[:, None, None].repeat(1, 2, 3)  # (B, N=2, D=3)
+        v[x.node_type == 3] = -1.0
+        return "words", "word_valid", "pooled", v
+
+    def eval(self):
+        return self
+
+
+def _expected(n):
+    return torch.tensor([float(i) for i in range(n) for _ in range(3 if i % 2 else 6)])
+
+
+def test_node_gate_values_takes_the_first_rollouts_real_tokens_in_batches_of_16():
+    val = _Val(40)
+    values = node_gate_values(_Planner(), val, rollouts=20)
+    assert val.calls == [list(range(16)), list(range(16, 20))]
+    assert torch.equal(values, _expected(20))  # no padding (-1), nothing past rollout 19
+    few = _Val(5)
+    assert torch.equal(node_gate_values(_Planner(), few), _expected(5)) and few.calls == [list(range(5))]
+    assert node_gate_values(_Planner(), _Val(0)).numel() == 0
+
+
+def test_node_gate_means_passes_its_rollouts_on_and_leaves_ungated_planners_out(monkeypatch):
+    import dgnav.model.policy as policy
+
+    val = _Val(40)
+    monkeypatch.setattr(evaluation, "RunPaths", lambda profile: SimpleNamespace(planner=lambda name: name))
+    monkeypatch.setattr(evaluation, "stage_a_samples", lambda *a, **k: (None, val))
+    monkeypatch.setattr(policy, "load_planner", lambda path, device: _Planner(gated=path == "gating"))
+    means = node_gate_means("quick", ["gating", "dgnav"], rollouts=4, device="cpu")
+    assert means == {"gating": float(_expected(4).mean())}
+
+
+def test_the_gate_note_counts_a_gate_that_shrank_as_moved():
+    start = 1 / (1 + math.exp(8))
+    assert "not moved" not in node_gate_note({"gating": start / 3})
+    assert "not moved" in node_gate_note({"gating": start * 0.6})

@@ -1,6 +1,7 @@
 """Two CPU ranks under torchrun (gloo, DistributedDataParallel): disjoint shares of each batch,
 identical final weights, a killed 2-rank run resumes with each rank's own RNG state (bit-identical
-to an uninterrupted run), and 2 ranks train what 1 process does with the same global batch."""
+to an uninterrupted run), 2 ranks train what 1 process does with the same global batch, and a
+batch non-finite on one rank is skipped by all."""
 
 import json
 import subprocess
@@ -114,9 +115,10 @@ def evaluate():  # falls every epoch, so the best epoch (select_min, which every
 
 spec = FitSpec("toy", {}, {"n": 44}, epochs=2, batch_size=batch, lr=0.05, weight_decay=0.01, seed=0,
                final_name="toy.pt", grad_clip=1.0, optimizer="adamw", select_min="val_loss")
-fit(model, 44, batch_loss, evaluate, out, spec, progress=False)
+history = fit(model, 44, batch_loss, evaluate, out, spec, progress=False)
 (out / f"rank{distributed.rank()}.json").write_text(json.dumps(
-    {"init": init, "final": {k: v.tolist() for k, v in model.state_dict().items()}}))
+    {"init": init, "final": {k: v.tolist() for k, v in model.state_dict().items()},
+     "losses": [e["train_loss"] for e in history["epochs"]]}))
 """
 
 
@@ -124,7 +126,8 @@ fit(model, 44, batch_loss, evaluate, out, spec, progress=False)
 def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(tmp_path):
     """DistributedDataParallel: 2 ranks x 3 samples a batch = 1 process x 6 (44 samples: the last
     global batch holds 2, one a rank), to float rounding, also where samples hold different numbers
-    of items (weighed by ``share_factors``), and selecting the best epoch; the ranks' replicas are identical."""
+    of items (weighed by ``share_factors``), and selecting the best epoch; the ranks' replicas are identical
+    and the loss they log is one process's."""
     (tmp_path / "same.py").write_text(SAME_BATCH)
     one = subprocess.run([sys.executable, str(tmp_path / "same.py"), str(tmp_path / "one"), "6"], timeout=240,
                          capture_output=True, text=True)
@@ -135,7 +138,8 @@ def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(t
     assert two.returncode == 0, two.stderr[-2000:]
     single = json.loads((tmp_path / "one" / "rank0.json").read_text())
     ranks = [json.loads((tmp_path / "two" / f"rank{r}.json").read_text()) for r in (0, 1)]
-    assert ranks[0] == ranks[1]  # the replicas stay identical
+    assert ranks[0] == ranks[1]  # the replicas stay identical, and log the same loss ...
+    assert np.allclose(ranks[0]["losses"], single["losses"], rtol=1e-5)  # ... the global batch's, not a sum
     final = ranks[0]["final"]
     assert final.keys() == single["final"].keys()
     for key, value in single["final"].items():
@@ -143,6 +147,77 @@ def test_two_gloo_ranks_train_what_one_process_does_with_the_same_global_batch(t
         if key.startswith("body."):  # it trained ...
             assert not np.allclose(value, single["init"][key], atol=1e-3), key
     assert final["spare.weight"] == single["final"]["spare.weight"] == single["init"]["spare.weight"]  # ... not this
+
+
+NAN_ON_ONE_RANK = r"""
+import json, sys
+from pathlib import Path
+import torch
+from dgnav.train import distributed
+from dgnav.train.loop import FitSpec, fit
+
+distributed.setup()
+out = Path(sys.argv[1])
+torch.manual_seed(0)
+x, y = torch.randn(24, 3), torch.randn(24, 1)
+model = torch.nn.Linear(3, 1)
+calls = []
+
+def batch_loss(idx):  # rank 1's share of the first batch is non-finite
+    calls.append(1)
+    loss = torch.nn.functional.mse_loss(model(x[idx]), y[idx])
+    return loss * float("nan") if distributed.rank() == 1 and len(calls) == 1 else loss
+
+spec = FitSpec("toy", {}, {"n": 24}, epochs=2, batch_size=2, lr=0.05, weight_decay=0.0, seed=0, final_name="toy.pt")
+history = fit(model, 24, batch_loss, lambda: {}, out, spec, progress=False)
+(out / f"rank{distributed.rank()}.json").write_text(json.dumps({
+    "bad": [e["bad_batches"] for e in history["epochs"]],
+    "weights": [p.detach().tolist() for p in model.parameters()]}))
+"""
+
+
+@pytest.mark.slow
+def test_a_batch_non_finite_on_one_rank_is_skipped_by_every_rank(tmp_path):
+    """All ranks must agree to step (``all_true``): a NaN loss on rank 1 alone skips the batch on
+    both, so the replicas stay equal and finite."""
+    (tmp_path / "nan.py").write_text(NAN_ON_ONE_RANK)
+    run = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                          str(tmp_path / "nan.py"), str(tmp_path / "nan")], timeout=240, capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    ranks = _ranks(tmp_path / "nan")
+    assert [r["bad"] for r in ranks] == [[1, 0], [1, 0]]
+    assert ranks[0]["weights"] == ranks[1]["weights"]
+    assert np.isfinite(np.concatenate([np.ravel(w) for w in ranks[0]["weights"]])).all()
+
+
+def test_padded_repeats_the_first_samples_up_to_a_multiple_of_the_world():
+    """An epoch's order padded so every rank gets a share (an empty share would hang DDP's all-reduce)."""
+    from dgnav.train import distributed
+
+    assert distributed.padded(np.arange(5), 2).tolist() == [0, 1, 2, 3, 4, 0]
+    assert distributed.padded(np.arange(7), 3).tolist() == [0, 1, 2, 3, 4, 5, 6, 0, 1]
+    assert distributed.padded(np.arange(6), 3).tolist() == list(range(6))
+    order = np.array([4, 2, 0, 1, 3])
+    assert distributed.padded(order, 1) is order
+    shares = [distributed.share(distributed.padded(np.arange(5), 2), 2, r).tolist() for r in (0, 1)]
+    assert shares == [[0, 2, 4], [1, 3, 0]]
+
+
+def test_data_parallel_swaps_batchnorm_for_syncbatchnorm_under_nccl_only(monkeypatch):
+    import torch
+
+    from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig
+    from dgnav.train import distributed
+
+    monkeypatch.setattr(distributed.dist, "is_initialized", lambda: True)
+    monkeypatch.setattr(torch.nn.parallel, "DistributedDataParallel", lambda module, **kw: module)
+    for backend, kind, other in (("nccl", torch.nn.SyncBatchNorm, torch.nn.BatchNorm2d),
+                                 ("gloo", torch.nn.BatchNorm2d, torch.nn.SyncBatchNorm)):
+        monkeypatch.setattr(distributed.dist, "get_backend", lambda b=backend: b)
+        enc = ViewEncoder(ViewEncoderConfig(channels=(4, 8), feature_dim=6))
+        wrapped = distributed.data_parallel(enc, lambda idx: idx)
+        kinds = {type(m) for m in enc.modules()}
+        assert wrapped.model is enc and kind in kinds and other not in kinds, backend
 
 
 def test_under_torchrun_each_rank_needs_its_own_gpu(monkeypatch):

@@ -167,3 +167,28 @@ def test_selection_with_no_finite_validation_value_is_a_clear_error(tmp_path):
     fit(model, 12, loss, lambda: {"val_loss": next(values)}, tmp_path / "b", _toy_spec(select_min="val_loss"),
         progress=False)
     assert json.loads((tmp_path / "b" / "history.json").read_text())["best"]["epoch"] == 2
+
+
+def test_select_min_keeps_the_lowest_epoch_in_the_final_file_and_the_model(tmp_path):
+    """``select_min``: the final file and the returned model are the lowest epoch's (the earliest of
+    a tie), not the last one's, and the history says which epoch and value that was."""
+    from dgnav.checkpoint import load_checkpoint
+
+    torch.manual_seed(0)
+    x, y = torch.randn(12, 3), torch.randn(12, 1)
+    model = torch.nn.Linear(3, 1)
+    values = iter([3.0, 1.0, 1.0, 2.0])  # epoch 2 is the lowest, epoch 3 only ties it
+
+    def loss(idx):
+        return torch.nn.functional.mse_loss(model(x[idx]), y[idx])
+
+    spec = FitSpec("toy", {}, {"n": 12}, epochs=4, batch_size=3, lr=0.1, weight_decay=0.0, seed=0,
+                   final_name="toy.pt", select_min="val_loss")
+    history = fit(model, 12, loss, lambda: {"val_loss": next(values)}, tmp_path, spec, progress=False)
+    assert history["best"] == {"epoch": 2, "key": "val_loss", "value": 1.0}
+    assert json.loads((tmp_path / "history.json").read_text())["best"]["epoch"] == 2
+    final, best, last = (load_checkpoint(tmp_path / f) for f in ("toy.pt", "best.pt", "last.pt"))
+    assert final["step"] == best["step"] == 2 and last["step"] == 4
+    for k, v in model.state_dict().items():
+        assert torch.equal(v, final["model"][k]) and torch.equal(v, best["model"][k])
+    assert not all(torch.equal(model.state_dict()[k], last["model"][k]) for k in last["model"])
