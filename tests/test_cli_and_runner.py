@@ -119,7 +119,8 @@ def test_calibrate_writes_the_stats_that_eval_then_reads_by_default(monkeypatch,
 
     assert main(["calibrate", "--profile", "smoke", "--name", "dgnav", "--workers", "1"]) == 0
     assert calls == [("smoke", "dgnav", "R2R_CE", "linear", 0.99, 1)]
-    assert "100 steps" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "100 steps" in out and f"gamma = {stats.alpha:.3f} - {stats.beta:.3f} * sigma" in out
     assert main(["eval", "--profile", "smoke", "--gamma", "conditional_linear", "--device", "cpu"]) == 0
     assert evaluated[-1].strategy == "conditional_linear" and evaluated[-1].sigma_med == stats.sigma_med
 

@@ -102,7 +102,8 @@ def _cmd_calibrate(args) -> None:
     print(f"sigma_t of {args.name} on {args.dataset} val_seen ({len(sigmas)} steps, {args.dispersion_mode}): "
           f"median {stats.sigma_med:.4f}, {stats.max_quantile:g} quantile {stats.sigma_max:.4f}, "
           f"mean {stats.mean:.4f}, std {stats.std:.4f}, normality p {stats.normality_p:.3g}; "
-          f"gamma = {stats.alpha:.3f} * sigma + {stats.beta:.3f} in [{stats.gamma_min:g}, {stats.gamma_max:g}] m "
+          f"global linear gamma = {stats.alpha:.3f} - {stats.beta:.3f} * sigma in [{stats.gamma_min:g}, "
+          f"{stats.gamma_max:g}] m (eq. 2) "
           f"-> {sigma_stats_path(args.profile, args.dispersion_mode)}")
 
 
