@@ -141,3 +141,33 @@ def test_osr_queries_only_points_within_the_success_distance_in_a_straight_line(
     m = episode_metrics(traj, False, Ep(), oracle)
     assert m["OSR"] == 1.0 and m["SR"] == 0.0
     assert asked == [(6.0, 0.0), (7.5, 0.0), (9.0, 0.0)]  # NE's final point, then the two within 3 m
+
+
+def test_stopping_exactly_at_the_success_distance_is_success_and_oracle_success():
+    # 4-point walk -3 -> 0 towards a goal at x = 3: NE = 3.0 = d_s exactly; the doc says NE <= d_s.
+    ep = SimpleNamespace(goal_xy=(3.0, 0.0), reference_path_xy=line([-3, 3]), geodesic_distance_m=6.0)
+    m = metrics.episode_metrics(line([-3, -2, -1, 0]), True, ep, euclid)
+    assert m["NE"] == 3.0 and m["SR"] == 1.0 and m["OSR"] == 1.0
+    assert m["SPL"] == pytest.approx(1.0)  # TL 3 < g 6
+
+
+def test_sdtw_is_zero_when_stop_is_called_far_from_the_goal():
+    ep = SimpleNamespace(goal_xy=(10.0, 0.0), reference_path_xy=line([0, 5, 10]), geodesic_distance_m=10.0)
+    m = metrics.episode_metrics(line([0, 5, 10, 20]), True, ep, euclid)  # stops 10 m past the goal
+    assert m["SR"] == 0.0 and m["nDTW"] > 0.1
+    assert m["SDTW"] == 0.0
+
+
+def test_dense_reference_is_deduped_so_its_length_counts_places():
+    # reference_xy with turns in place (0, 0, 5, 5, 10) is the places (0, 5, 10): |R| = 3 and, as in
+    # test_episode_metrics_by_hand, DTW((0,2,4,6,8), (0,5,10)) = 6 -> nDTW = exp(-6 / 9).
+    ep = SimpleNamespace(goal_xy=(10.0, 0.0), reference_path_xy=line([0, 10]), geodesic_distance_m=10.0)
+    m = metrics.episode_metrics(line([0, 2, 4, 6, 8]), True, ep, euclid, reference_xy=line([0, 0, 5, 5, 10]))
+    assert m["nDTW"] == pytest.approx(math.exp(-6.0 / 9.0))
+
+
+def test_the_start_counts_for_oracle_success():
+    # Start 2 m from the goal, then walk away and stop 11 m off: only the start is within d_s.
+    ep = SimpleNamespace(goal_xy=(2.0, 0.0), reference_path_xy=line([0, 2]), geodesic_distance_m=2.0)
+    m = metrics.episode_metrics(line([0, -3, -6, -9]), True, ep, euclid)
+    assert m["NE"] == 11.0 and m["SR"] == 0.0 and m["OSR"] == 1.0

@@ -109,3 +109,53 @@ def test_calibrate_and_json_round_trip():
         SigmaStats.from_json("{oops")
     with pytest.raises(ConfigError, match="at least 8"):
         calibrate([1.0, 2.0])
+
+
+def test_linear_dispersion_wraps_angles_given_in_0_2pi():
+    # 350 deg is -10 deg: the pair (-10, +10) has population std 10 deg, not ~170 deg.
+    assert angular_dispersion([D(350), D(10)]) == pytest.approx(D(10))
+    assert angular_dispersion([D(350), D(10)]) == pytest.approx(angular_dispersion([D(-10), D(10)]))
+
+
+def test_circular_dispersion_is_sqrt_minus_two_ln_r_at_large_spread():
+    # (-60, +60) deg: R = cos 60 = 0.5, sigma = sqrt(-2 ln 0.5) = sqrt(2 ln 2) = 1.17741
+    # (the angular deviation sqrt(2 (1 - R)) would give 1.0).
+    assert angular_dispersion([D(-60), D(60)], "circular") == pytest.approx(math.sqrt(2 * math.log(2)))
+
+
+def test_global_linear_clips_to_gamma_max_not_gamma_fix():
+    # Eq. 2 clips to [gamma_min, gamma_max]; gamma_fix (used by the other strategies) plays no part.
+    g = GammaConfig(strategy="global_linear", gamma_fix=0.3)
+    assert gamma_from_sigma(1.0, g) == pytest.approx(0.5)  # 0.86 - 0.23 = 0.63 -> 0.5
+    assert gamma_from_sigma(2.0, g) == pytest.approx(0.40)  # 0.86 - 0.46
+
+
+def test_sigmoid_default_steepness_value_by_hand():
+    # k = 12, x = 0.25: s(v) = 1 / (1 + e^{-12 (v - 0.5)}); s(0.25) = 1/(1+e^3) = 0.0474259,
+    # s(0) = 1/(1+e^6) = 0.0024726, s(1) = 0.9975274 -> shape 0.0451766 -> gamma 0.5 - 0.25 * 0.0451766.
+    c = GammaConfig(strategy="sigmoid", sigma_med=1.0, sigma_max=2.0)
+    assert gamma_from_sigma(1.25, c) == pytest.approx(0.4887058, abs=1e-6)
+
+
+def test_exponential_default_k_value_by_hand():
+    # k = 4, x = 0.5: (e^2 - 1) / (e^4 - 1) = 1 / (e^2 + 1) = 0.1192029 -> gamma 0.5 - 0.25 * 0.1192029.
+    c = GammaConfig(strategy="exponential", sigma_med=1.0, sigma_max=2.0)
+    assert gamma_from_sigma(1.5, c) == pytest.approx(0.4701993, abs=1e-6)
+
+
+def test_random_still_draws_when_sigma_is_nan():
+    # Module doc: with fewer than two candidates every mapping returns gamma_fix except "random".
+    c = GammaConfig(strategy="random")
+    rng = np.random.default_rng(0)
+    draws = [gamma_from_sigma(math.nan, c, rng) for _ in range(50)]
+    assert 0.25 <= min(draws) and max(draws) <= 0.5 and np.std(draws) > 0.03
+
+
+def test_calibrate_defaults_and_slope_on_0_to_100():
+    # sigmas 0, 1, ..., 100: quantiles are exact: median 50, q0.99 = 99, q0.05 = 5.
+    # beta = (0.5 - 0.25) / (99 - 5), alpha = 0.5 + 5 beta; at the median gamma = 0.5 - 45 beta = 0.380319.
+    stats = calibrate(np.arange(101.0))
+    assert (stats.sigma_med, stats.sigma_max, stats.sigma_low) == (50.0, 99.0, 5.0)
+    assert stats.beta == pytest.approx(0.25 / 94) and stats.alpha == pytest.approx(0.5 + 5 * 0.25 / 94)
+    g = GammaConfig.from_stats(stats, "global_linear")
+    assert gamma_from_sigma(50.0, g) == pytest.approx(0.5 - 45 * 0.25 / 94)

@@ -3,7 +3,7 @@ import math
 import pytest
 import torch
 
-from dgnav.model.edge_fusion import DynamicEdgeFusion, InstructionEdge, SemanticEdge
+from dgnav.model.edge_fusion import DynamicEdgeFusion, GeometricEdge, InstructionEdge, SemanticEdge
 from dgnav.model.graph_transformer import (
     DynamicGraphTransformer,
     GraphAwareSelfAttention,
@@ -131,3 +131,46 @@ def test_annealing_schedule():
     assert annealed_geo_dropout(0, 100, 0.3) == 0.0
     assert annealed_geo_dropout(50, 100, 0.3) == pytest.approx(0.15)
     assert annealed_geo_dropout(500, 100, 0.3) == pytest.approx(0.3)
+
+
+def test_gasa_two_heads_by_hand():
+    # hidden 4, 2 heads, d_k 2: each head uses its own 2 columns of q, k, v, scales by sqrt(d_k) = sqrt(2),
+    # adds the shared bias, and the heads' outputs are concatenated per token before the out map.
+    torch.manual_seed(0)
+    att = GraphAwareSelfAttention(hidden=4, heads=2, dropout=0.0)
+    x = torch.randn(1, 3, 4)
+    bias = torch.tensor([[[0.0, -1.0, 2.0], [0.5, 0.0, -0.5], [1.0, 1.0, 0.0]]])
+    out, attn = att(x, bias, torch.ones(1, 3, dtype=torch.bool))
+    w, bvec = att.qkv.weight, att.qkv.bias
+    q, k, v = (x[0] @ w[i * 4:(i + 1) * 4].T + bvec[i * 4:(i + 1) * 4] for i in range(3))
+    heads = []
+    for h in range(2):
+        s = slice(2 * h, 2 * h + 2)
+        a = torch.softmax(q[:, s] @ k[:, s].T / math.sqrt(2) + bias[0], dim=-1)
+        assert torch.allclose(attn[0, h], a, atol=1e-6)
+        heads.append(a @ v[:, s])
+    expected = torch.cat(heads, dim=-1) @ att.out.weight.T + att.out.bias
+    assert torch.allclose(out[0], expected, atol=1e-5)
+
+
+def test_gasa_padding_keys_get_no_attention_and_do_not_change_real_tokens():
+    # valid = (T, T, F): no query attends to token 2, nothing is NaN, and tokens 0, 1 come out as
+    # they would from the 2-token graph alone.
+    torch.manual_seed(1)
+    att = GraphAwareSelfAttention(hidden=4, heads=2, dropout=0.0)
+    x = torch.randn(1, 3, 4)
+    bias = torch.tensor([[[0.0, -1.0, 2.0], [0.5, 0.0, -0.5], [1.0, 1.0, 0.0]]])
+    out, attn = att(x, bias, torch.tensor([[True, True, False]]))
+    assert not torch.isnan(out).any() and not torch.isnan(attn).any()
+    assert torch.all(attn[..., 2] == 0)
+    ref, _ = att(x[:, :2], bias[:, :2, :2], torch.ones(1, 2, dtype=torch.bool))
+    assert torch.allclose(out[0, :2], ref[0], atol=1e-6)
+
+
+def test_e_geo_is_affine_in_distance_over_30_m():
+    geo = GeometricEdge()
+    with torch.no_grad():
+        geo.affine.weight.fill_(1.0)
+        geo.affine.bias.fill_(0.0)
+    dist = torch.tensor([[[0.0, 15.0], [30.0, 60.0]]])
+    assert torch.allclose(geo(dist), torch.tensor([[[0.0, 0.5], [1.0, 2.0]]]))
