@@ -75,14 +75,18 @@ def test_paired_comparison():
         paired_comparison([1.0], [1.0, 2.0])
 
 
-def test_the_sign_flip_test_flips_whole_paths():
-    # b beats a on 8 of 40 paths and loses on 2, each path seen 3 times with the same outcome:
-    # per episode that looks like 24 wins against 6 (p ~ 0.001), per path it is 8 against 2
+def _eight_won_two_lost_paths():
+    """(a, b, paths): b beats a on 8 of 40 paths and loses on 2, each path seen 3 times alike."""
     wins = np.zeros(40)
     wins[:8], wins[8:10] = 1, -1
     d = np.repeat(wins, 3)
-    a, b = np.where(d < 0, 1.0, 0.0), np.where(d > 0, 1.0, 0.0)
-    paths = np.repeat(np.arange(40), 3)
+    return np.where(d < 0, 1.0, 0.0), np.where(d > 0, 1.0, 0.0), np.repeat(np.arange(40), 3)
+
+
+def test_the_sign_flip_test_flips_whole_paths():
+    # b beats a on 8 of 40 paths and loses on 2, each path seen 3 times with the same outcome:
+    # per episode that looks like 24 wins against 6 (p ~ 0.001), per path it is 8 against 2
+    a, b, paths = _eight_won_two_lost_paths()
     naive, clustered = paired_comparison(a, b), paired_comparison(a, b, paths)
     assert naive["p_value"] < 0.005
     # exact two-sided sign test on 10 discordant paths with 8 wins: 2 * P(X >= 8) = 0.109
@@ -130,10 +134,6 @@ def test_the_cluster_bootstrap_resamples_the_pooled_mean_with_unequal_clusters()
 def test_the_paired_standard_error_is_the_clustered_one():
     """The power notes' detectable difference rests on this se: with 3 instructions a path that
     agree, the clustered se is about sqrt(3) times the episodes' one."""
-    wins = np.zeros(40)
-    wins[:8], wins[8:10] = 1, -1
-    d = np.repeat(wins, 3)
-    a, b = np.where(d < 0, 1.0, 0.0), np.where(d > 0, 1.0, 0.0)
-    paths = np.repeat(np.arange(40), 3)
+    a, b, paths = _eight_won_two_lost_paths()
     naive, clustered = paired_comparison(a, b), paired_comparison(a, b, paths)
     assert clustered["se"] == mean_standard_error(b - a, paths) > 1.5 * naive["se"]

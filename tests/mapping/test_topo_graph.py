@@ -163,22 +163,16 @@ def test_shortest_paths_equal_scipys_undirected_search():
         assert np.array_equal(dist, ref_dist) and np.array_equal(pred, ref_pred), trial
 
 
-def one_node():
-    g = TopoGraph()
-    g.add_visited((0.0, 0.0))
-    return g
-
-
 def test_candidate_exactly_gamma_from_a_visited_node_is_localized():
     # |(0.5, 0) - (0, 0)| = 0.5 = gamma exactly: rule 1 says <= gamma -> localized, no ghost.
-    g = one_node()
+    g = start_graph()
     s = g.update(0, [(0.5, 0.0)], gamma_m=0.5)
     assert (s.localized, s.merged, s.created) == (1, 0, 0) and g.num_ghosts == 0
 
 
 def test_candidate_exactly_gamma_from_a_ghost_mean_is_merged():
     # Ghost at (2, 0); a candidate at (2.5, 0) is exactly 0.5 from its mean (2.5 from the node).
-    g = one_node()
+    g = start_graph()
     g.update(0, [(2.0, 0.0)], gamma_m=0.5)
     s = g.update(0, [(2.5, 0.0)], gamma_m=0.5)
     assert (s.merged, s.created) == (1, 0) and g.num_ghosts == 1
@@ -189,7 +183,7 @@ def test_a_merge_moves_the_ghost_mean_for_later_candidates_of_the_same_update():
     # Ghost at (2, 0). One update with (2.4, 0) then (1.55, 0): the first merge moves the mean to
     # (2.2, 0); the second is 0.65 from it (> 0.5), so it is a new ghost. Against the stale mean
     # (2, 0) it would be 0.45 away and wrongly merge.
-    g = one_node()
+    g = start_graph()
     g.update(0, [(2.0, 0.0)], gamma_m=0.5)
     s = g.update(0, [(2.4, 0.0), (1.55, 0.0)], gamma_m=0.5)
     assert (s.merged, s.created) == (1, 1) and g.num_ghosts == 2
@@ -198,7 +192,7 @@ def test_a_merge_moves_the_ghost_mean_for_later_candidates_of_the_same_update():
 
 def test_update_from_the_next_unbuilt_node_id_is_refused_and_adds_nothing():
     # One visited node (id 0): id 1 does not exist yet, and no ghost may get it as a front.
-    g = one_node()
+    g = start_graph()
     with pytest.raises(DgnavError, match="no visited node 1"):
         g.update(1, [(5.0, 5.0)], gamma_m=0.5)
     assert g.num_ghosts == 0

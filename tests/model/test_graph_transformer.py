@@ -12,17 +12,24 @@ from dgnav.model.graph_transformer import (
 )
 
 
-def test_gasa_equals_biased_attention_by_hand_on_three_nodes():
+@pytest.mark.parametrize("heads", [1, 2])
+def test_gasa_equals_biased_attention_by_hand_on_three_nodes(heads):
+    # hidden 4, d_k = 4 / heads: each head uses its own d_k columns of q, k, v, scales by sqrt(d_k),
+    # adds the shared bias, and the heads' outputs are concatenated per token before the out map.
     torch.manual_seed(0)
-    att = GraphAwareSelfAttention(hidden=4, heads=1, dropout=0.0)
+    att = GraphAwareSelfAttention(hidden=4, heads=heads, dropout=0.0)
     x = torch.randn(1, 3, 4)
     bias = torch.tensor([[[0.0, -1.0, 2.0], [0.5, 0.0, -0.5], [1.0, 1.0, 0.0]]])
     out, attn = att(x, bias, torch.ones(1, 3, dtype=torch.bool))
     w, bvec = att.qkv.weight, att.qkv.bias
     q, k, v = (x[0] @ w[i * 4:(i + 1) * 4].T + bvec[i * 4:(i + 1) * 4] for i in range(3))
-    expected_attn = torch.softmax(q @ k.T / math.sqrt(4) + bias[0], dim=-1)
-    expected = (expected_attn @ v) @ att.out.weight.T + att.out.bias
-    assert torch.allclose(attn[0, 0], expected_attn, atol=1e-6)
+    d_k, outs = 4 // heads, []
+    for h in range(heads):
+        s = slice(d_k * h, d_k * (h + 1))
+        a = torch.softmax(q[:, s] @ k[:, s].T / math.sqrt(d_k) + bias[0], dim=-1)
+        assert torch.allclose(attn[0, h], a, atol=1e-6)
+        outs.append(a @ v[:, s])
+    expected = torch.cat(outs, dim=-1) @ att.out.weight.T + att.out.bias
     assert torch.allclose(out[0], expected, atol=1e-5)
 
 
@@ -131,26 +138,6 @@ def test_annealing_schedule():
     assert annealed_geo_dropout(0, 100, 0.3) == 0.0
     assert annealed_geo_dropout(50, 100, 0.3) == pytest.approx(0.15)
     assert annealed_geo_dropout(500, 100, 0.3) == pytest.approx(0.3)
-
-
-def test_gasa_two_heads_by_hand():
-    # hidden 4, 2 heads, d_k 2: each head uses its own 2 columns of q, k, v, scales by sqrt(d_k) = sqrt(2),
-    # adds the shared bias, and the heads' outputs are concatenated per token before the out map.
-    torch.manual_seed(0)
-    att = GraphAwareSelfAttention(hidden=4, heads=2, dropout=0.0)
-    x = torch.randn(1, 3, 4)
-    bias = torch.tensor([[[0.0, -1.0, 2.0], [0.5, 0.0, -0.5], [1.0, 1.0, 0.0]]])
-    out, attn = att(x, bias, torch.ones(1, 3, dtype=torch.bool))
-    w, bvec = att.qkv.weight, att.qkv.bias
-    q, k, v = (x[0] @ w[i * 4:(i + 1) * 4].T + bvec[i * 4:(i + 1) * 4] for i in range(3))
-    heads = []
-    for h in range(2):
-        s = slice(2 * h, 2 * h + 2)
-        a = torch.softmax(q[:, s] @ k[:, s].T / math.sqrt(2) + bias[0], dim=-1)
-        assert torch.allclose(attn[0, h], a, atol=1e-6)
-        heads.append(a @ v[:, s])
-    expected = torch.cat(heads, dim=-1) @ att.out.weight.T + att.out.bias
-    assert torch.allclose(out[0], expected, atol=1e-5)
 
 
 def test_gasa_padding_keys_get_no_attention_and_do_not_change_real_tokens():
