@@ -47,6 +47,18 @@ def test_every_subcommand_takes_its_profile_from_the_flag_or_else_dgnav_profile(
     assert main(["dataset-stats"]) == 1 and "DGNAV_PROFILE" in capsys.readouterr().err
 
 
+def test_the_command_leaves_torchruns_process_group_when_it_ends_even_on_an_error(monkeypatch, tmp_path, capsys):
+    """A rank that exits with its process group up may abort at exit (dgnav.train.distributed.teardown)."""
+    import torch.distributed as dist
+
+    import dgnav.train.distributed  # noqa: F401  (what marks a command that may have joined a group)
+
+    dist.init_process_group("gloo", init_method=f"file://{tmp_path / 'group'}", rank=0, world_size=1)
+    monkeypatch.setenv("DGNAV_PROFILE", "huge")
+    assert main(["dataset-stats"]) == 1 and "DGNAV_PROFILE" in capsys.readouterr().err
+    assert not dist.is_initialized()
+
+
 def test_runner_executes_in_order_and_reports_failures(tmp_path):
     nb_dir = tmp_path / "notebooks"
     nb_dir.mkdir()

@@ -259,3 +259,62 @@ def test_on_gpus_the_view_encoders_batchnorm_becomes_syncbatchnorm_with_the_same
     ViewEncoder(synced.config).load_state_dict(synced.state_dict())  # a plain encoder loads its checkpoint
     with pytest.raises(TypeError, match="got a BatchNorm layer itself"):
         distributed.sync_batch_norm(torch.nn.BatchNorm1d(3))
+
+
+SHARDED_VALIDATION = r"""
+import json, sys
+from pathlib import Path
+import numpy as np
+import torch
+from dgnav.model.policy import DGNavPlanner, PlannerConfig
+from dgnav.model.view_encoder import N_CATEGORIES, N_COLORS, N_ROOMS, ViewEncoder, ViewEncoderConfig
+from dgnav.train import distributed
+from dgnav.train.step_metrics import evaluate_steps
+from dgnav.train.step_samples import StepSamples
+from dgnav.train.synthetic import SyntheticShape, synthetic_rollouts
+from dgnav.train.view_encoder import evaluate_view_encoder
+
+distributed.setup()
+torch.set_num_threads(1)
+torch.manual_seed(0)  # the same models on every rank
+planner = DGNavPlanner(PlannerConfig(hidden=32, heads=4, graph_layers=1, text_layers=1, pano_layers=1, view_dim=8))
+encoder = ViewEncoder(ViewEncoderConfig(channels=(4,), feature_dim=8)).eval()
+rollouts, words = synthetic_rollouts(SyntheticShape(rollouts=9, steps=3, ghosts=4, words=6, view_dim=8), 1)
+val = StepSamples(rollouts, words)  # 27 steps: 13 and 14 a rank
+rng = np.random.default_rng(0)
+views = {"rgb": rng.integers(0, 256, (13, 8, 8, 3), dtype=np.uint8), "depth": rng.uniform(0, 5, (13, 8, 8)),
+         "room": rng.integers(0, N_ROOMS, 13), "categories": rng.random((13, N_CATEGORIES)) < 0.3,
+         "colors": rng.random((13, N_COLORS)) < 0.3}
+seen, batch = [], val.batch
+val.batch = lambda idx: seen.extend(idx) or batch(idx)
+steps = evaluate_steps(planner, val, batch_size=5)
+out = Path(sys.argv[1])
+out.mkdir(exist_ok=True)
+(out / f"rank{distributed.rank()}.json").write_text(json.dumps(
+    {"seen": seen, "steps": steps, "views": evaluate_view_encoder(encoder, views, batch_size=4)}))
+distributed.teardown()
+"""
+
+
+@pytest.mark.slow
+def test_two_gloo_ranks_split_the_validation_and_report_what_one_process_does(tmp_path):
+    """Validation under torchrun: each rank runs the planner on its contiguous half of the steps
+    (``shard_range``), and both report the metrics over all of them (``gathered``), those one
+    process gives (the view encoder's average precisions too, which do not add up over shares)."""
+    (tmp_path / "val.py").write_text(SHARDED_VALIDATION)
+    one = subprocess.run([sys.executable, str(tmp_path / "val.py"), str(tmp_path / "one")], timeout=240,
+                         capture_output=True, text=True)
+    assert one.returncode == 0, one.stderr[-2000:]
+    two = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                          str(tmp_path / "val.py"), str(tmp_path / "two")], timeout=240, capture_output=True, text=True)
+    assert two.returncode == 0, two.stderr[-2000:]
+    single, ranks = json.loads((tmp_path / "one" / "rank0.json").read_text()), _ranks(tmp_path / "two")
+    assert single["seen"] == list(range(27))
+    assert ranks[0]["seen"] == list(range(13)) and ranks[1]["seen"] == list(range(13, 27))
+    for r in ranks:
+        assert r["steps"]["steps"] == 27 and r["steps"]["accuracy"] == single["steps"]["accuracy"]
+        assert r["steps"]["stop_recall"] == single["steps"]["stop_recall"]
+        assert np.isclose(r["steps"]["loss"], single["steps"]["loss"], rtol=1e-5)
+        assert r["views"].keys() == single["views"].keys()
+        for key, value in single["views"].items():
+            assert np.isclose(r["views"][key], value, rtol=1e-5, equal_nan=True), key

@@ -26,4 +26,8 @@ def main(argv: list[str] | None = None) -> int:
     except DgnavError as exc:
         print(f"dgnav: error: {exc}", file=sys.stderr)
         return 1
+    finally:
+        distributed = sys.modules.get("dgnav.train.distributed")  # loaded by the commands torchrun may run
+        if distributed is not None:
+            distributed.teardown()
     return 0

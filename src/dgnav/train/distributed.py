@@ -17,6 +17,11 @@ and gloo otherwise; it is a no-op for a plain single process. The training loop
   option's head may take no part in a loss);
 * writes checkpoints, logs and TensorBoard scalars from rank 0 only.
 
+Validation is split too: an evaluator runs its model on this rank's contiguous share of the items
+(:func:`shard_range`) and :func:`gathered` hands every rank all ranks' outputs in item order, so
+each rank computes the same metrics from the whole split, as one process does, in 1 / world of
+the time (``tests/train``).
+
 With equal shares DDP's mean over ranks is the mean over the global batch, so two ranks with
 ``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``); on
 GPUs BatchNorm layers become SyncBatchNorm for this (:func:`sync_batch_norm`), on gloo they keep
@@ -63,6 +68,15 @@ def setup(device: torch.device | None = None) -> bool:
     else:
         dist.init_process_group("gloo", timeout=timedelta(hours=12))
     return True
+
+
+def teardown() -> None:
+    """Leave torchrun's process group, if joined (each rank, when its work is done; the ``dgnav``
+    command does it on exit). A rank that exits with the group still up may abort in the group's
+    destructor ("terminate called without an active exception": 2 of 27 two-rank gloo runs of the
+    validation test's script here), and torchrun then stops the ranks still working."""
+    if dist.is_initialized():
+        dist.destroy_process_group()
 
 
 def rank() -> int:
@@ -146,6 +160,21 @@ def gather_objects(obj) -> list:
     out = [None] * dist.get_world_size()
     dist.all_gather_object(out, obj)
     return out
+
+
+def shard_range(n: int) -> range:
+    """This rank's contiguous share of ``n`` items, rank r of W taking [r n // W, (r + 1) n // W)
+    (the shares of consecutive ranks are consecutive); ``range(n)`` outside torchrun."""
+    r, world = rank(), world_size()
+    return range(r * n // world, (r + 1) * n // world)
+
+
+def gathered(parts: dict[str, list[np.ndarray]]) -> dict[str, np.ndarray]:
+    """Each key's arrays, every rank's list in rank order, concatenated along the first axis, on
+    every rank: with the ranks' outputs on their :func:`shard_range` shares, the outputs on all
+    items in item order. Outside torchrun the rank's own lists, concatenated. A collective."""
+    ranks = gather_objects(parts)
+    return {key: np.concatenate([a for part in ranks for a in part[key]]) for key in parts}
 
 
 def share_factors(counts) -> list[float]:

@@ -1,13 +1,16 @@
 """A planner's metrics on recorded steps (Stage A's validation rollouts, or any
 :class:`~dgnav.train.step_samples.StepSamples`), in eval mode: the loss and agreement with the
-teacher's choices."""
+teacher's choices. Under ``torchrun`` each rank runs the planner on its share of the steps and
+every rank reports the metrics over all of them (:mod:`dgnav.train.distributed`)."""
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 from dgnav.model.policy import DGNavPlanner
+from dgnav.train import distributed
 from dgnav.train.step_samples import StepSamples
 
 
@@ -16,16 +19,17 @@ def evaluate_steps(model: DGNavPlanner, samples: StepSamples, batch_size: int = 
     """Loss and teacher agreement (argmax == label) over all samples, in eval mode."""
     was = model.training
     model.eval()
-    losses, correct, stop_correct, stops = [], 0, 0, 0
-    for i in range(0, len(samples), batch_size):
-        idx = range(i, min(i + batch_size, len(samples)))
-        inputs, labels = samples.batch(idx)
+    share = distributed.shard_range(len(samples))
+    parts = {"loss_sum": [], "pred": [], "label": []}  # per batch: its summed loss, (B,) choices and labels
+    for i in range(share.start, share.stop, batch_size):
+        inputs, labels = samples.batch(range(i, min(i + batch_size, share.stop)))
         logits = model(inputs)["logits"]
-        losses.append(float(F.cross_entropy(logits, labels, reduction="sum")))
-        pred = logits.argmax(-1)
-        correct += int((pred == labels).sum())
-        stops += int((labels == 0).sum())
-        stop_correct += int(((pred == 0) & (labels == 0)).sum())
+        parts["loss_sum"].append(np.array([float(F.cross_entropy(logits, labels, reduction="sum"))]))
+        parts["pred"].append(logits.argmax(-1).cpu().numpy())
+        parts["label"].append(labels.cpu().numpy())
     model.train(was)
-    return {"loss": sum(losses) / len(samples), "accuracy": correct / len(samples),
-            "stop_recall": stop_correct / max(stops, 1), "steps": len(samples)}
+    out = distributed.gathered(parts)
+    pred, labels, n = out["pred"], out["label"], len(samples)
+    stops = labels == 0
+    return {"loss": sum(out["loss_sum"].tolist()) / n, "accuracy": int((pred == labels).sum()) / n,
+            "stop_recall": int((pred[stops] == 0).sum()) / max(int(stops.sum()), 1), "steps": n}

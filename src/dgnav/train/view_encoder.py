@@ -11,7 +11,8 @@ threshold-free: how well the scores rank the views that show a label; its chance
 label's prevalence, ``_map_chance``); plus the majority-class baselines of the same set.
 
 The encoder trains on ``device`` (:mod:`dgnav.devices`); the views stay on the CPU and each batch
-is moved there.
+is moved there. Under ``torchrun`` each rank encodes its share of a view set and every rank
+scores them all (:mod:`dgnav.train.distributed`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from dgnav.devices import module_device, resolve_device
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.model.view_encoder import ViewEncoder, ViewEncoderConfig, pretraining_loss
 from dgnav.profiles import get_profile
+from dgnav.train import distributed
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "view_encoder"
@@ -80,13 +82,15 @@ def evaluate_view_encoder(model: ViewEncoder, views: dict, batch_size: int = 256
     model.eval()
     device = module_device(model)
     outs = {"categories": [], "colors": [], "room": []}
+    share = distributed.shard_range(len(views["room"]))  # under torchrun: this rank's views
     with torch.no_grad():
-        for i in range(0, len(views["room"]), batch_size):
-            o = model.heads(model(torch.from_numpy(views["rgb"][i:i + batch_size]).to(device),
-                                  torch.from_numpy(views["depth"][i:i + batch_size].astype(np.float32)).to(device)))
+        for i in range(share.start, share.stop, batch_size):
+            j = min(i + batch_size, share.stop)
+            o = model.heads(model(torch.from_numpy(views["rgb"][i:j]).to(device),
+                                  torch.from_numpy(views["depth"][i:j].astype(np.float32)).to(device)))
             for k in outs:
                 outs[k].append(o[k].cpu().numpy())
-    out = {k: np.concatenate(v) for k, v in outs.items()}
+    out = distributed.gathered(outs)
     room = views["room"].astype(int)
     metrics = {"room_acc": float(np.mean(out["room"].argmax(1) == room)),
                "room_majority": float(np.bincount(room).max() / len(room))}

@@ -23,6 +23,7 @@ from dgnav.mapping.heatmap import HeatmapConfig
 from dgnav.mapping.waypoint_data import heatmap_metrics, load_pairs
 from dgnav.mapping.waypoints import WaypointPredictor, WaypointPredictorConfig
 from dgnav.profiles import get_profile
+from dgnav.train import distributed
 from dgnav.train.loop import FitSpec, fit
 
 KIND = "waypoint_predictor"
@@ -61,8 +62,11 @@ def predict_heatmaps(model: WaypointPredictor, depth: np.ndarray, batch_size: in
 
 
 def evaluate_predictor(model: WaypointPredictor, pairs: dict, batch_size: int = 128) -> dict[str, float]:
-    """Loss and waypoint metrics of ``model`` on a pair set."""
-    heats = predict_heatmaps(model, pairs["depth"], batch_size)
+    """Loss and waypoint metrics of ``model`` on a pair set (under ``torchrun`` each rank predicts
+    its share of the pairs, and every rank scores them all: :mod:`dgnav.train.distributed`)."""
+    share = distributed.shard_range(len(pairs["depth"]))
+    heats = distributed.gathered({"heat": [predict_heatmaps(model, pairs["depth"][share.start:share.stop],
+                                                            batch_size)]})["heat"]
     mse = float(np.mean((heats - pairs["heatmap"].astype(np.float32)) ** 2))
     metrics = heatmap_metrics(heats, pairs["targets"], model.config.heatmap, model.config.nms_threshold)
     return {"mse": mse, **metrics}
