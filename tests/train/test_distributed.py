@@ -318,3 +318,32 @@ def test_two_gloo_ranks_split_the_validation_and_report_what_one_process_does(tm
         assert r["views"].keys() == single["views"].keys()
         for key, value in single["views"].items():
             assert np.isclose(r["views"][key], value, rtol=1e-5, equal_nan=True), key
+
+
+@pytest.mark.slow
+def test_the_dgnav_commands_train_every_model_under_torchrun(smoke_benchmark, tmp_path):
+    """``torchrun -m dgnav.cli`` with 2 gloo ranks on the smoke benchmark: the waypoint predictor,
+    the view encoder and a planner train, rank 0 alone reports (each summary printed once) and
+    records the ranks, and DDP is told where no parameter can be unused (none of its warnings)."""
+    import shutil
+    from pathlib import Path
+
+    root, _ = smoke_benchmark
+    shutil.copytree(root, tmp_path / "runs" / "smoke" / "benchmark")
+    config = Path(__file__).resolve().parents[2] / "configs" / "dgnav.yaml"
+    outputs = []
+    for command in (["train-waypoints", "--epochs", "1", "--poses", "4"], ["train-view-encoder", "--epochs", "1"],
+                    ["train", "--config", str(config)]):
+        done = subprocess.run([sys.executable, "-m", "torch.distributed.run", "--standalone", "--nproc_per_node", "2",
+                               "-m", "dgnav.cli", *command, "--profile", "smoke", "--device", "cpu",
+                               "--workers", "1"], cwd=tmp_path, timeout=300, capture_output=True, text=True)
+        assert done.returncode == 0, (command, done.stderr[-3000:])
+        outputs.append((done.stdout, done.stderr))
+    runs = tmp_path / "runs" / "smoke"
+    assert (runs / "waypoints" / "predictor.pt").exists() and (runs / "view_encoder" / "view_encoder.pt").exists()
+    assert (runs / "planners" / "dgnav" / "planner.pt").exists()
+    assert "ranks: 2" in (runs / "planners" / "dgnav" / "config.yaml").read_text()
+    written = ("waypoints/predictor.pt", "view_encoder/view_encoder.pt", "planners/dgnav/planner.pt")
+    for (out, _), path in zip(outputs, written):
+        assert sum(f"-> runs/smoke/{path}" in row for row in out.splitlines()) == 1, out
+    assert all("find_unused_parameters=True was specified" not in err for _, err in outputs[:2])  # DDP: on stderr

@@ -175,10 +175,10 @@ def test_pointer_targets_are_the_drawn_instructions_current_sub_instruction(roll
     model = DGNavPlanner(cfg.planner).eval()  # eval: no dropout, the same loss at every call
     units = list(range(len(samples.units)))
     spans = samples.pointer_targets(samples.unit_steps(units))
-    terms = {w: float(StageALoss(model, samples, replace(cfg, pointer_weight=w))(units)) for w in (0.0, 0.5)}
+    terms = {w: float(StageALoss(model, samples, replace(cfg, pointer_weight=w))(units).detach()) for w in (0.0, 0.5)}
     asked = []
     monkeypatch.setattr(distributed, "share_factors", lambda counts: asked.append(counts) or [3.0, 0.5])
-    weighed = float(StageALoss(model, samples, cfg)(units))
+    weighed = float(StageALoss(model, samples, cfg)(units).detach())
     assert asked == [[len(spans), int((spans[:, 0] >= 0).sum())]] and 0 < asked[0][1] < asked[0][0]
     assert weighed == pytest.approx(3 * terms[0.0] + 0.5 * (terms[0.5] - terms[0.0]), rel=1e-5)
     with pytest.raises(ConfigError, match="pointer_weight"):

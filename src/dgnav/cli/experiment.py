@@ -23,12 +23,21 @@ def _device(args) -> tuple[str, str]:
     return str(device), check_precision(args.precision, device, "--precision")
 
 
+def _is_main() -> bool:
+    """False on torchrun's ranks other than 0, which train their shares quietly."""
+    from dgnav.train import distributed
+
+    return distributed.is_main()
+
+
 def _cmd_train_waypoints(args) -> None:
     from dgnav.stages import pretrain_waypoints
 
     device, precision = _device(args)
     r = pretrain_waypoints(args.profile, args.seed, args.poses, args.epochs, args.workers, device=device,
                            precision=precision)
+    if not _is_main():
+        return
     print(f"waypoint predictor on val_unseen ({r['learned']['poses']} poses, match radius 0.5 m):")
     _print_table({"learned": r["learned"], "oracle": r["oracle"]},
                  ("matched_frac", "matched_frac_top5", "precision", "error_m", "candidates", "true_waypoints"))
@@ -41,6 +50,8 @@ def _cmd_train_view_encoder(args) -> None:
     device, precision = _device(args)
     r = pretrain_view_encoder(args.profile, args.seed, args.poses, args.epochs, args.workers, device=device,
                               precision=precision)
+    if not _is_main():
+        return
     print("view encoder on val_unseen views (threshold 0.5):")
     for k, v in r["val_unseen"].items():
         print(f"  {k:<36} {v:.3f}")
@@ -52,6 +63,8 @@ def _cmd_train(args) -> None:
 
     r = train_run(args.profile, args.config, args.resume, args.workers, seed=args.seed, device=args.device,
                   precision=args.precision)  # None: the run config's
+    if not _is_main():
+        return
     how = "reused, already trained" if r.get("reused") else f"Stage A, {r['train_steps']} steps"
     print(f"{r['name']} ({how}): val_seen teacher agreement {r['val_accuracy']:.3f}, "
           f"loss {r['val_loss']:.3f} -> runs/{args.profile}/planners/{r['name']}/planner.pt")

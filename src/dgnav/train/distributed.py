@@ -13,8 +13,8 @@ and gloo otherwise; it is a no-op for a plain single process. The training loop
 * wraps its loss function with :func:`data_parallel`: a
   :class:`~torch.nn.parallel.DistributedDataParallel` over a module that holds the model and whose
   forward is the loss, so every forward inside the loss (the planner runs up to three) is seen by
-  DDP, and the backward averages the gradients across ranks (with ``find_unused_parameters``: an
-  option's head may take no part in a loss);
+  DDP, and the backward averages the gradients across ranks (with ``find_unused_parameters`` where
+  an option's head may take no part in a loss: ``FitSpec.unused_parameters``);
 * writes checkpoints, logs and TensorBoard scalars from rank 0 only.
 
 Validation is split too: an evaluator runs its model on this rank's contiguous share of the items
@@ -123,10 +123,13 @@ class _Objective(torch.nn.Module):
         return self.batch_loss(idx)
 
 
-def data_parallel(model: torch.nn.Module, batch_loss):
+def data_parallel(model: torch.nn.Module, batch_loss, unused_parameters: bool = True):
     """``batch_loss`` itself outside torchrun; under it, a DistributedDataParallel over the model
-    and the loss (module doc), called like ``batch_loss``. Build it after the model's weights are
-    final for the start (e.g. restored on resume): DDP broadcasts rank 0's weights when built."""
+    and the loss (module doc), called like ``batch_loss``; ``unused_parameters``: DDP's
+    ``find_unused_parameters`` (needed where a parameter may take no part in a loss; where every
+    one does, False spares an autograd traversal each update, and DDP's warning that it found
+    none). Build it after the model's weights are final for the start (e.g. restored on resume):
+    DDP broadcasts rank 0's weights when built."""
     if not dist.is_initialized():
         return batch_loss
     if dist.get_backend() == "nccl":
@@ -134,7 +137,7 @@ def data_parallel(model: torch.nn.Module, batch_loss):
     # device_ids None: the module's one device (CPU or this rank's GPU) is used, and the batch's
     # sample indices stay on the CPU, where the loss looks its samples up
     return torch.nn.parallel.DistributedDataParallel(_Objective(model, batch_loss), device_ids=None,
-                                                     find_unused_parameters=True)
+                                                     find_unused_parameters=unused_parameters)
 
 
 def sync_batch_norm(model: torch.nn.Module) -> torch.nn.Module:

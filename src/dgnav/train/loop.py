@@ -65,6 +65,9 @@ class FitSpec:
     select_min: str | None = None  # keep the epoch with the lowest value of this report key (e.g. "val_loss")
     schedule: str = "epoch"  # cosine stepped per "epoch", or per "update" after a linear warm-up (module doc)
     warmup_updates: int = 0  # with schedule "update"
+    # under torchrun: DDP's find_unused_parameters, for a model whose options may leave a head out of
+    # the loss (the planner); False for one whose every parameter is in every loss (an extra autograd pass less)
+    unused_parameters: bool = True
 
     def __post_init__(self):
         check_schedule(self.schedule, self.warmup_updates, "FitSpec")
@@ -165,7 +168,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
         write_json(out_dir / "history.json", json_safe(history))
         log.catch_up([(row["epoch"], row) for row in history["epochs"]])
     params = [p for p in model.parameters() if p.requires_grad]
-    objective = distributed.data_parallel(model, batch_loss)  # batch_loss itself outside torchrun
+    objective = distributed.data_parallel(model, batch_loss, spec.unused_parameters)  # batch_loss outside torchrun
     bad_in_row = 0  # consecutive non-finite batches, across epochs
     for epoch in range(start, spec.epochs):
         if on_epoch_start is not None:

@@ -123,7 +123,7 @@ def train_view_encoder(train_views: str | Path, val_views: str | Path, out_dir: 
 
     data = {"train": str(train["meta"]), "val": str(val["meta"])}  # what the views were made from
     spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict() | {"data": data}, cfg.epochs, cfg.batch_size, cfg.lr,
-                   cfg.weight_decay, cfg.seed, "view_encoder.pt")
+                   cfg.weight_decay, cfg.seed, "view_encoder.pt", unused_parameters=False)
     return fit(model, len(room), batch_loss,
                lambda: {f"val_{k}": v for k, v in evaluate_view_encoder(model, val).items()}, out_dir, spec, progress,
                summary=lambda r: (f"val room acc {r['val_room_acc']:.3f}, category F1 {r['val_categories_f1']:.3f} "

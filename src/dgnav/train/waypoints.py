@@ -88,7 +88,7 @@ def train_waypoint_predictor(train_pairs: str | Path, val_pairs: str | Path, out
     heat = torch.from_numpy(train["heatmap"].astype(np.float32))
     data = {"train": str(train["meta"]), "val": str(val["meta"])}  # what the pairs were made from
     spec = FitSpec(KIND, cfg.model.to_dict(), cfg.to_dict() | {"data": data}, cfg.epochs, cfg.batch_size, cfg.lr,
-                   cfg.weight_decay, cfg.seed, "predictor.pt")
+                   cfg.weight_decay, cfg.seed, "predictor.pt", unused_parameters=False)
     return fit(model, len(depth), lambda idx: F.mse_loss(model(depth[idx].to(device)), heat[idx].to(device)),
                lambda: {f"val_{k}": v for k, v in evaluate_predictor(model, val, cfg.eval_batch_size).items()},
                out_dir, spec, progress,
