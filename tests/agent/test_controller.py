@@ -112,3 +112,40 @@ def test_go_to_node_and_stop_calls_stop():
 def test_config_validation():
     with pytest.raises(ConfigError, match="node_reach_m"):
         ControllerConfig(node_reach_m=0)
+
+
+def test_the_best_front_counts_the_walk_to_it():
+    """Ghost at (3.5, 3) seen from b (3 m of graph away, 1.12 m from the ghost: 4.12) and from c (1 m
+    away, 2.5 m from the ghost: 3.5): the front is c, though b is nearer the ghost."""
+    env = make_env(make_scene(), (1.0, 2.0))
+    graph = TopoGraph()
+    a = graph.add_visited([1.0, 2.0])
+    b = graph.add_visited([4.0, 2.0], link_to=a)
+    c = graph.add_visited([1.0, 3.0], link_to=a)
+    graph.update(b, [[3.5, 3.0]], gamma_m=0.5)
+    graph.update(c, [[3.5, 3.0]], gamma_m=0.5)
+    assert graph.ghosts[0].fronts == [b, c]
+    assert Controller(env).best_front(graph, a, 0) == c
+
+
+def test_a_bearing_off_by_more_than_half_a_turn_is_turned_first():
+    """10 deg off (more than 7.5, half of a 15 deg turn): the first action turns left, it does not step."""
+    env = make_env(make_scene(), (1.0, 2.0))
+    target = [1.0 + 2.0 * np.cos(np.radians(10.0)), 2.0 + 2.0 * np.sin(np.radians(10.0))]
+    result = Controller(env, ControllerConfig(max_actions_per_target=1)).go_to([target], render=False)
+    assert not result.reached and result.actions == 1
+    assert np.allclose(env.position, [1.0, 2.0]) and env.heading_rad == pytest.approx(np.radians(15.0))
+
+
+def test_the_last_target_is_reached_within_one_forward_step():
+    """Target 1.28 m ahead: after four steps it is 0.28 m away, within node_reach_m (0.3) but not one
+    forward step (0.25), so a fifth step is taken."""
+    env = make_env(make_scene(), (1.0, 2.0))
+    result = Controller(env).go_to([[2.28, 2.0]], render=False)
+    assert result.reached and result.actions == 5 and np.allclose(env.position, [2.25, 2.0])
+
+
+def test_config_counts_must_be_positive():
+    for kw in ({"tryout_offsets": 0}, {"max_actions_per_target": 0}, {"stall_actions": 0}):
+        with pytest.raises(ConfigError):
+            ControllerConfig(**kw)

@@ -153,3 +153,57 @@ def test_reference_path_teacher_follows_the_path_not_the_goal():
     assert isinstance(make_teacher("spl", nav, Episode()), GeodesicTeacher)
     with pytest.raises(ValueError):
         make_teacher("dtw", nav, Episode())
+
+
+@pytest.mark.parametrize("deg, view", [(0.0, 0), (14.0, 0), (16.0, 1), (-14.0, 0), (-16.0, 11), (90.0, 3),
+                                       (-90.0, 9), (180.0, 6), (-175.0, 6), (344.0, 11), (346.0, 0)])
+def test_candidate_view_is_the_nearest_view_centre(deg, view):
+    """View k looks at k * 30 deg (counter-clockwise): a candidate belongs to the view whose centre is
+    nearest, i.e. the sector k * 30 +- 15 deg, negative angles wrapping to views 6..11."""
+    from dgnav.agent.map_agent import candidate_view
+
+    assert candidate_view(math.radians(deg)) == view
+
+
+class NoWaypoints:
+    needs_observation = False
+
+    def candidates(self, position, heading_rad, observation=None):
+        return np.zeros(0), np.zeros(0)
+
+
+class StopAtOnce:
+    def decide(self, graph, current, position, heading_rad, observation=None):
+        return None, 0.5
+
+
+def test_stop_with_no_ghost_on_the_map_ends_as_no_ghost():
+    env = NavEnv(make_scene(), EnvConfig(world=WorldConfig(resolution_px=8)))
+    rec = run_episode(env, Episode(), NoWaypoints(), StopAtOnce(), MapAgentConfig(), np.random.default_rng(0))
+    env.close()
+    assert (rec.end_reason, rec.called_stop, rec.planning_steps, rec.num_ghosts) == ("no_ghost", True, 1, 0)
+
+
+class RecordingTeacher(GeodesicTeacher):
+    """The geodesic teacher, keeping every ghost's sources at each decision."""
+
+    def __init__(self, *args):
+        super().__init__(*args)
+        self.sources = []
+
+    def decide(self, graph, current, position, heading_rad=0.0, observation=None):
+        self.sources.append({g: list(graph.ghosts[g].sources) for g in graph.ghost_ids()})
+        return super().decide(graph, current, position, heading_rad, observation)
+
+
+def test_ghost_sources_and_step_snapshots():
+    """Each candidate's source is (the node it was seen from, the view it lies in): the fan's ahead,
+    left, right and behind candidates are views 0, 3, 9 and 6. snapshot_steps=k keeps the first k steps."""
+    scene = make_scene()
+    env = NavEnv(scene, EnvConfig(world=WorldConfig(resolution_px=8)))
+    policy = RecordingTeacher(NavMesh.from_scene(scene), (5.0, 2.0))
+    cfg = MapAgentConfig(gamma=GammaConfig(gamma_fix=0.5), snapshot_steps=2)
+    rec = run_episode(env, Episode(), FanWaypoints(), policy, cfg, np.random.default_rng(0))
+    env.close()
+    assert policy.sources[0] == {0: [(0, 0)], 1: [(0, 3)], 2: [(0, 9)], 3: [(0, 6)]}
+    assert rec.planning_steps == 4 and [s["step"] for s in rec.step_snapshots] == [1, 2]

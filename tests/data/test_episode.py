@@ -114,6 +114,13 @@ MALFORMED = {
     "duplicate id as a string": (lambda d: d["episodes"][1].__setitem__("episode_id", "1"), "duplicate"),
     "missing instruction": (lambda d: EP(d).pop("instruction"), "instruction"),
     "vocab not an object": (lambda d: d.__setitem__("instruction_vocab", [1]), "instruction_vocab"),
+    # third mutation audit: the tolerance of the unit norm (1e-3), bools are not numbers or ids, the
+    # trajectory id is checked as the episode id is, and a non-object names its own field
+    "quaternion 1 % off unit": (lambda d: EP(d).__setitem__("start_rotation", [0, 0, 0, 1.01]), "start_rotation"),
+    "bool coordinate": (lambda d: EP(d)["start_position"].__setitem__(0, True), "start_position[0]"),
+    "bool episode_id": (lambda d: EP(d).__setitem__("episode_id", True), "episode_id"),
+    "float trajectory_id": (lambda d: EP(d).__setitem__("trajectory_id", 4.5), "trajectory_id"),
+    "info not an object": (lambda d: EP(d).__setitem__("info", [6.4]), "field 'info'"),
 }
 
 
@@ -171,3 +178,28 @@ def test_scene_checks(tmp_path, split_room):
         with pytest.raises(DatasetError, match=needle):
             load_episodes(write(tmp_path / name, data), scenes)
 
+
+
+MALFORMED_GT = {  # str(episode_id) -> entry, and the field the error must name
+    "empty locations": ({"locations": [], "actions": [0]}, "'locations'"),
+    "two-coordinate location": ({"locations": [[0.0, 0.0]], "actions": [0]}, "'locations[0]'"),
+    "bool action": ({"locations": [[0.0, 0.0, 0.0]], "actions": [True, 0]}, "'actions'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MALFORMED_GT))
+def test_malformed_gt_entries_raise_dataset_error_naming_file_episode_and_field(tmp_path, case):
+    entry, needle = MALFORMED_GT[case]
+    path = write(tmp_path / "split_gt.json.gz", {"7": entry})
+    with pytest.raises(DatasetError) as info:
+        load_gt(path)
+    msg = str(info.value)
+    assert str(path) in msg and "episode '7'" in msg and needle in msg
+
+
+def test_save_refuses_duplicate_episode_ids(tmp_path):
+    """Saving two episodes with one id (as strings) would write a file load_dataset refuses."""
+    episodes, _ = load_dataset(write(tmp_path / "a.json.gz", VLNCE_R2R))
+    with pytest.raises(DatasetError, match="duplicate episode_id"):
+        save_episodes(tmp_path / "b.json.gz", [episodes[0], episodes[0]])
+    assert not (tmp_path / "b.json.gz").exists()

@@ -217,3 +217,57 @@ def test_the_word_cap_drops_the_lowest_priority_and_the_latest_first(seed):
     for n_turns, n_landmarks, style in ((16, 4, "r2r"), (60, 8, "rxr")):
         facts = many_turns(n_turns, n_landmarks)
         check_length(generate_instruction(facts, np.random.default_rng(seed), style), facts)
+
+
+def one_room(length_m: float = 6.0, initial_deg: float = 0.0, crossings=(), turns=()) -> PathFacts:
+    """Facts of a path of ``length_m`` that stays in one bedroom, stopping in it (no stop object)."""
+    return PathFacts(length_m, initial_deg, (RoomVisit("bedroom", 0, 0.0, length_m),), tuple(crossings),
+                     tuple(turns), (), None, "bedroom")
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_initial_turn_is_left_for_a_counter_clockwise_angle(seed):
+    for deg, side in ((90.0, "left"), (-90.0, "right"), (40.0, "left"), (-40.0, "right")):
+        g = generate_instruction(one_room(initial_deg=deg), np.random.default_rng(seed), "r2r")
+        assert ("initial", side) in g.facts
+
+
+def test_doors_are_never_dropped_to_meet_the_word_cap():
+    """Fifteen room changes (priority 8) and turns: the cap (40 clause words) drops the turns, never a
+    room change, so the text stays above the cap (the module doc)."""
+    from dgnav.data.path_facts import DoorCrossing
+
+    rooms = ["bedroom", "kitchen"]
+    crossings = [DoorCrossing(k, 1.0 + k, rooms[k % 2], rooms[(k + 1) % 2]) for k in range(15)]
+    turns = [Turn(1.5 + k, k + 1, 90.0) for k in range(10)]
+    for seed in range(3):
+        g = generate_instruction(one_room(20.0, crossings=crossings, turns=turns), np.random.default_rng(seed), "r2r")
+        assert sum(f[0] == "enter" for f in g.facts) == 15 and not any(f[0] == "turn" for f in g.facts)
+        assert clause_words(g) > 40
+
+
+def test_rxr_turn_sizes_say_slightly_below_60_and_sharply_above_120_degrees():
+    words = {}
+    for deg in (45.0, 135.0):
+        texts = [generate_instruction(one_room(turns=[Turn(3.0, 1, deg)]), np.random.default_rng(s), "rxr").text
+                 for s in range(30)]
+        words[deg] = {w for w in ("slightly", "sharply") if any(w in t for t in texts)}
+    assert words == {45.0: {"slightly"}, 135.0: {"sharply"}}
+
+
+def test_a_turn_in_the_last_half_metre_is_left_to_the_stop():
+    """A bend within 0.5 m of the end is not worth a clause (the stop clause follows at once)."""
+    for seed in range(3):
+        late = generate_instruction(one_room(turns=[Turn(5.7, 1, 90.0)]), np.random.default_rng(seed), "r2r")
+        early = generate_instruction(one_room(turns=[Turn(5.0, 1, 90.0)]), np.random.default_rng(seed), "r2r")
+        assert not any(f[0] == "turn" for f in late.facts) and ("turn", 1, "left") in early.facts
+
+
+def test_a_door_past_the_third_is_not_counted():
+    """ORDINALS stops at "third": a fourth door on the left is described without its count."""
+    from dgnav.data.path_facts import DoorCrossing
+
+    facts = one_room(crossings=[DoorCrossing(0, 3.0, "hallway", "bedroom", "left", 4)])
+    for seed in range(3):
+        g = generate_instruction(facts, np.random.default_rng(seed), "r2r")
+        assert ("enter", "bedroom") in g.facts and not any(f[0] == "door" for f in g.facts)

@@ -87,3 +87,39 @@ def test_ground_truth_on_a_generated_house():
     heat = ground_truth_heatmap(nav, graph, graph.nodes[5], 0.0)
     assert 0 < heat.max() <= 10.0 and len(circular_nms(heat)) >= 1
     assert HeatmapConfig().bin_to_polar(30, 3)[1] == pytest.approx(1.0)
+
+
+def test_a_node_beyond_the_last_bin_centre_is_put_in_the_last_bin(empty_room):
+    """Nodes are targets up to 3.25 m, distance bins end at 3.0 m (bin 11): a node 3.2 m ahead is bin 11,
+    not 11.8 (a bump centred outside the map)."""
+    t = target_waypoints(NavMesh.from_scene(empty_room), graph_of([(5.2, 2.0)]), (2.0, 2.0), 0.0)
+    assert t.tolist() == [[0.0, 11.0]]
+
+
+def test_the_bump_has_sigma_one_angle_bin_and_two_distance_bins():
+    heat = render_heatmap(np.array([[10.0, 5.0]]))
+    assert heat[10, 5] == pytest.approx(10.0)
+    assert heat[11, 5] == pytest.approx(10.0 * math.exp(-0.5), rel=1e-6)  # 1 angle bin = 1 sigma
+    assert heat[10, 7] == pytest.approx(10.0 * math.exp(-0.5), rel=1e-6)  # 2 distance bins = 1 sigma
+    assert heat[12, 5] == pytest.approx(10.0 * math.exp(-2.0), rel=1e-6)
+
+
+def test_nms_suppresses_plus_minus_7_angle_and_5_distance_bins_inclusive():
+    heat = np.zeros((120, 12))
+    heat[20, 0], heat[20, 5], heat[20, 6] = 9.0, 8.0, 7.0  # 5 distance bins from the first: suppressed; 6: kept
+    heat[27, 11], heat[28, 11] = 6.0, 5.0  # 7 angle bins from the second: suppressed; 8: kept
+    assert circular_nms(heat) == [(20, 0, 9.0), (20, 6, 7.0), (28, 11, 5.0)]
+
+
+def test_nms_peaks_must_exceed_the_threshold():
+    assert circular_nms(np.zeros((120, 12))) == []  # an empty map has no candidates
+    heat = np.zeros((120, 12))
+    heat[3, 3] = 5.0
+    assert circular_nms(heat, threshold=5.0) == [] and circular_nms(heat, threshold=4.9) == [(3, 3, 5.0)]
+
+
+def test_match_waypoints_counts_a_pair_at_exactly_the_radius():
+    from dgnav.mapping.heatmap import match_waypoints
+
+    assert match_waypoints([(0.0, 0.0)], [(0.5, 0.0)], radius_m=0.5) == (1, [0.5])
+    assert match_waypoints([(0.0, 0.0)], [(0.5001, 0.0)], radius_m=0.5) == (0, [])

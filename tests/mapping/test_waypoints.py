@@ -86,3 +86,27 @@ def test_heatmap_metrics_on_ground_truth_heatmaps():
     assert m["candidates"] == 2.5 and m["true_waypoints"] == 2.5
     empty = heatmap_metrics(np.zeros_like(heats), targets, c)
     assert empty["matched_frac"] == 0.0 and empty["candidates"] == 0.0 and math.isnan(empty["error_m"])
+
+
+def test_depth_beyond_max_depth_reads_as_max_depth():
+    """Depth is clipped to max_depth_m (10 m) before scaling: 15 m and 20 m look like 10 m."""
+    torch.manual_seed(2)
+    model = WaypointPredictor(SMALL).eval()
+    at = {m: model(torch.full((1, 12, 16, 16), m)) for m in (10.0, 15.0, 20.0, 5.0)}
+    assert torch.equal(at[15.0], at[10.0]) and torch.equal(at[20.0], at[10.0])
+    assert not torch.equal(at[5.0], at[10.0])
+
+
+def test_predict_heatmap_leaves_the_training_mode_as_it_was():
+    model = WaypointPredictor(SMALL)
+    depth = np.ones((12, 16, 16), np.float32)
+    model.train()
+    assert model.predict_heatmap(depth).shape == (120, 12) and model.training
+    model.eval()
+    model.predict_heatmap(depth)
+    assert not model.training
+
+
+def test_negative_layers_are_refused():
+    with pytest.raises(ConfigError, match="layers"):
+        WaypointPredictorConfig(layers=-1)

@@ -65,3 +65,47 @@ def test_tied_components_are_joined(room_with_wall):
     adj = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
     assert connected_components(adj, directed=False)[0] == 1
     assert all(nav.segment_navigable(points[a], points[b]) for a, b in edges)
+
+
+def line_graph() -> NavGraph:
+    """Nodes 0 - 1 - 2 along y = 0, 1 m apart, and node 3 on its own."""
+    nodes = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [0.0, 3.0]])
+    return NavGraph("hand", nodes, np.array([[0, 1], [1, 2]], np.int64), ("free",) * 4)
+
+
+def test_neighbours_nearest_node_and_node_paths_on_a_hand_graph():
+    from dgnav.errors import SceneError
+
+    graph = line_graph()
+    assert sorted(graph.neighbours(1).tolist()) == [0, 2]
+    assert graph.neighbours(0).tolist() == [1] and graph.neighbours(3).tolist() == []
+    assert graph.nearest_node((1.9, 0.2)) == 2 and graph.nearest_node((0.1, 2.0)) == 3
+    assert graph.shortest_node_path(0, 2) == [0, 1, 2]
+    assert graph.shortest_node_path(2, 2) == [2]  # a node to itself: the one-node path
+    with pytest.raises(SceneError, match="no path"):
+        graph.shortest_node_path(0, 3)
+
+
+def test_navgraph_config_bounds():
+    from dgnav.errors import ConfigError
+    from dgnav.sim.navgraph import NavGraphConfig
+
+    assert NavGraphConfig(follow_margin_m=0.0).follow_margin_m == 0.0  # no extra clearance is allowed
+    with pytest.raises(ConfigError, match="follow_margin_m"):
+        NavGraphConfig(follow_margin_m=-0.1)
+    with pytest.raises(ConfigError, match="max_edge_m"):
+        NavGraphConfig(min_spacing_m=1.2, max_edge_m=1.2)  # must exceed, not equal
+
+
+def test_free_nodes_keep_only_the_door_spacing_from_a_door_node(empty_room):
+    """Poisson filling keeps free nodes door_spacing_m (0.6 m) from door nodes and min_spacing_m
+    (1.2 m) from the others: around a door node in the middle of the room a free node comes closer
+    than 1.2 m, around a junction node there none does."""
+    from dgnav.sim.navgraph import NavGraphConfig, _poisson_fill
+
+    nav = NavMesh.from_scene(empty_room).with_margin(0.1)
+    centre = np.array([3.0, 2.0])
+    for kind, lo, hi in (("door", 0.6, 1.2), ("junction", 1.2, np.inf)):
+        out = _poisson_fill(nav, [centre], np.random.default_rng(0), NavGraphConfig(), [kind])
+        d = np.linalg.norm(np.array([p for p, k in out if k == "free"]) - centre, axis=1)
+        assert lo - 1e-9 <= d.min() < hi, kind

@@ -116,3 +116,50 @@ def test_segment_navigable_known_cells():
     assert nav.segment_navigable((0.5, 0.5), (0.5, 0.5))  # a point
     assert not nav.segment_navigable((4.5, 4.5), (5.5, 4.5))  # leaves the grid
     assert not nav.segment_navigable((2.5, 2.5), (2.5, 2.5))  # a blocked point
+
+
+def hand_grid(blocked_cells) -> NavMesh:
+    """A 5 x 5 grid of 1 m cells, blocked where listed, with no erosion margin (answers read off the grid)."""
+    from dgnav.sim.occupancy import Grid, label_components
+
+    occupied = np.zeros((5, 5), bool)
+    for cell in blocked_cells:
+        occupied[cell] = True
+    nav = NavMesh("grid", Grid(0.0, 0.0, 1.0, 5, 5), occupied, 0.0)
+    nav.navigable = ~occupied
+    nav.labels, nav.num_components = label_components(nav.navigable)  # of the replaced mask
+    return nav
+
+
+def test_distance_to_goal_adds_the_offset_from_the_cell_centre_to_the_field():
+    """Without a line of sight, distance_to_goal is the field at the point's cell (a value for the cell
+    centre) plus the point's distance from that centre: two points of one cell differ by exactly that."""
+    nav = hand_grid([(2, 0), (2, 1), (2, 2), (2, 3)])  # a wall in column 2, open at the top row
+    goal, centre, point = np.array([4.5, 0.5]), np.array([0.5, 0.5]), np.array([0.8, 0.3])
+    assert not nav.segment_navigable(point, goal) and not nav.segment_navigable(centre, goal)
+    at_centre, at_point = nav.distance_to_goal(centre, goal), nav.distance_to_goal(point, goal)
+    assert math.isfinite(at_centre) and at_centre > 4.0  # round the wall's top end
+    assert at_point - at_centre == pytest.approx(math.hypot(0.3, 0.2), abs=1e-9)
+
+
+def test_snap_never_returns_a_centre_farther_than_max_dist():
+    """The search box's corners lie farther than max_dist_m: a navigable centre there is not a snap."""
+    nav = hand_grid([(i, j) for i in range(5) for j in range(5) if (i, j) != (4, 4)])  # only (4, 4) navigable
+    assert nav.snap((3.0, 3.0), max_dist_m=1.0) is None  # (4.5, 4.5) lies 2.12 m away, in the box's corner
+    assert np.allclose(nav.snap((3.0, 3.0), max_dist_m=2.2), [4.5, 4.5])
+
+
+def test_component_of_a_point_off_the_grid_is_zero():
+    nav = hand_grid([])
+    assert nav.component_of((0.5, 0.5)) == 1
+    assert nav.component_of((-1.0, -1.0)) == 0 and nav.component_of((5.5, 2.5)) == 0
+
+
+def test_with_margin_widens_the_agent():
+    """with_margin(m) is the navmesh of an agent m wider: a point 0.3 m from the wall face is navigable
+    for a 0.1 m agent, not for a 0.4 m one."""
+    nav = NavMesh.from_scene(make_scene(), agent_radius_m=0.1)
+    wider = nav.with_margin(0.3)
+    assert wider.agent_radius_m == pytest.approx(0.4)
+    assert nav.is_navigable((0.35, 2.0)) and not wider.is_navigable((0.35, 2.0))
+    assert wider.is_navigable((0.6, 2.0))

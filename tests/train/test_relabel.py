@@ -199,3 +199,45 @@ def test_collections_relabelled_together_write_what_each_writes_alone(train_roll
                                                                                   folder / "collection.json")],
                             cfg, progress=False, episodes=episodes)
     assert not (tmp_path / "new").exists()
+
+
+def test_walked_prefixes_are_the_walked_routes_of_each_prefix(room_with_wall):
+    """WalkedPrefixes.upto(k) is walked_route of the first k + 1 positions, legs round the wall included."""
+    from dgnav.train.relabel import WalkedPrefixes, walked_route
+
+    nav = NavMesh.from_scene(room_with_wall)
+    positions = np.array([[2.0, 1.0], [4.0, 1.0], [4.0, 1.0], [5.0, 3.0], [1.0, 3.5]])
+    prefixes = WalkedPrefixes(nav, positions)
+    for k in (3, 0, 1, 4, 2):  # out of order: the legs are computed once, whatever is asked first
+        assert np.array_equal(prefixes.upto(k), walked_route(nav, positions[:k + 1])), k
+    assert len(walked_route(nav, positions[:2])) > 2  # the first leg bends round the wall's end
+
+
+def test_walked_legs_of_a_standstill_and_of_an_unreachable_position(split_room):
+    """A move under 1 um adds no point; a move with no path adds its end alone (the route still gets there)."""
+    from dgnav.train.relabel import walked_leg
+
+    nav = NavMesh.from_scene(split_room)
+    a = np.array([1.0, 2.0])
+    assert walked_leg(nav, a, a.copy()).shape == (0, 2)
+    assert walked_leg(nav, a, np.array([5.0, 2.0])).tolist() == [[5.0, 2.0]]  # beyond the dividing wall
+
+
+def test_chunk_size_must_be_positive():
+    with pytest.raises(ConfigError, match="chunk_size"):
+        RelabelConfig(chunk_size=0)
+
+
+def test_relabelled_goals_are_at_least_min_goal_m_away(train_rollouts, tmp_path):
+    """Goals are drawn among nodes min_goal_m-max_goal_m of geodesic distance from the agent: with
+    min_goal_m = 4 m, none is nearer (up to the grid field against the fast estimate, 0.3 m)."""
+    root, _, rollouts = train_rollouts
+    bench = Benchmark(root)
+    episodes = {str(e.episode_id): e for e in bench.episodes("R2R_CE", "train")}
+    cfg = RelabelConfig(min_goal_m=4.0, max_goal_m=12.0, chunk_size=3)
+    steps = relabel_goals(root, "R2R_CE", rollouts, tmp_path / "r", cfg, progress=False)
+    assert len(steps) > 10
+    for s in steps:
+        rec = rollouts[s.rollout]["records"][s.step]
+        nav = bench.navmesh(episodes[rollouts[s.rollout]["episode_id"]].scene_id)
+        assert 4.0 - 0.3 <= nav.distance_to_goal(rec.position_xy, s.goal_xy) <= 12.0 + 0.5
