@@ -39,6 +39,7 @@ r = distributed.rank()
 (out / f"rank{r}.json").write_text(json.dumps({"seen": seen, "world": distributed.world_size(),
                                                "weights": [p.detach().tolist() for p in model.parameters()],
                                                "losses": [e["train_loss"] for e in history["epochs"]]}))
+distributed.teardown()  # a rank leaving with the group up may abort at exit
 '''
 
 
@@ -119,6 +120,7 @@ history = fit(model, 44, batch_loss, evaluate, out, spec, progress=False)
 (out / f"rank{distributed.rank()}.json").write_text(json.dumps(
     {"init": init, "final": {k: v.tolist() for k, v in model.state_dict().items()},
      "losses": [e["train_loss"] for e in history["epochs"]]}))
+distributed.teardown()  # a rank leaving with the group up may abort at exit
 """
 
 
@@ -173,6 +175,7 @@ history = fit(model, 24, batch_loss, lambda: {}, out, spec, progress=False)
 (out / f"rank{distributed.rank()}.json").write_text(json.dumps({
     "bad": [e["bad_batches"] for e in history["epochs"]],
     "weights": [p.detach().tolist() for p in model.parameters()]}))
+distributed.teardown()  # a rank leaving with the group up may abort at exit
 """
 
 

@@ -73,7 +73,7 @@ def setup(device: torch.device | None = None) -> bool:
 def teardown() -> None:
     """Leave torchrun's process group, if joined (each rank, when its work is done; the ``dgnav``
     command does it on exit). A rank that exits with the group still up may abort in the group's
-    destructor ("terminate called without an active exception": 2 of 27 two-rank gloo runs of the
+    destructor ("terminate called without an active exception": 3 of 18 two-rank gloo runs of the
     validation test's script here), and torchrun then stops the ranks still working."""
     if dist.is_initialized():
         dist.destroy_process_group()
