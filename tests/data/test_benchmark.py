@@ -105,3 +105,89 @@ def test_config_validation():
         BenchmarkConfig(r2r_geodesic_m=(10.0, 5.0))
     with pytest.raises(ConfigError, match="profile"):
         BenchmarkConfig.for_profile("huge")
+
+
+def test_config_bounds():
+    """At least one train house; every geodesic range 0 < lo < hi; at least one instruction per path
+    and one path per hub; counts >= 0 (0 paths of a style is allowed)."""
+    for bad, field in (({"train_scenes": 0}, "train_scenes"), ({"rxr_geodesic_m": (0.0, 5.0)}, "rxr_geodesic_m"),
+                       ({"r2r_geodesic_m": (-1.0, 5.0)}, "r2r_geodesic_m"),
+                       ({"r2r_instructions_per_path": 0}, "r2r_instructions_per_path"),
+                       ({"r2r_unseen_instructions_per_path": 0}, "r2r_unseen_instructions_per_path"),
+                       ({"paths_per_hub": 0}, "paths_per_hub"), ({"test_scenes": -1}, "test_scenes")):
+        with pytest.raises(ConfigError, match=field):
+            BenchmarkConfig(**bad)
+    assert BenchmarkConfig(rxr_train_paths=0, test_scenes=0).rxr_train_paths == 0
+
+
+def test_scene_seeds_of_splits_and_build_seeds_never_overlap():
+    """Seed s, split offset o (train 0, val_unseen 10 000, test 20 000): houses s * 100 000 + o + k."""
+    cfg = BenchmarkConfig(seed=1, train_scenes=2, val_unseen_scenes=3, test_scenes=1)
+    assert cfg.scene_seeds("train") == [100_000, 100_001]
+    assert cfg.scene_seeds("val_unseen") == [110_000, 110_001, 110_002] and cfg.scene_seeds("test") == [120_000]
+    assert not set(BenchmarkConfig(seed=0).scene_seeds("train")) & set(cfg.scene_seeds("train"))
+
+
+def _path_record(split, texts, actions=(2, 1, 1, 3, 1, 0), scene="house_000000"):
+    return bm._PathRecord(split, "r2r", scene, (1.0, 2.0), 0.0, (4.0, 2.0), ((1.0, 2.0), (4.0, 2.0)), 3.0,
+                          tuple(texts), ((1.0, 2.0), (4.0, 2.0)), tuple(actions), 7)
+
+
+def test_episodes_of_number_paths_and_episodes_from_one_and_count_forward_steps():
+    """Trajectory k (from 1) holds one episode per text, numbered on across paths; with a prefix the ids
+    are strings "<prefix>k" and "<prefix>k_n"; forward_steps counts the MOVE_FORWARD (1) actions."""
+    from dgnav.data.vocab import Vocab
+
+    records = [_path_record("train", ["go left", "turn left"]), _path_record("train", ["stop"], actions=(1, 0))]
+    vocab = Vocab.build(["go left", "turn left", "stop"])
+    episodes, gt = bm.episodes_of(records, vocab, 3.0)
+    assert [(e.episode_id, e.trajectory_id) for e in episodes] == [(1, 1), (2, 1), (3, 2)]
+    assert [gt[k]["forward_steps"] for k in ("1", "2", "3")] == [3, 3, 1] and gt["1"]["actions"] == [2, 1, 1, 3, 1, 0]
+    assert gt["1"]["locations"] == [[1.0, 0.0, -2.0], [4.0, 0.0, -2.0]]  # Habitat's [x, height, -y]
+    assert episodes[0].info == {"start_hub": 7} and episodes[0].goals[0].radius == 3.0
+    aug, aug_gt = bm.episodes_of(records, vocab, 3.0, id_prefix="aug")
+    assert [(e.episode_id, e.trajectory_id) for e in aug] == [("aug1_1", "aug1"), ("aug1_2", "aug1"),
+                                                              ("aug2_3", "aug2")]
+    assert set(aug_gt) == {"aug1_1", "aug1_2", "aug2_3"}
+
+
+def test_the_vocabulary_is_the_train_splits_words_only(tmp_path, monkeypatch):
+    """Every split's file carries the vocabulary of the train instructions: a word only a val_unseen
+    instruction uses is unknown (1), as in R2R-CE."""
+    records = [_path_record("train", ["turn left", "walk ahead"]), _path_record("val_seen", ["turn left"]),
+               _path_record("val_unseen", ["pass the zebra"], scene="house_010000")]
+    scene = {"spec": "{}", "graph": "{}", "scene_id": "house_000000"}
+    monkeypatch.setattr(bm, "run_scene_jobs", lambda fn, jobs, workers, desc, progress: [(scene, records)])
+    cfg = BenchmarkConfig(train_scenes=1, val_unseen_scenes=1, test_scenes=0)
+    manifest = build_benchmark(cfg, tmp_path, progress=False)
+    assert manifest["counts"]["R2R_CE/train"] == 2 and manifest["counts"]["R2R_CE/val_unseen"] == 1
+    episodes, vocab = load_dataset(tmp_path / "R2R_CE" / "val_unseen" / "val_unseen.json.gz")
+    assert vocab["word_list"] == ["<PAD>", "<UNK>", "ahead", "left", "turn", "walk"]
+    assert list(episodes[0].instruction.instruction_tokens) == [1, 1, 1]  # pass the zebra: all unknown
+    assert manifest["scenes"] == {"train": ["house_000000"], "val_unseen": ["house_010000"], "test": []}
+
+
+def test_each_split_of_a_house_gets_its_paths_and_instruction_counts(monkeypatch):
+    """A train house serves train and val_seen (R2R: r2r_instructions_per_path each), an unseen house
+    val_unseen or test (R2R: r2r_unseen_instructions_per_path); RxR paths have one instruction."""
+    from types import SimpleNamespace
+
+    asked = []
+
+    def path_records(spec, nav, graph, rng, split, style, n, n_instr, cfg, exclude):
+        asked.append((split, style, n, n_instr))
+        return []
+
+    fake = SimpleNamespace(to_json=lambda: "{}", scene_id="house_x")
+    monkeypatch.setattr(bm, "generate_house", lambda seed: fake)
+    monkeypatch.setattr(bm.NavMesh, "from_scene", staticmethod(lambda spec: None))
+    monkeypatch.setattr(bm, "build_navgraph", lambda spec, nav: fake)
+    monkeypatch.setattr(bm, "path_records", path_records)
+    cfg = BenchmarkConfig(r2r_train_paths=5, r2r_val_seen_paths=2, r2r_unseen_paths=4, r2r_instructions_per_path=3,
+                          r2r_unseen_instructions_per_path=1, rxr_train_paths=6, rxr_val_seen_paths=1,
+                          rxr_unseen_paths=7)
+    for role in ("train", "val_unseen", "test"):
+        bm._build_scene((0, role, cfg))
+    assert asked == [("train", "r2r", 5, 3), ("val_seen", "r2r", 2, 3), ("train", "rxr", 6, 1),
+                     ("val_seen", "rxr", 1, 1), ("val_unseen", "r2r", 4, 1), ("val_unseen", "rxr", 7, 1),
+                     ("test", "r2r", 4, 1), ("test", "rxr", 7, 1)]

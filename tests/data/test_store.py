@@ -1,6 +1,7 @@
 import gzip
 import json
 import os
+import re
 
 import pytest
 
@@ -69,3 +70,38 @@ def test_an_unreadable_scene_or_navgraph_file_is_a_scene_error_naming_it(bench):
         b.scene("house_1")
     with pytest.raises(SceneError, match=r"house_1.navgraph.json.gz: KeyError\('scene_id'\)"):
         b.navgraph("house_1")
+
+
+def test_val_seen_is_played_in_the_train_houses_and_an_unknown_split_names_the_benchmark(bench):
+    b, _ = bench
+    assert b.scene_ids("val_seen") == b.scene_ids("train") == [SCENE]  # the manifest lists no val_seen
+    with pytest.raises(DatasetError, match=re.escape(f"{b.root}: unknown split 'val_x'")):
+        b.scene_ids("val_x")
+    with pytest.raises(DatasetError, match="unknown dataset 'R2R'"):
+        b.split_path("R2R", "train")
+
+
+def test_navmeshes_are_cached_per_agent_radius(bench):
+    """The same house at another agent radius is another navmesh (a cache by house alone would hand
+    the first radius's out for every radius)."""
+    from tests.conftest import make_scene
+
+    b, _ = bench
+    (b.root / "scenes").mkdir()
+    (b.root / "scenes" / "room_a.json.gz").write_bytes(gzip.compress(make_scene(scene_id="room_a").to_json().encode()))
+    thin, wide = b.navmesh("room_a", 0.1), b.navmesh("room_a", 0.3)
+    assert (thin.agent_radius_m, wide.agent_radius_m) == (0.1, 0.3)
+    assert b.navmesh("room_a", 0.1) is thin and b.navmesh("room_a") is thin  # 0.1 m by default
+    assert wide.navigable.sum() < thin.navigable.sum()
+
+
+def test_ground_truth_locations_are_a_read_only_view_in_the_floor_frame(bench):
+    """str(episode_id) -> (K, 2) floor points (Habitat [x, h, z] -> (x, -z)); callers cannot change the copy kept."""
+    b, path = bench
+    gt = {"1": {"locations": [[1.0, 0.0, -2.0], [3.0, 0.0, -4.0]], "actions": [1, 0], "forward_steps": 1}}
+    b.gt_path("R2R_CE", "train").write_bytes(gzip.compress(json.dumps(gt).encode()))
+    got = b.gt_locations("R2R_CE", "train")
+    assert got["1"].tolist() == [[1.0, 2.0], [3.0, 4.0]]
+    with pytest.raises(TypeError):
+        got["1"] = None
+    assert b.gt_locations("R2R_CE", "train")["1"].shape == (2, 2)

@@ -154,3 +154,30 @@ def test_label_target_tells_a_new_ghost_from_one_left_at_an_earlier_step():
                           np.zeros((n, n), np.float32), 1 + visited + ghosts.index(label_ghost))
     steps = [record(1, {0: 0, 1: 0}, 1), record(2, {0: 0, 2: 1, 3: 1}, 3), record(3, {0: 0, 2: 1, 4: 2}, 0)]
     assert [label_target(s) for s in steps] == ["new", "new", "earlier"]  # ghost 0: seen first at step 0
+
+
+def test_the_first_clause_ends_at_and_or_then():
+    """A turn after " and " or " then " belongs to a later clause: the first asks for none."""
+    assert first_turn("Walk ahead and turn right at the sofa.") == "none"
+    assert first_turn("Go straight then turn left.") == "none"
+    assert first_turn("Leave the landing and go back") == "none"
+    assert first_turn("Turn left then go right") == "left"
+
+
+def test_teacher_agreement_leaves_the_planner_in_the_mode_it_found():
+    """It scores in eval mode and hands the planner back as it was (a training run's planner keeps training)."""
+    data = [_two_steps([90, 0], 1, "Turn left and go.")]
+    samples = StepSamples(data, {"Turn left and go.": np.ones((2, 384), np.float32)})
+    seen = []
+
+    class Probe(LeftmostGhost):
+        def forward(self, x):
+            seen.append(self.training)
+            return super().forward(x)
+
+    for mode in (True, False):
+        planner = Probe().train(mode)
+        teacher_agreement(planner, samples)
+        turn_repeat_rate(planner, samples)
+        assert planner.training is mode
+    assert seen == [False] * 4

@@ -159,3 +159,33 @@ def test_agreement_by_target_tells_new_ghosts_from_earlier_ones_on_and_off_route
     off_back = rows[("off", "earlier ghost")]
     assert (off_back["steps"], off_back["agreement"], off_back["teacher_share"]) == (1, 100.0, 100.0)
     assert rows[("off", "new ghost")]["agreement"] is None and rows[("off", "new ghost")]["policy_share"] == 0.0
+
+
+def test_ghost_zero_is_a_ghost_like_any_other():
+    """Ghost ids start at 0 (TopoGraph): a move to ghost 0 is measured, and a teacher heading for
+    ghost 0 is moving, so the policy's move there or elsewhere has a regret."""
+    assert step_regret(note(5.0, {0: 4.0, 1: 7.5}, 0, 1)) == {"agreement": False, "regret_m": 0.0, "closer": True}
+    assert step_regret(note(5.0, {0: 4.0, 1: 7.5}, 1, 0)) == {"agreement": False, "regret_m": 3.5, "closer": False}
+    rows = regret_by_step([{"episode_id": "z", "shadow": [note(5.0, {0: 4.0, 1: 7.5}, 1, 0)]}])
+    assert rows[0]["mean_regret_m"] == pytest.approx(3.5) and rows[0]["big_regret"] == 100.0
+    assert first_big_regret({"shadow": [note(5.0, {0: 4.0, 1: 7.5}, 1, 0)]}) == 1
+
+
+def test_shadow_notes_keep_unreachable_distances_as_none():
+    """An infinite geodesic (an unreachable ghost or place) is noted as None, so records stay JSON and
+    the ghost is left out of the regret's best ghost."""
+    import json
+
+    class Walled(_Teacher):
+        def ghost_distances(self, graph):
+            return {3: 1.0, 7: float("inf")}
+
+        def distance_m(self, position):
+            return float("inf")
+
+    shadow = TeacherShadow(_Always(), Walled())
+    shadow.decide(None, 0, (0, 0), 0.0)
+    assert shadow.steps[0] == {"here_m": None, "ghost_m": {"3": 1.0, "7": None}, "choice": 7, "teacher": 3}
+    json.dumps(shadow.steps, allow_nan=False)
+    assert step_regret(shadow.steps[0]) == {"agreement": False, "regret_m": None, "closer": None}
+

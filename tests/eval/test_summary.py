@@ -1,6 +1,7 @@
 """Summaries of evaluation records (dgnav.eval.summary) on hand-built records."""
 
 import json
+import math
 
 import pytest
 
@@ -8,6 +9,7 @@ from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.summary import (
     compare_runs,
     compare_seed_means,
+    leaderboard,
     path_clusters,
     power_note,
     summarise_records,
@@ -107,3 +109,45 @@ def test_the_power_notes_floor_counts_episodes_where_a_path_has_several():
     note = power_note([c])
     assert "never below 20.0 points" in note  # 6 of 30 episodes, not 6 of 10 paths (60 points)
     assert "under 20.0 points" in power_note([compare_runs(a, a)])
+
+
+def test_every_success_type_metric_is_in_percent_and_the_distances_in_metres():
+    """OSR, SR, SPL, nDTW and SDTW are scaled by 100; TL and NE stay in metres; the counts are means."""
+    recs = [{**record(str(k), str(k), "h", v), "num_nodes": n, "steps": 2 * n, "collisions": k}
+            for k, (v, n) in enumerate(((0.5, 3), (1.0, 5)))]
+    s = summarise_records(recs, n_boot=50)
+    assert {k: s[k]["mean"] for k in KEYS} == {"TL": 0.75, "NE": 0.75, "OSR": 75.0, "SR": 75.0, "SPL": 75.0,
+                                                "nDTW": 75.0, "SDTW": 75.0}
+    assert (s["num_nodes"]["mean"], s["steps"]["mean"], s["collisions"]["mean"]) == (4.0, 8.0, 0.5)
+
+
+def test_gamma_mean_pools_every_step_and_skips_the_steps_without_one():
+    """The mean over all steps of all records (not of per-record means); None entries are left out."""
+    recs = [{**record("1", "1", "h", 1.0), "gammas": [0.2, None, 0.4]}, {**record("2", "2", "h", 1.0), "gammas": [0.9]}]
+    assert summarise_records(recs, n_boot=10)["gamma_mean"] == pytest.approx(0.5)
+    assert math.isnan(summarise_records([record("1", "1", "h", 1.0)], n_boot=10)["gamma_mean"])
+
+
+def test_seeds_average_their_gamma_means():
+    seeds = [{"episodes": 2, "SR": {"mean": m, "low": 0.0, "high": 1.0}, "gamma_mean": g}
+             for m, g in ((10.0, 0.2), (20.0, 0.4))]
+    assert summarise_seeds(seeds)["gamma_mean"] == pytest.approx(0.3)
+
+
+def test_the_leaderboard_marks_stop_at_the_last_position_of_a_run_that_called_it():
+    """VLN-CE's format: every position of the trajectory, "stop" true only at the last one, and
+    only if the agent called STOP; positions in Habitat's frame [x, height, -y]."""
+    recs = [{"episode_id": "a", "trajectory": [[0.0, 0.0], [1.0, 2.0], [1.5, 2.0]], "called_stop": True},
+            {"episode_id": "b", "trajectory": [[0.0, 0.0], [3.0, 4.0]], "called_stop": False}]
+    board = leaderboard(recs)
+    assert [p["stop"] for p in board["a"]] == [False, False, True] and [p["stop"] for p in board["b"]] == [False, False]
+    assert board["a"][1]["position"][0] == pytest.approx(1.0) and board["a"][1]["position"][2] == pytest.approx(-2.0)
+
+
+def test_the_power_note_gives_the_range_over_several_comparisons():
+    """Comparisons that differ in their detectable difference: "about lo-hi points" (sorted)."""
+    a = [record(str(k), str(k), "h", 0.0) for k in range(40)]
+    wide = compare_runs(a, [record(str(k), str(k), "h", float(k % 2)) for k in range(40)])
+    narrow = compare_runs(a, [record(str(k), str(k), "h", float(k < 10)) for k in range(40)])
+    lo, hi = sorted((wide["SR"]["detectable"], narrow["SR"]["detectable"]))
+    assert hi - lo > 1.0 and f"about {lo:.1f}-{hi:.1f} points" in power_note([wide, narrow])

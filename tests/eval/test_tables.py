@@ -68,3 +68,31 @@ def test_each_note_is_its_own_paragraph_under_the_table():
     t = ResultTable("T", ("Model",), (ColumnGroup("val", ("SR",)),)).add(("a",), {"SR": 0.5})
     t.note("Power: first.").note("").note("SR minus a: second.")  # an empty note is dropped
     assert t.markdown().endswith("| a | 0.50 |\n\nPower: first.\n\nSR minus a: second.\n")
+
+
+def test_one_column_group_has_plain_headers_and_several_name_their_group():
+    """Headers carry the group's title only where there are several groups to tell apart."""
+    one = ResultTable("T", ("Model",), (ColumnGroup("val", ("NE", "SR")),)).add(("a",), {"SR": 1.0})
+    assert "| Model | NE ↓ | SR ↑ |" in one.markdown()
+    two = ResultTable("T", ("Model",), (ColumnGroup("R2R", ("SR",)), ColumnGroup("RxR", ("SR",))))
+    assert "| Model | SR ↑ (R2R) | SR ↑ (RxR) |" in two.add(("a",), None, None).markdown()
+
+
+def test_the_latex_rule_under_the_group_titles_spans_the_metric_columns_only():
+    """Two label columns and 3 + 1 metric columns: \\cline{3-6}, and the column spec c|c|ccc|c."""
+    t = ResultTable("T", ("Model", "gamma"), (ColumnGroup("R2R", ("NE", "SR", "SPL")), ColumnGroup("RxR", ("SR",))))
+    tex = t.add(("a", "0.5"), None, None).latex()
+    assert "\\cline{3-6}" in tex and "\\begin{tabular}{c|c|ccc|c}" in tex
+
+
+def test_latex_escapes_underscores_percent_ampersand_hash_and_backslash_once():
+    """_tex: \\ first (so the escapes it adds are not escaped again), then _ % & #; gamma and sigma in math."""
+    t = ResultTable("R2R_CE 95% A&B #1 a\\b gamma", ("Model",), (ColumnGroup("val_unseen", ("SR",)),))
+    tex = t.add(("x_y",), {"SR": 1.0}).latex()
+    assert "\\caption{R2R\\_CE 95\\% A\\&B \\#1 a\\textbackslash{}b $\\gamma$}" in tex
+    assert "x\\_y & 1.00 \\\\" in tex and "{val\\_unseen}" in tex
+
+
+def test_a_column_group_needs_at_least_one_column():
+    with pytest.raises(ConfigError, match="no columns"):
+        ColumnGroup("x", ())

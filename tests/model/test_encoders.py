@@ -1,3 +1,5 @@
+import hashlib
+
 import numpy as np
 import pytest
 import torch
@@ -133,3 +135,22 @@ def test_token_spans_of_many_texts_are_each_texts_own(encoder):
             want.append([inside[0], inside[-1] + 1] if inside else [-1, -1])
         assert got.shape == (len(sp), 2) and got.tolist() == want
     assert many[1][2].tolist() == [-1, -1]  # a span past the text's end holds no word piece
+
+
+def test_cache_keys_name_the_model_the_token_cap_and_any_layer_below_the_last(tmp_path):
+    """sha256("<model>|<max_tokens>|<text>") at the last layer (the keys from before layers could be
+    picked, so old caches stay valid) and sha256("<model>|<max_tokens>|layer<k>|<text>") below it: an
+    instruction cached at one layer or token cap is never served at another. A model folder with only
+    its config.json is enough (nothing is loaded for a key)."""
+    (tmp_path / "config.json").write_text('{"hidden_size": 8, "num_hidden_layers": 2}')
+    path = str(tmp_path)
+
+    def key(**kw):
+        return InstructionEncoder(InstructionEncoderConfig(model_path=path, **kw)).cache_key("Turn left.")
+
+    def sha(s):
+        return hashlib.sha256(s.encode()).hexdigest()
+
+    assert key() == key(layer=2) == sha(f"{path}|200|Turn left.")
+    assert key(layer=0) == sha(f"{path}|200|layer0|Turn left.") and key(layer=1) == sha(f"{path}|200|layer1|Turn left.")
+    assert key(max_tokens=50) == sha(f"{path}|50|Turn left.")

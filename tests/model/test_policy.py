@@ -174,3 +174,39 @@ def test_metric_positions_make_the_planner_blind_to_the_world_heading_at_the_own
     assert torch.allclose(metric(x)["logits"], metric(turned)["logits"], atol=1e-6, equal_nan=True)
     assert not torch.allclose(plain(x)["logits"][:, 4:], plain(turned)["logits"][:, 4:], atol=1e-4)
     assert "metric_positions" not in SMALL.to_dict() and metric.config.to_dict()["metric_positions"] is True
+
+
+def test_each_step_of_a_mixed_batch_scores_as_it_does_alone():
+    """Steps of two rollouts (instructions of 3 and 5 words, 1 and 3 panoramas, 2 and 1 ghosts) in one
+    padded batch: each step reads its own group's words, mask and pooled words, so its STOP and
+    ghost scores are the ones it gets in a batch of its own."""
+    from dgnav.model.batch import StepRecord, collate
+
+    torch.manual_seed(4)
+    model = DGNavPlanner(SMALL).eval()
+    rng = np.random.default_rng(1)
+
+    def rec(p, g):
+        n = 1 + p + g
+        return StepRecord(p, list(range(g)), [[k, p * 12 - 1] for k in range(g)], rng.normal(size=(n, 7)).astype("f4"),
+                          rng.uniform(0, 9, (n, n)).astype("f4"))
+
+    records = [rec(1, 2), rec(3, 1)]
+    views = [rng.normal(size=(p, 12, 10)).astype("f4") for p in (1, 3)]
+    words = [rng.normal(size=(L, 12)).astype("f4") for L in (3, 5)]
+    with torch.no_grad():
+        both = model(collate(records, views, words)[0])["logits"]  # padded: STOP, 3 visited, 2 ghosts
+        alone = [model(collate([r], [v], [w])[0])["logits"][0] for r, v, w in zip(records, views, words)]
+    assert torch.allclose(both[0, [0, 4, 5]], alone[0][[0, 2, 3]], atol=1e-5)
+    assert torch.allclose(both[1, [0, 4]], alone[1][[0, 4]], atol=1e-5)
+
+
+def test_config_bounds():
+    """hidden even and divisible by heads; dropout in [0, 1), geo_dropout_p in [0, 1]; zero text or
+    panorama layers are allowed (the projections alone) and give a working planner."""
+    for bad in ({"hidden": 9, "heads": 3}, {"dropout": 1.0}, {"geo_dropout_p": 1.5}, {"text_layers": -1}):
+        with pytest.raises(ConfigError):
+            replace(SMALL, **bad)
+    assert replace(SMALL, geo_dropout_p=1.0).geo_dropout_p == 1.0
+    bare = DGNavPlanner(replace(SMALL, text_layers=0, pano_layers=0)).eval()
+    assert bare.text is None and torch.isfinite(bare(make_inputs())["logits"][:, 0]).all()

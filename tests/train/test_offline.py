@@ -107,3 +107,45 @@ def test_rollouts_keep_positions_for_thesub_instruction_targets(smoke_benchmark,
         rec.position_xy = None  # as in shards recorded before positions were kept
     with pytest.raises(DatasetError, match="without the agent's positions"):
         sub_instruction_targets(tmp_path, bench, "R2R_CE", rollouts, generated, 0)
+
+
+def test_collect_config_bounds():
+    """At least one rollout per path and one path (None: all); deviation_p a probability, 1 included."""
+    for bad, field in (({"rollouts_per_path": 0}, "rollouts_per_path"), ({"shard_size": 0}, "shard_size"),
+                       ({"max_paths": 0}, "max_paths"), ({"deviation_p": 1.5}, "deviation_p"),
+                       ({"teacher": "oracle"}, "teacher")):
+        with pytest.raises(ConfigError, match=field):
+            CollectConfig(**bad)
+    assert CollectConfig(deviation_p=1.0, max_paths=1).deviation_p == 1.0
+
+
+def test_one_per_instruction_pairs_each_rollout_with_each_of_its_paths_instructions():
+    """Validation: one entry per (rollout, instruction), naming only that instruction's episode;
+    records and views are shared, not copied."""
+    records, views = [object()], np.zeros((1, 12, 2), np.float32)
+    rollouts = [{"episode_id": "1", "trajectory_id": "t", "episode_ids": ["1", "2"], "instructions": ["a", "b"],
+                 "records": records, "views": views, "rollout": 0},
+                {"episode_id": "3", "trajectory_id": "u", "episode_ids": ["3"], "instructions": ["c"],
+                 "records": [], "views": views, "rollout": 0}]
+    val = one_per_instruction(rollouts)
+    assert [(v["episode_id"], v["episode_ids"], v["instructions"]) for v in val] == [
+        ("1", ["1"], ["a"]), ("2", ["2"], ["b"]), ("3", ["3"], ["c"])]
+    assert val[1]["records"] is records and val[1]["views"] is views and val[1]["trajectory_id"] == "t"
+    assert rollouts[0]["episode_ids"] == ["1", "2"]  # the rollouts themselves are left as they were
+
+
+def test_the_first_rollout_of_each_path_never_deviates(smoke_benchmark, models, tmp_path, monkeypatch):
+    """Rollout 0 follows the teacher exactly (deviation 0); rollouts 1.. deviate with deviation_p."""
+    import dgnav.train.offline as offline
+
+    asked = []
+    real = offline.RecordingTeacher
+
+    def recording(teacher, encoder, deviation_p, rng):
+        asked.append(deviation_p)
+        return real(teacher, encoder, deviation_p, rng)
+
+    monkeypatch.setattr(offline, "RecordingTeacher", recording)
+    cfg = CollectConfig(split="val_unseen", max_paths=2, rollouts_per_path=3, max_planning_steps=1, deviation_p=0.7)
+    collect_rollouts(smoke_benchmark[0], tmp_path, *models, cfg, progress=False)
+    assert asked == [0.0, 0.7, 0.7] * 2
