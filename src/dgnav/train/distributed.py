@@ -19,8 +19,8 @@ and gloo otherwise; it is a no-op for a plain single process. The training loop
 
 Validation is split too: an evaluator runs its model on this rank's contiguous share of the items
 (:func:`shard_range`) and :func:`gathered` hands every rank all ranks' outputs in item order, so
-each rank computes the same metrics from the whole split, as one process does, in 1 / world of
-the time (``tests/train``).
+each rank computes the same metrics from the whole split, as one process does, for 1 / world of
+the model's work (``tests/train``).
 
 With equal shares DDP's mean over ranks is the mean over the global batch, so two ranks with
 ``batch_size`` b train what one process with 2b does, up to float rounding (``tests/train``); on
