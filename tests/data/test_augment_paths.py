@@ -3,7 +3,7 @@ import gzip
 import numpy as np
 import pytest
 
-from dgnav.data.augment_paths import AugmentPathsConfig, augmented_paths, benchmark_config, used_pairs
+from dgnav.data.augment_paths import AugmentPathsConfig, _scene_paths, augmented_paths, benchmark_config, used_pairs
 from dgnav.data.benchmark import BenchmarkConfig
 from dgnav.data.episode import episodes_by_path
 from dgnav.data.store import Benchmark
@@ -56,3 +56,35 @@ def test_augmented_paths_refuse_rxr_and_bad_configs(smoke_benchmark, tmp_path):
     with pytest.raises(ConfigError, match="paths_per_scene"):
         AugmentPathsConfig(paths_per_scene=0)
     assert not (tmp_path / "a.json.gz").exists()
+
+
+def test_instructions_per_path_must_be_at_least_one():
+    with pytest.raises(ConfigError, match="instructions_per_path"):
+        AugmentPathsConfig(instructions_per_path=0)
+
+
+def test_the_augmentation_seed_changes_the_sampled_paths(smoke_benchmark):
+    """The config's seed is part of each house's sampling stream: seeds 0 and 1 give other paths
+    in the same house, the same seed the same paths."""
+    bench = Benchmark(smoke_benchmark[0])
+    scene = bench.scene_ids("train")[0]
+
+    def starts(seed):
+        records = _scene_paths((str(bench.root), "R2R_CE", 0, scene, set(),
+                                AugmentPathsConfig(paths_per_scene=2, instructions_per_path=1, seed=seed)))
+        return [(r.start_xy, r.goal_xy) for r in records]
+
+    first = starts(0)
+    assert first and first == starts(0) and first != starts(1)
+
+
+def test_an_episodes_file_without_its_meta_is_made_again(smoke_benchmark, tmp_path):
+    """The meta is written last, so an episodes file without one is a torn write: it is made
+    again, not read (nor trusted)."""
+    out = tmp_path / "aug.json.gz"
+    out.write_bytes(b"torn")
+    cfg = AugmentPathsConfig(paths_per_scene=1, instructions_per_path=1)
+    episodes = augmented_paths(smoke_benchmark[0], "R2R_CE", out, cfg, progress=False)
+    assert episodes and (tmp_path / "aug.meta.json").exists()
+    assert [e.to_dict() for e in augmented_paths(smoke_benchmark[0], "R2R_CE", out, cfg)] == \
+        [e.to_dict() for e in episodes]  # and now reused

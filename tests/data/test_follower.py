@@ -1,8 +1,12 @@
+import math
+
 import numpy as np
 import pytest
 
 from dgnav.data.follower import follow_path
-from dgnav.sim.env import STOP, EnvConfig, NavEnv, NavTask
+from dgnav.sim.env import MOVE_FORWARD, STOP, TURN_LEFT, TURN_RIGHT, EnvConfig, NavEnv, NavTask
+from dgnav.sim.navmesh import NavMesh
+from dgnav.sim.occupancy import Grid
 from dgnav.sim.world import WorldConfig
 from tests.conftest import built_house
 
@@ -40,3 +44,42 @@ def test_follower_actions_replay_exactly_in_the_env(house):
         replay.append(env.position.copy())
     assert np.allclose(np.array(replay), result.positions)
     env.close()
+
+
+def _open_grid(blocked=None) -> NavMesh:
+    """A 4 x 4 m grid of 5 cm cells, all navigable except the boolean mask ``blocked`` (no erosion)."""
+    nav = NavMesh("grid", Grid(0.0, 0.0, 0.05, 80, 80), np.zeros((80, 80), bool), 0.0)
+    nav.navigable = np.ones((80, 80), bool) if blocked is None else ~blocked
+    return nav
+
+
+def test_follower_turns_only_when_the_bearing_is_off_by_more_than_half_a_turn():
+    """Facing 10 deg left of the waypoint (> 7.5 deg) it turns right once, then walks; facing
+    5 deg off (< 7.5 deg) it walks at once."""
+    nav = _open_grid()
+    path = [(1.0, 2.02), (3.0, 2.02)]
+    assert follow_path(nav, path[0], math.radians(10), path).actions[:2] == (TURN_RIGHT, MOVE_FORWARD)
+    assert follow_path(nav, path[0], math.radians(-5), path).actions[0] == MOVE_FORWARD
+
+
+def test_tryout_tries_left_then_right_one_increment_at_a_time():
+    """Blocked straight ahead and 15 deg left (cells x >= 1.1 m, y >= 2.0 m), free 15 deg right:
+    the tryout turns left and tries, then turns right twice (to -15 deg) and steps there."""
+    blocked = np.zeros((80, 80), bool)
+    blocked[22:31, 40:] = True
+    path = [(1.0, 2.02), (3.0, 2.02)]
+    result = follow_path(_open_grid(blocked), path[0], 0.0, path)
+    assert result.actions[:6] == (MOVE_FORWARD, TURN_LEFT, MOVE_FORWARD, TURN_RIGHT, TURN_RIGHT, MOVE_FORWARD)
+    assert np.allclose(result.positions[6], [1.0 + 0.25 * math.cos(math.radians(15)),
+                                             2.02 - 0.25 * math.sin(math.radians(15))])
+
+
+def test_a_follower_out_of_steps_has_not_reached_even_next_to_the_goal():
+    """A wall just ahead (x >= 1.1 m) blocks every heading the tryout has; the final goal is
+    0.13 m from the start, but with max_steps = 3 its 7 blocked steps ran out: not reached, no STOP."""
+    blocked = np.zeros((80, 80), bool)
+    blocked[22:, :] = True
+    path = [(1.0, 2.02), (1.5, 2.02), (0.9, 2.1)]
+    result = follow_path(_open_grid(blocked), path[0], 0.0, path, max_steps=3)
+    assert not result.reached and STOP not in result.actions
+    assert np.allclose(result.positions[-1], path[0])

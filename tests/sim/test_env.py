@@ -150,3 +150,39 @@ def test_begin_is_reset_without_the_info_and_its_field(room_with_wall):
     assert math.isfinite(info["distance_to_goal"]) and info["distance_to_goal"] > 4.0
     a.close()
     b.close()
+
+
+def test_a_start_heading_is_wrapped_into_the_pose_space(env):
+    """Heading 4.0 rad is -2.283 rad in (-pi, pi]; the observed pose stays in observation_space."""
+    obs, _ = start(env, heading=4.0)
+    assert env.heading_rad == pytest.approx(4.0 - 2 * math.pi)
+    assert obs["pose"][2] == pytest.approx(4.0 - 2 * math.pi, abs=1e-6)
+    assert env.observation_space["pose"].contains(obs["pose"])
+
+
+def test_action_4_is_refused_and_stop_on_the_last_step_terminates():
+    e = NavEnv(make_scene(), EnvConfig(max_steps=2, world=WorldConfig(resolution_px=16)))
+    start(e)
+    with pytest.raises(ValueError, match="0..3"):
+        e.act(4)
+    assert e.act(TURN_LEFT) == (False, False, False)
+    assert e.act(STOP) == (False, True, False)  # step 2 of 2 is a STOP: terminated, not truncated
+    e.close()
+
+
+def test_turn_angle_bounds():
+    with pytest.raises(ConfigError, match="turn_angle_deg"):
+        EnvConfig(turn_angle_deg=0.0)
+    assert EnvConfig(turn_angle_deg=180.0).turn_angle_deg == 180.0
+
+
+def test_the_panorama_cache_evicts_the_least_recently_used_pose():
+    """Cache of 2, poses A, B, A, C, A: the hit on A makes B the oldest, so C evicts B and the last
+    A is a hit again: 3 renders (evicting the oldest-inserted instead, A, would make it 4)."""
+    e = NavEnv(make_scene(), SMALL, panorama_cache=2)
+    try:
+        for xy in ((1.0, 2.0), (1.5, 2.0), (1.0, 2.0), (2.0, 2.0), (1.0, 2.0)):
+            start(e, xy)
+        assert e.panoramas_rendered == 3
+    finally:
+        e.close()

@@ -1,5 +1,6 @@
 import dataclasses
 
+import numpy as np
 import pytest
 
 from dgnav.errors import ConfigError, SceneError
@@ -151,3 +152,51 @@ def test_bad_seed():
         generate_house(-1)
     with pytest.raises(ConfigError, match="seed"):
         generate_house(1.7)
+
+
+def test_config_bounds_are_inclusive_where_they_should_be():
+    """Probabilities may be exactly 0 or 1; lengths must be > 0 (0 is refused); door height must
+    be strictly below the wall height; at least one attempt; min_cell_m leaves a room of
+    min_room_side_m between two corridors of the widest width (2.4 + 1.8 = 4.2 m)."""
+    HouseConfig(p_hall=1.0, p_stub=0.0, p_extra_door=1.0)
+    with pytest.raises(ConfigError, match="wall_thickness_m"):
+        HouseConfig(wall_thickness_m=0.0)
+    with pytest.raises(ConfigError, match="door_height_m"):
+        HouseConfig(door_height_m=2.6, wall_height_m=2.6)
+    with pytest.raises(ConfigError, match="max_attempts"):
+        HouseConfig(max_attempts=0)
+    assert HouseConfig().min_cell_m == pytest.approx(4.2)
+    assert HouseConfig(corridor_width_min_m=1.0, corridor_width_max_m=1.5).min_cell_m == pytest.approx(3.9)
+
+
+def test_a_bool_seed_is_refused():
+    with pytest.raises(ConfigError, match="seed"):
+        generate_house(True)
+
+
+def test_room_types_by_size():
+    """Largest non-hall block: living room; smallest (if <= 12 m2, with two more left): bathroom;
+    the next largest: kitchen; halls stay halls."""
+    from dgnav.sim.floorplan import _assign_types
+    from dgnav.sim.scene_spec import Rect
+
+    rects = [Rect(0, 0, 4, 5), Rect(0, 0, 5, 6), Rect(0, 0, 2, 5), Rect(0, 0, 3, 5), Rect(0, 0, 6, 6)]
+    types = _assign_types(np.random.default_rng(0), rects, {4})  # areas 20, 30, 10, 15, (36: a hall)
+    assert types[:3] == ["kitchen", "living room", "bathroom"] and types[4] == "hall"
+    assert types[3] in ("bedroom", "office", "dining room", "kitchen")
+    big = [Rect(0, 0, 4, 5), Rect(0, 0, 5, 6), Rect(0, 0, 5, 5)]  # 20, 30, 25 m2: none small enough
+    for seed in range(10):
+        types = _assign_types(np.random.default_rng(seed), big, set())
+        assert types[1] == "living room" and types[2] == "kitchen" and "bathroom" not in types
+
+
+def test_rooms_and_corridor_pieces_tile_the_whole_floor(houses):
+    """Every point of the house lies in a room or corridor piece: blocks are shrunk by exactly
+    half a corridor width where a corridor runs, so nothing is left between them."""
+    for spec in houses[:3]:
+        x, y = np.meshgrid(np.arange(0.05, spec.width_m, 0.1), np.arange(0.05, spec.depth_m, 0.1))
+        covered = np.zeros(x.shape, bool)
+        for room in spec.rooms:
+            r = room.rect
+            covered |= (x >= r.x0 - 1e-9) & (x <= r.x1 + 1e-9) & (y >= r.y0 - 1e-9) & (y <= r.y1 + 1e-9)
+        assert covered.all(), (spec.scene_id, x[~covered][:3], y[~covered][:3])

@@ -77,3 +77,40 @@ def test_world_config_validation():
         WorldConfig(resolution_px=4)
     with pytest.raises(ConfigError, match="near_m"):
         WorldConfig(near_m=60.0)
+
+
+def test_near_plane_must_be_strictly_below_the_agent_radius():
+    with pytest.raises(ConfigError, match="near_m"):
+        WorldConfig(near_m=0.1, agent_radius_m=0.1)
+
+
+def test_agent_collides_within_the_margin(room_world):
+    """The box face is at y = 3.1; an agent (r = 0.1 m) at y = 2.85 is 0.15 m clear of it: it
+    collides with a 0.2 m margin, not with 0.1 m or none."""
+    assert not room_world.agent_collides((1.5, 2.85))
+    assert not room_world.agent_collides((1.5, 2.85), margin_m=0.1)
+    assert room_world.agent_collides((1.5, 2.85), margin_m=0.2)
+
+
+def test_an_off_centre_part_turns_with_its_object():
+    """A part 0.6 m along the object's local +x, object at (3, 2) turned +90 deg (counter-clockwise):
+    the part stands at (3, 2.6), not (3, 1.4), as the navmesh has it."""
+    from dgnav.sim.scene_spec import Part, SceneObject
+
+    part = Part("box", (0.6, 0.0, 0.5), (0.2, 0.2, 0.5), (0.8, 0.1, 0.1))
+    obj = SceneObject(0, "cabinet", "red", (3.0, 2.0), math.pi / 2, 0, (part,))
+    scene = make_scene(objects=[obj])
+    nav = NavMesh.from_scene(scene)
+    with World(scene, WorldConfig(resolution_px=16)) as world:
+        assert world.agent_collides((3.0, 2.6)) and not nav.is_navigable((3.0, 2.6))
+        assert not world.agent_collides((3.0, 1.4)) and nav.is_navigable((3.0, 1.4))
+
+
+def test_pixels_with_no_hit_read_far_and_void(room_world, monkeypatch):
+    """A depth buffer of NaN (and segmentation -1: no body) reads as far_m and category/instance 0."""
+    n = room_world.config.resolution_px
+    monkeypatch.setattr(room_world, "camera_image", lambda view: (
+        np.zeros((n, n, 4), np.uint8), np.full((n, n), np.nan, np.float32), np.full((n, n), -1, np.int32)))
+    views = room_world.render_view((2.0, 2.0), 0.0)
+    assert np.all(views.depth == room_world.config.far_m)
+    assert not views.category.any() and not views.instance.any()

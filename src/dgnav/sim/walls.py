@@ -71,7 +71,10 @@ def place_doors(rng, rooms: list[Room], region_of: dict[int, int], cfg) -> list[
         else:
             width = quantise(rng.uniform(cfg.door_width_min_m, cfg.door_width_max_m), 0.1)
         half = width / 2
-        center = quantise(rng.uniform(lo + cfg.door_margin_m + half, hi - cfg.door_margin_m - half))
+        low, high = lo + cfg.door_margin_m + half, hi - cfg.door_margin_m - half
+        # a wall exactly as long as the widest door and its margins can leave high a float step below
+        # low (house 208: numpy then raised "high - low < 0"); the door is then centred, the draw the same
+        center = quantise(rng.uniform(low, max(low, high)))
         xy = (center, coord) if axis == "x" else (coord, center)
         doors.append(Door(len(doors), xy, width, axis, (a, b), "opening" if wide else "door"))
     return doors
