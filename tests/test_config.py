@@ -161,3 +161,25 @@ def test_another_training_seed_trains_into_its_own_folder_on_the_same_stage_a_da
     own = load_run_config(p)
     assert own.with_training_seed(3).name == "dgnav_seed3" and own.with_training_seed(3).train.seed == 3
     assert own.with_training_seed(0).name == "dgnav" and own.with_training_seed(0).seed == 3  # Stage A's data
+
+
+def test_a_run_config_checks_its_fields_when_built_in_python_too():
+    """RunConfig's own checks (not only load_run_config's): a name that is no plain folder name (either
+    separator), a dataset other than R2R_CE / RxR_CE, a negative seed, bf16 on the CPU."""
+    from dgnav.config import RunConfig
+
+    for kwargs, match in [({"name": "a\\b"}, "plain folder name"),
+                          ({"name": "x", "dataset": "R2R"}, "RunConfig.dataset"),
+                          ({"name": "x", "seed": -1}, "RunConfig.seed must be >= 0"),
+                          ({"name": "x", "device": "cpu", "precision": "bf16"}, "CUDA only")]:
+        with pytest.raises(ConfigError, match=match):
+            RunConfig(**kwargs)
+
+
+def test_a_file_without_a_planner_preset_gets_the_dgnav_planner(tmp_path):
+    """``planner.preset`` defaults to "dgnav" (the method), not the ETPNav baseline."""
+    p = tmp_path / "r.yaml"
+    p.write_text("name: x\n")
+    assert load_run_config(p).planner == PlannerConfig.preset("dgnav") != PlannerConfig.preset("baseline")
+    p.write_text("name: x\nplanner: {hidden: 64}\n")
+    assert load_run_config(p).planner == replace(PlannerConfig.preset("dgnav"), hidden=64)

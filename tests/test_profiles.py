@@ -25,3 +25,15 @@ def test_every_reader_takes_the_profiles_sizes_and_refuses_an_unknown_one():
                  ViewTrainConfig.for_profile):
         with pytest.raises(ConfigError, match="profile"):
             read("huge")
+
+
+def test_the_profile_comes_from_dgnav_profile_default_quick(monkeypatch):
+    """No name: DGNAV_PROFILE picks the profile, "quick" when it is unset; a bad value is an error
+    naming the variable."""
+    monkeypatch.delenv("DGNAV_PROFILE", raising=False)
+    assert get_profile().name == "quick" and get_profile("").name == "quick"
+    monkeypatch.setenv("DGNAV_PROFILE", "smoke")
+    assert get_profile().name == "smoke" and get_profile("full").name == "full"
+    monkeypatch.setenv("DGNAV_PROFILE", "huge")
+    with pytest.raises(ConfigError, match="DGNAV_PROFILE must be one of"):
+        get_profile()

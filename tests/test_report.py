@@ -109,3 +109,31 @@ def test_the_readme_blocks_are_rewritten_from_their_tables_and_only_between_thei
     with pytest.raises(DgnavError, match="SWALLOWING.md: <!-- results: table1 --> has no"):
         update_readme(swallowing, tables)
     assert swallowing.read_text() == text
+
+
+def test_a_gain_whose_interval_includes_zero_is_no_evidence_of_using_the_words(tmp_path, monkeypatch):
+    """The verdict rests on the interval's low end, not on the sign of the difference: one episode of 40
+    won (SR +2.50) leaves 0 inside the paired bootstrap interval."""
+    monkeypatch.chdir(tmp_path)
+    base = tmp_path / "runs" / "smoke" / "eval" / "dgnav"
+    write_records(base / eval_tag("R2R_CE", "val_unseen", GammaConfig()), [1] * 21 + [0] * 19)
+    write_records(base / eval_tag("R2R_CE", "val_unseen", GammaConfig(), shuffle=True), [1] * 20 + [0] * 20)
+    text = language_check("smoke")
+    assert "SR +2.50" in text and "no evidence that the planner uses the instruction" in text
+
+
+def test_the_spread_note_says_how_many_training_seeds_the_profile_trains():
+    from dgnav.report import _spread_note
+
+    assert _spread_note("smoke").startswith("Intervals are bootstrap 95 % over paths, with one training seed "
+                                            "(0; the full profile trains 3: 0, 1, 2).")
+    assert _spread_note("full").startswith("Trained models are run with 3 training seeds (0, 1, 2): their cells "
+                                           "give the mean ± std across seeds")
+
+
+def test_a_missing_readme_is_not_created(tmp_path):
+    """update_readme writes only when it rewrote a block: a README that is not there stays absent."""
+    from dgnav.report import update_readme
+
+    assert update_readme(tmp_path / "MISSING.md", {"table1": TABLE1}) == []
+    assert not (tmp_path / "MISSING.md").exists()

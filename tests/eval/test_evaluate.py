@@ -197,3 +197,93 @@ def test_bad_episodes_and_arguments_fail_before_anything_is_written(smoke_benchm
     with pytest.raises(DatasetError, match=rf"val_unseen.json.gz: episode {far.episode_id!r}: field 'start_position'"):
         evaluate(root, out, EvalConfig(policy="random"), models, progress=False)
     assert not out.exists()
+
+
+def test_eval_config_refuses_a_bad_budget_or_policy_and_takes_the_datasets_budget():
+    """max_planning_steps 0 is no "use the default" (None is); a policy must be one of POLICIES; the
+    budget is the config's when given, else 15 (R2R) / 25 (RxR)."""
+    with pytest.raises(ConfigError, match="EvalConfig.max_planning_steps must be >= 1"):
+        EvalConfig(max_planning_steps=0)
+    with pytest.raises(ConfigError, match="EvalConfig.policy must be one of"):
+        EvalConfig(policy="greedy")
+    assert EvalConfig().planning_steps == 15 and EvalConfig(dataset="RxR_CE").planning_steps == 25
+    assert EvalConfig(max_planning_steps=3).planning_steps == 3
+
+
+def test_episode_subset_rounds_to_the_nearest_index():
+    """linspace(0, n - 1, m) rounded, not truncated: 10 episodes, 5 kept -> 0, 2.25, 4.5, 6.75, 9 ->
+    0, 2, 4, 7, 9 (4.5 rounds to even); 5 episodes, 4 kept -> 0, 1.33, 2.67, 4 -> 0, 1, 3, 4."""
+    from dgnav.eval.evaluate import episode_subset
+
+    assert episode_subset(list(range(10)), 5) == [0, 2, 4, 7, 9]
+    assert episode_subset(list(range(5)), 4) == [0, 1, 3, 4]
+
+
+def test_an_empty_split_is_a_dataset_error_naming_its_file(tmp_path):
+    from pathlib import Path
+
+    from dgnav.errors import DatasetError
+    from dgnav.eval.evaluate import checked_episodes
+
+    class Empty:  # a Benchmark whose split holds no episode
+        def episodes(self, dataset, split):
+            return []
+
+        def split_path(self, dataset, split):
+            return Path("bench") / dataset / split / f"{split}.json.gz"
+
+    with pytest.raises(DatasetError, match=r"val_unseen.json.gz: no episodes"):
+        checked_episodes(Empty(), EvalConfig())
+
+
+def test_a_resumed_random_evaluation_repeats_the_uninterrupted_one_in_episode_order(smoke_benchmark, tmp_path):
+    """Episode k's seed is (seed, k), its subset index, and its record names its own instruction,
+    whichever episodes were done before a kill; the finished file lists the subset in split order."""
+    from dgnav.eval.evaluate import episode_subset
+
+    root = smoke_benchmark[0]
+    models = Models(oracle_factory(Benchmark(root)))
+    cfg = EvalConfig(policy="random", max_episodes=4, max_planning_steps=3, seed=1)
+    subset = episode_subset(Benchmark(root).episodes("R2R_CE", "val_unseen"), 4)
+    evaluate(root, tmp_path / "a", cfg, models, progress=False)
+    whole = read_records(tmp_path / "a" / "records.jsonl")
+    assert [r["episode_id"] for r in whole] == [str(e.episode_id) for e in subset]
+    assert [r["instruction"] for r in whole] == [e.instruction.instruction_text for e in subset]
+    evaluate(root, tmp_path / "b", cfg, models, progress=False)
+    path = tmp_path / "b" / "records.jsonl"
+    lines = path.read_bytes().splitlines(keepends=True)
+    path.write_bytes(b"".join(lines[:2]) + lines[2][:30])  # killed during the third episode's append
+    evaluate(root, tmp_path / "b", cfg, models, progress=False)
+    resumed = read_records(path)
+    assert [r["episode_id"] for r in resumed] == [r["episode_id"] for r in whole]
+    assert [r["instruction"] for r in resumed] == [r["instruction"] for r in whole]
+    assert [r["trajectory"] for r in resumed] == [r["trajectory"] for r in whole]
+    assert [r["actions"] for r in resumed] == [r["actions"] for r in whole]
+
+
+def test_shuffled_instructions_are_other_paths_words_in_the_records(smoke_benchmark, tmp_path):
+    """shuffle_instructions: each record's instruction is that of an episode on another path of the
+    subset (a permutation of the subset's instructions)."""
+    from dgnav.eval.evaluate import episode_subset
+
+    root = smoke_benchmark[0]
+    models = Models(oracle_factory(Benchmark(root)))
+    subset = episode_subset(Benchmark(root).episodes("R2R_CE", "val_unseen"), 4)
+    cfg = EvalConfig(policy="random", max_episodes=4, shuffle_instructions=True, max_planning_steps=1)
+    evaluate(root, tmp_path, cfg, models, progress=False)
+    records = read_records(tmp_path / "records.jsonl")
+    path_of = {e.instruction.instruction_text: str(e.trajectory_id) for e in subset}
+    assert sorted(r["instruction"] for r in records) == sorted(path_of)
+    assert all(path_of[r["instruction"]] != str(e.trajectory_id) for r, e in zip(records, subset))
+
+
+def test_a_folder_evaluated_with_other_checkpoints_is_refused(smoke_benchmark, tmp_path):
+    """The model fingerprint (checkpoint sha256s) is part of an evaluation's claim: records made with
+    one planner are never taken for another's."""
+    root = smoke_benchmark[0]
+    models = Models(oracle_factory(Benchmark(root)))
+    cfg = EvalConfig(policy="random", max_episodes=1, max_planning_steps=1)
+    evaluate(root, tmp_path, cfg, models, progress=False, fingerprint={"planner": "sha-a"})
+    with pytest.raises(ConfigError, match="eval_config.json: this folder holds an evaluation"):
+        evaluate(root, tmp_path, cfg, models, progress=False, fingerprint={"planner": "sha-b"})
+

@@ -31,3 +31,13 @@ def test_records_without_the_planners_probabilities_are_refused_by_name():
     old = {"episode_id": "old", "shadow": [{k: v for k, v in A["shadow"][0].items() if k != "policy_p"}]}
     with pytest.raises(DatasetError, match="old.*policy_p"):
         backtrack_ranks([old])
+
+
+def test_a_ghosts_rank_counts_ties_against_it_and_leaves_stop_out():
+    """_rank: 1 + the number of other ghosts at least as probable; STOP ("-1") is no ghost."""
+    from dgnav.eval.frontier import _rank
+
+    probs = {"-1": 0.9, "1": 0.3, "2": 0.3, "3": 0.1}
+    assert _rank(probs, 2) == 2 and _rank(probs, 1) == 2  # the tie counts against each
+    assert _rank(probs, 3) == 3
+    assert _rank({"-1": 0.9, "4": 0.1}, 4) == 1  # only ghost: first, however likely STOP is

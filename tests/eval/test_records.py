@@ -32,3 +32,14 @@ def test_appended_and_written_records_read_back(tmp_path):
     write_records(merged, records[::-1])
     assert read_records(merged) == records[::-1]
     assert merged.read_bytes().endswith(b"\n")
+
+
+def test_a_last_line_that_parses_but_has_no_line_end_is_torn_and_cut(tmp_path):
+    """A writer killed just before its newline leaves a last line that is valid JSON: it is still a torn
+    write (cut off, the episode redone), else the next append would glue two records onto one line."""
+    path = tmp_path / "records.jsonl"
+    path.write_bytes(b'{"episode_id": "1"}\n{"episode_id": "2"}')
+    assert read_records(path) == [{"episode_id": "1"}]
+    assert path.read_bytes() == b'{"episode_id": "1"}\n'
+    append_record(path, {"episode_id": "2"})
+    assert read_records(path) == [{"episode_id": "1"}, {"episode_id": "2"}]

@@ -130,3 +130,67 @@ def test_speaker_oracle_on_the_smoke_benchmark(smoke_benchmark):
     # the words place the goal far better than a shuffled instruction or a random candidate
     assert np.mean([r["true"] for r in rows]) > max(np.mean([r["shuffled"] for r in rows]),
                                                      np.mean([r["chance"] for r in rows]))
+
+
+def test_rows_on_hand_made_candidates_and_one_route_set_per_start_and_heading(smoke_benchmark, monkeypatch):
+    """With stand-in candidates per start -- the start itself (no words; a goal lies lo or more away, past
+    the goal radius) and each goal drawn from that start (its episodes' own instructions) -- every
+    episode's own words pick its goal: true, rank 1 (rank counts only strictly better candidates),
+    chance = 1 / n. The smoke split's 4 paths share one start node, each with its own start heading: the
+    routes are described from the heading, so each heading gets its own candidate set (not the cached
+    set of another path)."""
+    import dgnav.eval.speaker_oracle as so
+
+    root = smoke_benchmark[0]
+    episodes = Benchmark(root).episodes("R2R_CE", "val_unseen")
+    goals: dict = {}  # (scene, start) -> goal -> its episodes' instructions
+    for ep in episodes:
+        goals.setdefault((ep.scene_id, ep.start_xy), {}).setdefault(ep.goal_xy, []).append(
+            ep.instruction.instruction_text)
+    starts = {(ep.start_xy, round(ep.start_heading_rad, 6)) for ep in episodes}
+    assert len(starts) == 4 and len(goals) == 1, "the smoke paths start at one node, headed four ways"
+    calls = []
+
+    def routes(spec, graph, start_xy, heading_rad, range_m, samples, drop=frozenset()):
+        calls.append((start_xy, round(heading_rad, 6)))
+        own = goals[graph.scene_id, start_xy]
+        return [(np.asarray(start_xy), [Counter()])] + [
+            (np.asarray(goal), [grams(t, drop) for t in texts]) for goal, texts in own.items()]
+
+    monkeypatch.setattr(so, "candidate_routes", routes)
+    rows = speaker_oracle(root, "val_unseen", SpeakerOracleConfig(samples=1), progress=False)
+    assert sorted(calls) == sorted(starts)  # one candidate set per start and heading, each built once
+    for row, ep in zip(rows, episodes):
+        n = 1 + len(goals[ep.scene_id, ep.start_xy])
+        assert (row["episode_id"], row["n"], row["true"], row["rank"]) == (ep.episode_id, n, True, 1)
+        assert row["chance"] == pytest.approx(1 / n)
+
+
+def test_the_speaker_oracle_shuffles_as_the_evaluation_with_the_same_seed(smoke_benchmark, tmp_path, monkeypatch):
+    """SpeakerOracleConfig.shuffle_seed is EvalConfig.seed: both draw the permutation across paths from
+    the same generator state over the same trajectory ids, so the oracle's shuffled row reads the words
+    the shuffled evaluation gave each episode. (Each call is stopped at the shuffle: no episode runs.)"""
+    import dgnav.eval.evaluate as ev
+    import dgnav.eval.speaker_oracle as so
+    from dgnav.agent.teacher_eval import oracle_factory
+    from dgnav.eval.evaluate import EvalConfig, Models, evaluate
+
+    class Stop(Exception):
+        pass
+
+    seen = []
+
+    def spy(ids, rng):
+        seen.append((list(ids), rng.bit_generator.state))
+        raise Stop
+
+    monkeypatch.setattr(ev, "shuffled_across_paths", spy)
+    monkeypatch.setattr(so, "shuffled_across_paths", spy)
+    root = smoke_benchmark[0]
+    with pytest.raises(Stop):
+        evaluate(root, tmp_path, EvalConfig(policy="random", seed=3, shuffle_instructions=True),
+                 Models(oracle_factory(Benchmark(root))), progress=False)
+    with pytest.raises(Stop):
+        speaker_oracle(root, "val_unseen", SpeakerOracleConfig(shuffle_seed=3), progress=False)
+    (eval_ids, eval_state), (oracle_ids, oracle_state) = seen
+    assert eval_ids == oracle_ids and eval_state == oracle_state

@@ -158,3 +158,86 @@ def test_the_gate_note_counts_a_gate_that_shrank_as_moved():
     start = 1 / (1 + math.exp(8))
     assert "not moved" not in node_gate_note({"gating": start / 3})
     assert "not moved" in node_gate_note({"gating": start * 0.6})
+
+
+def test_an_evaluations_folder_name_holds_every_setting_that_changes_its_records():
+    """eval_tag: the subset size (_n<k>), the episode seed (_seed<k>), shuffled words and the teacher
+    what-ifs each get their own folder; defaults add nothing (folders made before an option still match)."""
+    from dgnav.mapping.adaptive import GammaConfig
+    from dgnav.stages import eval_tag
+
+    fixed = GammaConfig()
+    assert eval_tag("R2R_CE", "val_unseen", fixed) == "R2R_CE_val_unseen_fixed0.5_learned"
+    assert eval_tag("R2R_CE", "val_unseen", fixed, max_episodes=50, seed=2) == \
+        "R2R_CE_val_unseen_fixed0.5_learned_n50_seed2"
+    assert eval_tag("RxR_CE", "test", fixed, "oracle", shuffle=True, teacher_shadow=True, teacher_first=2,
+                    teacher_mix=0.25) == "RxR_CE_test_fixed0.5_oracle_shuffled_shadow_teacher_first2_teacher_mix0.25"
+
+
+def test_sigma_stats_live_beside_the_profiles_runs_one_file_per_dispersion_mode():
+    from pathlib import Path
+
+    from dgnav.stages import sigma_stats_path
+
+    assert sigma_stats_path("smoke") == Path("runs/smoke/sigma_stats.json")
+    assert sigma_stats_path("smoke", "circular") == Path("runs/smoke/sigma_stats_circular.json")
+
+
+def test_evaluate_run_claims_its_settings_and_files_a_baseline_under_its_policy(tmp_path, monkeypatch):
+    """evaluate_run passes seed, subset and shuffle on to the evaluation, names the folder with
+    eval_tag, files a non-planner policy under eval/<policy>/ (not under the planner's name) and
+    writes summary.json and leaderboard.json there."""
+    import json
+    from pathlib import Path
+
+    import dgnav.eval.evaluate as ev
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "runs" / "smoke" / "benchmark").mkdir(parents=True)
+    (tmp_path / "runs" / "smoke" / "benchmark" / "manifest.json").write_text("{}")
+    seen = {}
+
+    class Spec:
+        def __init__(self, profile, policy, name, waypoints, device, precision):
+            seen["spec"] = (profile, policy, name, waypoints)
+
+        def fingerprint(self):
+            return {"predictor": "sha-p"}
+
+    def fake_parallel(bench_root, out_dir, config, make_models, workers, progress, fingerprint, lockstep):
+        seen.update(bench=Path(bench_root), out=Path(out_dir), config=config, fingerprint=fingerprint)
+        Path(out_dir).mkdir(parents=True)
+        return {"episodes": 0}
+
+    monkeypatch.setattr(evaluation, "ModelSpec", Spec)
+    monkeypatch.setattr(ev, "evaluate_parallel", fake_parallel)
+    summary, out = evaluation.evaluate_run("smoke", "dgnav", policy="random", shuffle=True, max_episodes=4, seed=2,
+                                           device="cpu", progress=False)
+    assert out == Path("runs/smoke/eval/random/R2R_CE_val_unseen_fixed0.5_learned_shuffled_n4_seed2") == seen["out"]
+    assert seen["bench"] == Path("runs/smoke/benchmark") and seen["fingerprint"] == {"predictor": "sha-p"}
+    assert seen["spec"] == ("smoke", "random", "dgnav", "learned")
+    config = seen["config"]
+    assert (config.policy, config.seed, config.max_episodes, config.shuffle_instructions) == ("random", 2, 4, True)
+    assert json.loads((out / "summary.json").read_text()) == summary == {"episodes": 0}
+    assert (out / "leaderboard.json").exists()
+
+
+def test_differing_traces_stops_at_the_first_episode_whose_maps_differ(monkeypatch):
+    """The first episode (of at most ``tries``) whose traces under the gamma rows build different maps;
+    the last one tried when none do."""
+    def trace(ghost_y):
+        return {"step_snapshots": [{"visited": [[0, 0]], "ghosts": [{"position": [1.0, ghost_y]}]}]}
+
+    maps = {("1", "a"): 1.0, ("1", "b"): 1.0, ("2", "a"): 1.0, ("2", "b"): 2.0, ("3", "a"): 1.0, ("3", "b"): 3.0}
+    tried = []
+
+    def fake_trace(profile, name, episode_id, gamma, **kwargs):
+        tried.append(episode_id)
+        return trace(maps[episode_id, gamma])
+
+    monkeypatch.setattr(evaluation, "trace_episode", fake_trace)
+    episode, traces = evaluation.differing_traces("smoke", "dgnav", ["1", "2", "3"], {"fixed": "a", "dynamic": "b"})
+    assert episode == "2" and tried == ["1", "1", "2", "2"]
+    assert traces["dynamic"]["step_snapshots"][0]["ghosts"][0]["position"] == [1.0, 2.0]
+    assert evaluation.differing_traces("smoke", "dgnav", ["1", "2", "3"], {"fixed": "a", "dynamic": "b"},
+                                       tries=1)[0] == "1"  # none of those tried differ: the last one
