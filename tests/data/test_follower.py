@@ -76,10 +76,16 @@ def test_tryout_tries_left_then_right_one_increment_at_a_time():
 
 def test_a_follower_out_of_steps_has_not_reached_even_next_to_the_goal():
     """A wall just ahead (x >= 1.1 m) blocks every heading the tryout has; the final goal is
-    0.13 m from the start, but with max_steps = 3 its 7 blocked steps ran out: not reached, no STOP."""
+    0.13 m from the start, but the follower runs out of steps at the first waypoint: not reached,
+    no STOP, and no more than max_steps actions (the tryout used to take all six of its headings,
+    7 actions at max_steps = 3; a follower that gave up next to the goal used to count as there)."""
     blocked = np.zeros((80, 80), bool)
     blocked[22:, :] = True
     path = [(1.0, 2.02), (1.5, 2.02), (0.9, 2.1)]
-    result = follow_path(_open_grid(blocked), path[0], 0.0, path, max_steps=3)
-    assert not result.reached and STOP not in result.actions
-    assert np.allclose(result.positions[-1], path[0])
+    for max_steps in (1, 2, 3, 4, 8):
+        result = follow_path(_open_grid(blocked), path[0], 0.0, path, max_steps=max_steps)
+        assert not result.reached and STOP not in result.actions
+        assert len(result.actions) <= max_steps - 1
+        assert len(result.positions) == len(result.actions) + 1
+        assert np.allclose(result.positions[-1], path[0])
+    assert follow_path(_open_grid(blocked), path[0], 0.0, path, max_steps=3).actions == (MOVE_FORWARD, TURN_LEFT)

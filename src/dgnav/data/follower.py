@@ -32,8 +32,9 @@ def follow_path(navmesh: NavMesh, start_xy, start_heading_rad: float, waypoints,
 
     A blocked step triggers a tryout (docs/design.md 2.5): turn one increment at a time, alternating
     sides with growing offsets, and try a step at each, up to six headings; then turn back
-    towards the waypoint. If no heading works, or at ``max_steps``, the follower gives up
-    (``reached=False``).
+    towards the waypoint. If no heading works, or when ``max_steps`` actions (its STOP included)
+    would be exceeded, the follower gives up: ``reached=False`` wherever it stands, and never
+    more than ``max_steps`` actions.
     """
     path = np.asarray(waypoints, float).reshape(-1, 2)
     pos = np.asarray(start_xy, float).copy()
@@ -55,33 +56,38 @@ def follow_path(navmesh: NavMesh, start_xy, start_heading_rad: float, waypoints,
         positions.append(pos.copy())
         return moved
 
+    def out_of_steps() -> bool:  # one action is kept for the STOP
+        return len(actions) >= max_steps - 1
+
     def tryout() -> bool:
         offset = 0  # net turns taken, in increments (+ = left)
         for k in range(1, 7):
             want = (k + 1) // 2 * (1 if k % 2 else -1)  # +1, -1, +2, -2, +3, -3
-            while offset != want and len(actions) < max_steps - 2:
+            while offset != want and not out_of_steps():
                 act(TURN_LEFT if want > offset else TURN_RIGHT)
                 offset += 1 if want > offset else -1
+            if out_of_steps():
+                return False
             if act(MOVE_FORWARD):
                 return True
         return False
 
     last = len(path) - 1
+    gave_up = False
     for k in range(1, len(path)):
         tol = forward_m if k == last else reach_m
-        while np.linalg.norm(path[k] - pos) > tol:
-            if len(actions) >= max_steps - 1:
-                break
+        while np.linalg.norm(path[k] - pos) > tol and not gave_up:
             diff = wrap_angle(math.atan2(path[k][1] - pos[1], path[k][0] - pos[0]) - heading)
-            if abs(diff) > turn / 2:
+            if out_of_steps():
+                gave_up = True
+            elif abs(diff) > turn / 2:
                 act(TURN_LEFT if diff > 0 else TURN_RIGHT)
             elif not act(MOVE_FORWARD) and not tryout():
-                break
-        else:
-            continue
-        break
+                gave_up = True
+        if gave_up:
+            break
     error = float(np.linalg.norm(path[-1] - pos))
-    reached = error <= forward_m and len(actions) < max_steps
+    reached = not gave_up and error <= forward_m
     if reached:
         act(STOP)
     return FollowResult(np.stack(positions), tuple(actions), reached, error)
