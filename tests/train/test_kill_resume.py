@@ -58,7 +58,6 @@ def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path, monkeypatch):
     assert 2 <= step < 6, "the process should have been killed mid-run"
     assert not (killed / "predictor.pt").exists()
 
-    logged = [json.loads(x)["step"] for x in (killed / "metrics.jsonl").read_text().splitlines()]
 
     torch.set_num_threads(1)
     cfg = WaypointTrainConfig(epochs=6, batch_size=4, model=WaypointPredictorConfig(hidden=16, heads=2, input_px=8,
@@ -68,8 +67,9 @@ def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path, monkeypatch):
     # the resumed process started at the checkpointed epoch: it trained only the epochs left (96 pairs,
     # 24 batches an epoch), where a run that ignored last.pt would train all 6 to the same weights
     assert counts == {"updates": (6 - step) * 24, "epochs": 6 - step}
-    after = [json.loads(x)["step"] for x in (killed / "metrics.jsonl").read_text().splitlines()]
-    assert after == logged + list(range(step + 1, 7))  # it logged only the epochs it trained
+    # every epoch logged once: the killed run's, then the resumed run's (which logs the checkpointed
+    # epoch itself when the kill came between last.pt and its log line)
+    assert [json.loads(x)["step"] for x in (killed / "metrics.jsonl").read_text().splitlines()] == list(range(1, 7))
     subprocess.run([sys.executable, "-c", SCRIPT, str(pairs), str(straight)], env=env, check=True)
     uninterrupted = load_checkpoint(straight / "predictor.pt")
     assert [r["train_loss"] for r in resumed["epochs"]] == [r["train_loss"] for r in uninterrupted["history"]["epochs"]]

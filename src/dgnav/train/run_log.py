@@ -17,11 +17,21 @@ class RunLog:
     def __init__(self, out_dir: str | Path, tensorboard: bool = True):
         self.dir = Path(out_dir)
         self.dir.mkdir(parents=True, exist_ok=True)
+        self._cut_torn_line()
         self._writer = None
         if tensorboard:
             from torch.utils.tensorboard import SummaryWriter
 
             self._writer = SummaryWriter(str(self.dir / "tensorboard"))
+
+    def _cut_torn_line(self) -> None:
+        """A kill mid-append leaves a last line without its line end: cut it, else the next append
+        would glue a line onto it and neither would parse."""
+        path = self.dir / "metrics.jsonl"
+        data = path.read_bytes() if path.exists() else b""
+        if data and not data.endswith(b"\n"):
+            with open(path, "r+b") as f:
+                f.truncate(data.rfind(b"\n") + 1)
 
     def log(self, step: int, row: dict) -> None:
         with open(self.dir / "metrics.jsonl", "a") as f:
@@ -33,7 +43,7 @@ class RunLog:
             self._writer.flush()
 
     def logged_steps(self) -> set[int]:
-        """The steps ``metrics.jsonl`` holds (a torn last line, from a kill, is not one)."""
+        """The steps ``metrics.jsonl`` holds."""
         path = self.dir / "metrics.jsonl"
         steps = set()
         for line in path.read_text().splitlines() if path.exists() else ():
