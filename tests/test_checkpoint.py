@@ -1,5 +1,6 @@
 """dgnav.checkpoint: what a checkpoint must hold, and which one a loader accepts."""
 
+import dataclasses
 import random
 
 import numpy as np
@@ -7,7 +8,10 @@ import pytest
 import torch
 
 from dgnav.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
-from dgnav.errors import DgnavError
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.mapping.waypoints import WaypointPredictorConfig, load_predictor
+from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
+from dgnav.model.view_encoder import ViewEncoderConfig, load_view_encoder
 
 
 def test_a_checkpoint_without_its_describing_keys_is_not_written(tmp_path):
@@ -22,6 +26,30 @@ def test_a_checkpoint_of_another_kind_is_refused_by_name(tmp_path):
     assert load_checkpoint(path, "waypoints")["step"] == 3 and load_checkpoint(path)["kind"] == "waypoints"
     with pytest.raises(DgnavError, match=r"predictor.pt: a 'waypoints' checkpoint, expected 'planner'"):
         load_checkpoint(path, "planner")
+
+
+@pytest.mark.parametrize("kind, config, load", [("planner", PlannerConfig, load_planner),
+                                                ("waypoint_predictor", WaypointPredictorConfig, load_predictor),
+                                                ("view_encoder", ViewEncoderConfig, load_view_encoder)])
+def test_a_model_config_with_fields_this_code_lacks_is_refused_by_name(tmp_path, kind, config, load):
+    """A checkpoint written by newer code (an option this version does not have) names the file and
+    the fields, where the model's constructor would raise a bare TypeError."""
+    path = tmp_path / f"{kind}.pt"
+    fields = dataclasses.asdict(config()) | {"use_evisit": True, "zeta": 1}
+    save_checkpoint(path, {"kind": kind, "model": {}, "model_config": fields, "step": 1})
+    with pytest.raises(ConfigError, match=rf"{kind}.pt: its model config has field\(s\) \['use_evisit', 'zeta'\] "
+                                          rf"that {config.__name__} does not have here"):
+        load(path)
+
+
+def test_a_planner_checkpoint_written_before_an_option_existed_still_loads(tmp_path):
+    cfg = PlannerConfig(hidden=16, heads=2, esem_hidden=8)
+    model = DGNavPlanner(cfg)
+    saved = {k: v for k, v in cfg.to_dict().items() if k != "text_layer"}  # an older file: no text_layer
+    save_checkpoint(tmp_path / "p.pt", {"kind": "planner", "model": model.state_dict(), "model_config": saved,
+                                        "step": 1})
+    loaded = load_planner(tmp_path / "p.pt")
+    assert loaded.config.text_layer == -1 and loaded.config.hidden == 16
 
 
 def test_restored_generators_repeat_their_draws():

@@ -68,7 +68,7 @@ def test_presets_and_overrides():
 
 
 @pytest.mark.parametrize("text, match", [
-    ("name: x\nplanner: {hiden: 3}\n", "planner"),
+    ("name: x\nplanner: {hiden: 3}\n", r"planner: unknown key\(s\) \['hiden'\]; known: .*'hidden'"),
     ("name: x\ntrain: {epoch: 3}\n", "unknown key.*epoch"),
     ("name: x\ncolour: red\n", "unknown key.*colour"),
     ("name: x\ntrain: {epochs: 0}\n", "epochs"),

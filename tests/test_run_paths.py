@@ -21,6 +21,10 @@ def test_a_missing_input_names_its_file_and_the_command_that_makes_it(tmp_path):
     with pytest.raises(DgnavError, match=r"planners/esem/planner.pt is missing: run `dgnav train --config "
                                          r"configs/esem.yaml --profile smoke` first"):
         paths.planner("esem")
+    with pytest.raises(DgnavError, match=r"run `dgnav train --config experiments/configs/esem_reading.yaml "):
+        paths.planner("esem_reading")  # a probe's recipe
+    with pytest.raises(DgnavError, match=r"run `dgnav train --config <the run config named 'mine'> "):
+        paths.planner("mine")
     with pytest.raises(DgnavError, match=r"benchmark/manifest.json is missing: run `dgnav build-benchmark "
                                          r"--profile smoke` first"):
         _ = paths.benchmark

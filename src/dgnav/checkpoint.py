@@ -8,6 +8,7 @@ half-written checkpoint.
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import random
 from pathlib import Path
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dgnav.errors import DgnavError
+from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import atomic_write_bytes
 
 
@@ -60,3 +61,15 @@ def load_checkpoint(path: str | Path, kind: str | None = None, map_location="cpu
     if kind is not None and ckpt.get("kind") != kind:
         raise DgnavError(f"{path}: a {ckpt.get('kind')!r} checkpoint, expected {kind!r}")
     return ckpt
+
+
+def model_config(checkpoint: dict, config_cls, path: str | Path) -> dict:
+    """``checkpoint["model_config"]``, checked against ``config_cls`` (the model's config dataclass):
+    a field this code does not know (a checkpoint written by newer code, or by an option since
+    removed) is a :class:`~dgnav.errors.ConfigError` naming the file and the fields."""
+    config = checkpoint["model_config"]
+    unknown = sorted(set(config) - {f.name for f in dataclasses.fields(config_cls)})
+    if unknown:
+        raise ConfigError(f"{path}: its model config has field(s) {unknown} that {config_cls.__name__} does "
+                          f"not have here (written by another version of dgnav?)")
+    return config

@@ -117,6 +117,7 @@ def load_run_config(path: str | Path) -> RunConfig:
         raise ConfigError(f"{path}: planner: expected a mapping")
     planner = dict(planner)
     preset = planner.pop("preset", "dgnav")
+    _check_keys(PlannerConfig, planner, f"{path}: planner", {})
     try:
         planner_cfg = dataclasses.replace(PlannerConfig.preset(preset), **planner)
     except (TypeError, ConfigError) as exc:

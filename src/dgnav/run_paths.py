@@ -50,7 +50,11 @@ class RunPaths:
         return self.base / "planners" / name
 
     def planner(self, name: str) -> Path:
-        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config configs/{name}.yaml")
+        """``planners/<name>/planner.pt``; trained by the run config whose ``name`` is ``name`` (the
+        notebooks' in ``configs/``, the probes' in ``experiments/configs/``)."""
+        config = next((f"{d}/{name}.yaml" for d in ("configs", "experiments/configs")
+                       if Path(d, f"{name}.yaml").is_file()), f"<the run config named {name!r}>")
+        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config {config}")
 
     def eval_dir(self, name: str, tag: str) -> Path:
         return self.base / "eval" / name / tag

@@ -3,6 +3,8 @@
 A run config comes from a YAML file, where ``hidden: "128"``, ``epochs: 2.5``, ``use_esem: "no"``
 or ``lr: .inf`` parse without complaint; :func:`check_field_types`, called first in a config's
 ``__post_init__``, turns each into a :class:`~dgnav.errors.ConfigError` naming the field.
+:func:`differing_keys` names what a stored config and a new one disagree on, for the errors that
+refuse a run or evaluation folder written with another config.
 """
 
 from __future__ import annotations
@@ -52,3 +54,14 @@ def check_field_types(config) -> None:
         if not _fits(value, kind):
             need = "a finite number" if kind is float else getattr(kind, "__name__", str(kind))
             raise ConfigError(f"{cls.__name__}.{f.name} must be {need}, got {value!r} ({type(value).__name__})")
+
+
+def differing_keys(a, b, where: str = "") -> list[str]:
+    """The dotted keys at which two nested dicts differ (a key only one holds counts), in order."""
+    if not (isinstance(a, dict) and isinstance(b, dict)):
+        return [] if a == b else [where or "(the whole config)"]
+    out = []
+    for k in list(a) + [k for k in b if k not in a]:
+        name = f"{where}.{k}" if where else str(k)
+        out += differing_keys(a[k], b[k], name) if k in a and k in b else [name]
+    return out

@@ -284,6 +284,7 @@ def test_a_folder_evaluated_with_other_checkpoints_is_refused(smoke_benchmark, t
     models = Models(oracle_factory(Benchmark(root)))
     cfg = EvalConfig(policy="random", max_episodes=1, max_planning_steps=1)
     evaluate(root, tmp_path, cfg, models, progress=False, fingerprint={"planner": "sha-a"})
-    with pytest.raises(ConfigError, match="eval_config.json: this folder holds an evaluation"):
+    with pytest.raises(ConfigError, match=r"eval_config.json: this folder holds an evaluation.*\(differs at "
+                                          r"models.planner\)"):
         evaluate(root, tmp_path, cfg, models, progress=False, fingerprint={"planner": "sha-b"})
 

@@ -56,7 +56,7 @@ def inst_relevance_by_hand(edge, v, t):
 
 
 def sem_by_hand(edge, v):
-    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) for one example, the first layer as one 2D -> D map (eq. 5)."""
+    """E_sem(i, j) = tanh(MLP([v_i ; v_j])) for one example, the first layer as one 2D -> H map (eq. 4)."""
     w_full = torch.cat([edge.semantic.left.weight, edge.semantic.right.weight], dim=1)
     return torch.stack([torch.stack([torch.tanh(edge.semantic.rest(torch.cat([vi, vj]) @ w_full.T
                                                                    + edge.semantic.left.bias)).squeeze()

@@ -94,10 +94,11 @@ def test_train_checkpoints_resume_and_reload(pairs, tmp_path):
     assert [x["step"] for x in lines] == [1, 2] and "val_matched_frac" in lines[0]
     assert any((tmp_path / "tensorboard").iterdir())  # TensorBoard event file
     # another config in the same folder is refused
-    with pytest.raises(ConfigError, match="another training config"):
+    with pytest.raises(ConfigError, match=r"another training config or on other data \(differs at batch_size, lr\)"):
         train_waypoint_predictor(train_path, val_path, tmp_path, WaypointTrainConfig(epochs=2, lr=0.1, model=MODEL),
                                  progress=False)
-    with pytest.raises(ConfigError, match="other data"):  # pairs made from other houses: not taken for this run
+    # pairs made from other houses: not taken for this run
+    with pytest.raises(ConfigError, match=r"other data \(differs at data.train\)"):
         train_waypoint_predictor(val_path, val_path, tmp_path, cfg, progress=False)
     model = load_predictor(tmp_path / "predictor.pt")
     d = torch.from_numpy(load_pairs(val_path)["depth"][:2].astype(np.float32))

@@ -34,7 +34,7 @@ from dgnav.eval.summary import summarise_records
 from dgnav.io import atomic_write_bytes, dumps_json, sha256_file
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.sim.env import NavEnv
-from dgnav.validation import check_field_types
+from dgnav.validation import check_field_types, differing_keys
 
 POLICIES = ("planner", "random", "teacher")
 
@@ -119,9 +119,11 @@ def _claim(out_dir: Path, meta: dict) -> None:
     evaluation, so stale records are never reused."""
     out_dir.mkdir(parents=True, exist_ok=True)
     meta_path = out_dir / "eval_config.json"
-    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+    held = json.loads(meta_path.read_text()) if meta_path.exists() else meta
+    if held != meta:
         raise ConfigError(f"{meta_path}: this folder holds an evaluation with another config, other episodes, "
-                          f"other model checkpoints or another sharding; use another folder (tag) or delete it")
+                          f"other model checkpoints or another sharding (differs at "
+                          f"{', '.join(differing_keys(held, meta))}); use another folder (tag) or delete it")
     atomic_write_bytes(meta_path, json.dumps(meta, indent=1, sort_keys=True).encode())
 
 

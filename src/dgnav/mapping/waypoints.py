@@ -153,10 +153,11 @@ class WaypointPredictor(nn.Module):
 def load_predictor(path: str | Path, device="cpu") -> WaypointPredictor:
     """Rebuild a predictor from a checkpoint written by :mod:`dgnav.train.waypoints`, on ``device``
     (a :mod:`dgnav.devices` setting)."""
-    from dgnav.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint, model_config
 
     device = resolve_device(device)
     ckpt = load_checkpoint(path, kind="waypoint_predictor", map_location=device)
-    model = WaypointPredictor(WaypointPredictorConfig.from_dict(ckpt["model_config"])).to(device)
+    config = WaypointPredictorConfig.from_dict(model_config(ckpt, WaypointPredictorConfig, path))
+    model = WaypointPredictor(config).to(device)
     model.load_state_dict(ckpt["model"])
     return model.eval()

@@ -5,12 +5,12 @@ distances dist (B, N, N) in metres:
 
 * E_geo(i, j)  = a * dist(i, j) / 30 + b, one learned scalar affine map shared by all
   layers (ETPNav's ``Linear(1, 1)``; the sign is learned; the paper gives it no number)
-* E_sem(i, j)  = tanh(MLP([v_i ; v_j])), MLP 2D -> D -> D/2 -> 1 with ReLU               (eq. 4)
-  (the MLP width is configurable: the CPU preset uses 64 instead of D, see PlannerConfig)
+* E_sem(i, j)  = tanh(MLP([v_i ; v_j])), MLP 2D -> H -> H/2 -> 1 with ReLU               (eq. 4)
+  (H = PlannerConfig.esem_hidden; the paper's D, 64 in the CPU preset)
 * w_i          = tanh(MLP([v_i ; W_L])),  E_inst(i, j) = w_i * w_j               (eqs. 5, 6)
 * E_dynamic    = E_geo + omega_1 * E_sem + omega_2 * E_inst, omega learnable per layer  (eq. 7)
 
-The first layer of the E_sem MLP acts on a concatenation, so it is split into two D -> D maps
+The first layer of the E_sem MLP acts on a concatenation, so it is split into two D -> H maps
 applied to v_i and v_j separately and summed: the same function without materialising the
 (B, N, N, 2D) input.
 """
@@ -46,7 +46,7 @@ class SemanticEdge(nn.Module):
         self.rest = nn.Sequential(nn.ReLU(), nn.Linear(h, h // 2), nn.ReLU(), nn.Linear(h // 2, 1))
 
     def forward(self, v: torch.Tensor) -> torch.Tensor:
-        h = self.left(v)[:, :, None, :] + self.right(v)[:, None, :, :]  # (B, N, N, D) = W [v_i ; v_j] + b
+        h = self.left(v)[:, :, None, :] + self.right(v)[:, None, :, :]  # (B, N, N, H) = W [v_i ; v_j] + b
         return torch.tanh(self.rest(h).squeeze(-1))  # (B, N, N)
 
 

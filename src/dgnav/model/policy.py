@@ -191,11 +191,12 @@ class DGNavPlanner(nn.Module):
 
 def load_planner(path: str | Path, device="cpu") -> DGNavPlanner:
     """A trained planner from its checkpoint, on ``device`` (a :mod:`dgnav.devices` setting), in eval mode."""
-    from dgnav.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint, model_config
 
     device = resolve_device(device)
     ckpt = load_checkpoint(path, KIND, map_location=device)
     # planners saved before text_layer existed read MiniLM's last layer
-    model = DGNavPlanner(replace(PlannerConfig(), **{"text_layer": -1, **ckpt["model_config"]})).to(device)
+    config = replace(PlannerConfig(), **{"text_layer": -1, **model_config(ckpt, PlannerConfig, path)})
+    model = DGNavPlanner(config).to(device)
     model.load_state_dict(ckpt["model"])
     return model.eval()

@@ -128,11 +128,11 @@ def pretraining_loss(outputs: dict[str, torch.Tensor], categories, colors, room)
 def load_view_encoder(path, device="cpu") -> ViewEncoder:
     """A frozen encoder rebuilt from a checkpoint written by :mod:`dgnav.train.view_encoder`, on
     ``device`` (a :mod:`dgnav.devices` setting)."""
-    from dgnav.checkpoint import load_checkpoint
+    from dgnav.checkpoint import load_checkpoint, model_config
 
     device = resolve_device(device)
     ckpt = load_checkpoint(path, "view_encoder", map_location=device)
-    model = ViewEncoder(ViewEncoderConfig.from_dict(ckpt["model_config"])).to(device)
+    model = ViewEncoder(ViewEncoderConfig.from_dict(model_config(ckpt, ViewEncoderConfig, path))).to(device)
     model.load_state_dict(ckpt["model"])
     for p in model.parameters():
         p.requires_grad_(False)

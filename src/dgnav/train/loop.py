@@ -46,6 +46,7 @@ from dgnav.errors import ConfigError, DgnavError
 from dgnav.io import json_safe, write_json
 from dgnav.train import distributed
 from dgnav.train.run_log import RunLog
+from dgnav.validation import differing_keys
 
 
 @dataclass(frozen=True)
@@ -152,8 +153,9 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
     if last.exists():
         state = ckpt_io.load_checkpoint(last, spec.kind)
         if state["train_config"] != spec.train_config:
-            raise ConfigError(f"{last}: written with another training config or on other data; use a new run "
-                              f"folder or delete it")
+            raise ConfigError(f"{last}: written with another training config or on other data (differs at "
+                              f"{', '.join(differing_keys(state['train_config'], spec.train_config))}); use a "
+                              f"new run folder or delete it")
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         sched.load_state_dict(state["scheduler"])
