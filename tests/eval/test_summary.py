@@ -9,6 +9,7 @@ from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.summary import (
     compare_runs,
     compare_seed_means,
+    format_summary,
     leaderboard,
     path_clusters,
     power_note,
@@ -126,6 +127,14 @@ def test_gamma_mean_pools_every_step_and_skips_the_steps_without_one():
     recs = [{**record("1", "1", "h", 1.0), "gammas": [0.2, None, 0.4]}, {**record("2", "2", "h", 1.0), "gammas": [0.9]}]
     assert summarise_records(recs, n_boot=10)["gamma_mean"] == pytest.approx(0.5)
     assert math.isnan(summarise_records([record("1", "1", "h", 1.0)], n_boot=10)["gamma_mean"])
+
+
+def test_the_printed_summary_gives_the_map_size_and_the_mean_gamma_when_there_is_one():
+    recs = [{**record("1", "1", "h", 1.0), "gammas": [0.25, 0.5]}, {**record("2", "2", "h", 0.0), "gammas": [0.5]}]
+    text = format_summary(summarise_records(recs, n_boot=10))
+    assert text.startswith("2 episodes, 2 paths, 1 houses; ")
+    assert text.endswith("; N_node 3.00, steps 10.0; mean gamma 0.417 m")
+    assert "gamma" not in format_summary(summarise_records([record("1", "1", "h", 1.0)], n_boot=10))
 
 
 def test_seeds_average_their_gamma_means():

@@ -6,7 +6,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from dgnav.cli.arguments import add_profile
-from dgnav.errors import DgnavError
+from dgnav.errors import ConfigError, DgnavError
+from dgnav.mapping.adaptive import STRATEGIES
 
 
 def _print_table(rows: dict[str, dict], keys) -> None:
@@ -77,8 +78,11 @@ def _cmd_eval(args) -> None:
     from dgnav.mapping.adaptive import GammaConfig, SigmaStats
     from dgnav.stages import evaluate_run, sigma_stats_path
 
+    if args.gamma_fix is not None and args.gamma != "fixed":
+        raise ConfigError(f"--gamma-fix sets the fixed rule's gamma; --gamma {args.gamma} takes its range from "
+                          f"{'GammaConfig' if args.gamma == 'random' else 'the sigma statistics'}")
     if args.gamma in ("fixed", "random"):
-        gamma = GammaConfig(strategy=args.gamma, gamma_fix=args.gamma_fix)
+        gamma = GammaConfig(strategy=args.gamma, gamma_fix=0.5 if args.gamma_fix is None else args.gamma_fix)
     else:
         stats = Path(args.sigma_stats) if args.sigma_stats else sigma_stats_path(args.profile)
         if not stats.exists():
@@ -201,9 +205,8 @@ def add_commands(sub) -> None:
     ev.add_argument("--policy", choices=("planner", "random", "teacher"), default="planner")
     ev.add_argument("--dataset", choices=("R2R_CE", "RxR_CE"), default="R2R_CE")
     ev.add_argument("--split", default="val_unseen")
-    ev.add_argument("--gamma", choices=("fixed", "random", "global_linear", "conditional_linear", "sigmoid",
-                                        "exponential"), default="fixed")
-    ev.add_argument("--gamma-fix", type=float, default=0.5)
+    ev.add_argument("--gamma", choices=STRATEGIES, default="fixed")
+    ev.add_argument("--gamma-fix", type=float, help="the fixed rule's gamma in m (default 0.5)")
     ev.add_argument("--sigma-stats", help="SigmaStats JSON for the adaptive strategies "
                                           "(default: runs/<profile>/sigma_stats.json, from dgnav calibrate)")
     ev.add_argument("--shuffle", action="store_true", help="give each episode another episode's instruction")

@@ -96,6 +96,8 @@ def format_summary(summary: dict) -> str:
             parts.append(f"{k} {s['mean']:.2f} {spread}")
     if "num_nodes" in summary:
         parts.append(f"N_node {summary['num_nodes']['mean']:.2f}, steps {summary['steps']['mean']:.1f}")
+    if np.isfinite(summary.get("gamma_mean", np.nan)):
+        parts.append(f"mean gamma {summary['gamma_mean']:.3f} m")
     return "; ".join(parts)
 
 
