@@ -48,6 +48,18 @@ def test_omegas_zero_removes_esem_and_einst():
     assert torch.allclose(e, e_geo) and set(terms) == {"E_geo", "E_sem", "E_inst", "E"}
 
 
+@pytest.mark.parametrize("use_esem, use_einst, names", [(True, True, ["sem", "inst"]), (False, True, ["inst"]),
+                                                         (True, False, ["sem"]), (False, False, [])])
+def test_the_logged_omegas_are_each_layers_weights_of_the_terms_in_use(use_esem, use_einst, names):
+    graph = DynamicGraphTransformer(hidden=8, heads=2, layers=2, use_esem=use_esem, use_einst=use_einst)
+    with torch.no_grad():
+        for i, omega in enumerate(graph.omegas()):
+            omega.copy_(torch.tensor([0.25 + i, -0.5 - i]))
+    expected = {"sem": lambda i: 0.25 + i, "inst": lambda i: -0.5 - i}
+    assert graph.omega_values() == {f"omega_{n}_l{i}": expected[n](i) for i in range(2) for n in names}
+    assert list(graph.omega_values()) == [f"omega_{n}_l{i}" for i in range(2) for n in names]
+
+
 def inst_relevance_by_hand(edge, v, t):
     """w_i = tanh(MLP([v_i ; W_L])) for one example, from the MLP's weights (eq. 6)."""
     lin1, lin2 = edge.mlp[0], edge.mlp[2]

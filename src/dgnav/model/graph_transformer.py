@@ -70,7 +70,8 @@ class DGTLayer(nn.Module):
                  esem_hidden: int | None = None):
         super().__init__()
         self.cross = nn.MultiheadAttention(hidden, heads, dropout=dropout, batch_first=True)
-        self.fusion = DynamicEdgeFusion(hidden, use_esem, use_einst, omega_init, esem_hidden)
+        self.fusion = DynamicEdgeFusion(hidden, use_esem=use_esem, use_einst=use_einst, omega_init=omega_init,
+                                        esem_hidden=esem_hidden)
         self.gasa = GraphAwareSelfAttention(hidden, heads, dropout)
         self.ffn = nn.Sequential(nn.Linear(hidden, 4 * hidden), nn.GELU(), nn.Linear(4 * hidden, hidden))
         self.norm1, self.norm2, self.norm3 = nn.LayerNorm(hidden), nn.LayerNorm(hidden), nn.LayerNorm(hidden)
@@ -111,14 +112,19 @@ class DynamicGraphTransformer(nn.Module):
                  geo_dropout_p: float = 0.0, esem_hidden: int | None = None):
         super().__init__()
         self.geo = GeometricEdge()
-        self.layers = nn.ModuleList(DGTLayer(hidden, heads, dropout, use_esem, use_einst, omega_init, esem_hidden)
-                                    for _ in range(layers))
+        self.layers = nn.ModuleList(DGTLayer(hidden, heads, dropout, use_esem=use_esem, use_einst=use_einst,
+                                             omega_init=omega_init, esem_hidden=esem_hidden) for _ in range(layers))
         self.gate = NodeGate(hidden) if node_gating else None
         self.geo_dropout_p = geo_dropout_p
 
     def omegas(self) -> list[nn.Parameter]:
         """The per-layer omegas (their own parameter group, docs/design.md 2.2)."""
         return [layer.fusion.omega for layer in self.layers]
+
+    def omega_values(self) -> dict[str, float]:
+        """Every layer's omegas of the terms in use, as ``omega_<term>_l<layer>`` (logged each epoch)."""
+        return {f"omega_{name}_l{i}": float(layer.fusion.omega[k].detach())
+                for i, layer in enumerate(self.layers) for k, name in layer.fusion.active_terms()}
 
     def forward(self, v, valid, dist_m, words, word_valid, pooled_text, return_maps: bool = False):
         """v (B, N, D), valid (B, N), dist_m (B, N, N), words (B, L, D), word_valid (B, L), pooled (B, D)."""

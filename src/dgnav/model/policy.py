@@ -119,8 +119,10 @@ class DGNavPlanner(nn.Module):
         self.token_norm = nn.LayerNorm(c.hidden)
         self.pointer = SubInstructionPointer(c.hidden) if c.sub_instruction_pointer else None
         self.drop = nn.Dropout(c.dropout)
-        self.graph = DynamicGraphTransformer(c.hidden, c.heads, c.graph_layers, c.dropout, c.use_esem, c.use_einst,
-                                             c.omega_init, c.node_gating, c.geo_dropout_p, c.esem_hidden)
+        self.graph = DynamicGraphTransformer(
+            c.hidden, c.heads, c.graph_layers, dropout=c.dropout, use_esem=c.use_esem, use_einst=c.use_einst,
+            omega_init=c.omega_init, node_gating=c.node_gating, geo_dropout_p=c.geo_dropout_p,
+            esem_hidden=c.esem_hidden)
         self.head = nn.Sequential(nn.Linear(c.hidden, c.hidden), nn.ReLU(), nn.LayerNorm(c.hidden),
                                   nn.Linear(c.hidden, 1))
 

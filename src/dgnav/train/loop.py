@@ -30,6 +30,7 @@ from the first update on whenever another process shared the cores.
 from __future__ import annotations
 
 import functools
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
@@ -72,6 +73,15 @@ class FitSpec:
 
     def __post_init__(self):
         check_schedule(self.schedule, self.warmup_updates, "FitSpec")
+
+
+def step_schedule(sched) -> None:
+    """``sched.step()``, also where no update came before it (a skipped batch, or an epoch whose every
+    batch was skipped, still uses up its place in the schedule: on purpose, so torch's warning that
+    the scheduler stepped before the optimizer does not apply)."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", r"Detected call of `lr_scheduler.step\(\)` before")
+        sched.step()
 
 
 def check_schedule(schedule: str, warmup_updates: int, owner: str) -> None:
@@ -195,7 +205,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                     what = describe_batch(idx) if describe_batch else f"samples {idx.tolist()}"
                     raise DgnavError(f"{spec.kind}: {bad_in_row} non-finite losses in a row (last batch: {what})")
                 if per_update:
-                    sched.step()  # a skipped batch still uses up its update's place in the schedule
+                    step_schedule(sched)  # a skipped batch still uses up its update's place in the schedule
                 continue
             bad_in_row = 0
             if loss is not None:
@@ -208,7 +218,7 @@ def fit(model: torch.nn.Module, n_samples: int, batch_loss: Callable[[torch.Tens
                 sched.step()
             bar.set_postfix(loss=f"{np.mean(losses[-20:]):.3f}" if losses else "-")
         if not per_update:
-            sched.step()
+            step_schedule(sched)
         row = {"epoch": epoch + 1, "train_loss": float(np.mean(losses)) if losses else float("nan"),
                "bad_batches": bad, **evaluate()}
         history["epochs"].append(row)

@@ -132,13 +132,8 @@ def train_planner(train: StepSamples, val: StepSamples, out_dir: str | Path,
                    select_min="val_loss" if cfg.select_best else None, schedule=cfg.lr_schedule,
                    warmup_updates=cfg.warmup_updates)
 
-    used = [k for k, on in ((0, cfg.planner.use_esem), (1, cfg.planner.use_einst)) if on]
-
     def report() -> dict:  # per epoch: held-out loss and agreement, and every layer's omegas in use
-        row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()}
-        for layer, omega in enumerate(model.graph.omegas()):
-            for k in used:  # (a switched-off term's omega is in no forward; only weight decay moves it)
-                row[f"omega_{('sem', 'inst')[k]}_l{layer}"] = float(omega[k].detach())
+        row = {f"val_{k}": v for k, v in evaluate_steps(model, val).items()} | model.graph.omega_values()
         if cfg.geo_anneal:
             row["geo_dropout_p"] = model.graph.geo_dropout_p  # the epoch's, on the annealing schedule
         return row
