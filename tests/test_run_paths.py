@@ -16,7 +16,7 @@ def test_stage_a_rollouts_have_a_folder_per_seed():
     assert paths.eval_dir("dgnav/dagger", "tag") == Path("r/smoke/eval/dgnav/dagger/tag")
 
 
-def test_a_missing_input_names_its_file_and_the_command_that_makes_it(tmp_path):
+def test_a_missing_input_names_its_file_and_the_command_that_makes_it(tmp_path, monkeypatch):
     paths = RunPaths("smoke", tmp_path)
     with pytest.raises(DgnavError, match=r"planners/esem/planner.pt is missing: run `dgnav train --config "
                                          r"configs/esem.yaml --profile smoke` first"):
@@ -26,8 +26,11 @@ def test_a_missing_input_names_its_file_and_the_command_that_makes_it(tmp_path):
     with pytest.raises(DgnavError, match=r"run `dgnav train --config <the run config named 'mine'> "):
         paths.planner("mine")
     with pytest.raises(DgnavError, match=r"benchmark/manifest.json is missing: run `dgnav build-benchmark "
-                                         r"--profile smoke` first"):
+                                         r"--profile smoke` first$"):
         _ = paths.benchmark
+    monkeypatch.chdir(tmp_path)  # runs/ is under the working directory: the message says where it looked
+    with pytest.raises(DgnavError, match=rf"first \(a path relative to the working directory, {tmp_path}\)$"):
+        _ = RunPaths("smoke").benchmark
     (tmp_path / "smoke" / "benchmark").mkdir(parents=True)
     (tmp_path / "smoke" / "benchmark" / "manifest.json").write_text("{}")
     assert paths.benchmark == tmp_path / "smoke" / "benchmark"  # the folder, not the manifest

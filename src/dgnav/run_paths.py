@@ -65,5 +65,6 @@ class RunPaths:
 
     def _need(self, path: Path, producer: str) -> Path:
         if not path.exists():
-            raise DgnavError(f"{path} is missing: run `{producer} --profile {self.profile}` first")
+            where = "" if path.is_absolute() else f" (a path relative to the working directory, {Path.cwd()})"
+            raise DgnavError(f"{path} is missing: run `{producer} --profile {self.profile}` first{where}")
         return path

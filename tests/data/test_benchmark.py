@@ -114,7 +114,14 @@ def test_config_bounds():
                        ({"r2r_geodesic_m": (-1.0, 5.0)}, "r2r_geodesic_m"),
                        ({"r2r_instructions_per_path": 0}, "r2r_instructions_per_path"),
                        ({"r2r_unseen_instructions_per_path": 0}, "r2r_unseen_instructions_per_path"),
-                       ({"paths_per_hub": 0}, "paths_per_hub"), ({"test_scenes": -1}, "test_scenes")):
+                       ({"paths_per_hub": 0}, "paths_per_hub"), ({"test_scenes": -1}, "test_scenes"),
+                       # a negative radius built a benchmark whose own files then failed to load
+                       ({"goal_radius_m": -1.0}, "goal_radius_m > 0"), ({"goal_radius_m": 0.0}, "goal_radius_m > 0"),
+                       ({"max_follow_steps": 0}, "max_follow_steps >= 1"),
+                       ({"train_scenes": 1.5}, r"BenchmarkConfig.train_scenes must be int, got 1.5"),
+                       ({"r2r_unseen_paths": True}, r"BenchmarkConfig.r2r_unseen_paths must be int"),
+                       ({"goal_radius_m": float("nan")}, "BenchmarkConfig.goal_radius_m must be a finite number"),
+                       ({"seed": "0"}, "BenchmarkConfig.seed must be int")):
         with pytest.raises(ConfigError, match=field):
             BenchmarkConfig(**bad)
     assert BenchmarkConfig(rxr_train_paths=0, test_scenes=0).rxr_train_paths == 0

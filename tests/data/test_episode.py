@@ -134,6 +134,8 @@ def test_malformed_fields_raise_dataset_error(tmp_path, case):
     assert str(path) in msg and needle in msg
     if case not in ("missing episodes", "vocab not an object"):
         assert "episode" in msg
+    else:  # a file-level field: no episode to name (it read "episode None")
+        assert "episode" not in msg.replace("'episodes'", "")
 
 
 def test_broken_files_raise_dataset_error(tmp_path):
@@ -184,6 +186,11 @@ MALFORMED_GT = {  # str(episode_id) -> entry, and the field the error must name
     "empty locations": ({"locations": [], "actions": [0]}, "'locations'"),
     "two-coordinate location": ({"locations": [[0.0, 0.0]], "actions": [0]}, "'locations[0]'"),
     "bool action": ({"locations": [[0.0, 0.0, 0.0]], "actions": [True, 0]}, "'actions'"),
+    "float action": ({"locations": [[0.0, 0.0, 0.0]], "actions": [1.0, 0]}, "'actions'"),
+    "string forward_steps": ({"locations": [[0.0, 0.0, 0.0]], "actions": [0], "forward_steps": "many"},
+                             "'forward_steps': expected an integer >= 0, got 'many'"),
+    "negative forward_steps": ({"locations": [[0.0, 0.0, 0.0]], "actions": [0], "forward_steps": -1},
+                               "'forward_steps'"),
 }
 
 

@@ -199,13 +199,15 @@ def test_bad_episodes_and_arguments_fail_before_anything_is_written(smoke_benchm
     assert not out.exists()
 
 
-def test_eval_config_refuses_a_bad_budget_or_policy_and_takes_the_datasets_budget():
+def test_eval_config_refuses_a_bad_budget_policy_or_dataset_and_takes_the_datasets_budget():
     """max_planning_steps 0 is no "use the default" (None is); a policy must be one of POLICIES; the
     budget is the config's when given, else 15 (R2R) / 25 (RxR)."""
     with pytest.raises(ConfigError, match="EvalConfig.max_planning_steps must be >= 1"):
         EvalConfig(max_planning_steps=0)
     with pytest.raises(ConfigError, match="EvalConfig.policy must be one of"):
         EvalConfig(policy="greedy")
+    with pytest.raises(ConfigError, match=r"EvalConfig.dataset must be one of \('R2R_CE', 'RxR_CE'\), got 'R2R'"):
+        EvalConfig(dataset="R2R")  # (it raised a bare KeyError from planning_steps)
     assert EvalConfig().planning_steps == 15 and EvalConfig(dataset="RxR_CE").planning_steps == 25
     assert EvalConfig(max_planning_steps=3).planning_steps == 3
 

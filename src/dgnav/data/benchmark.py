@@ -45,6 +45,7 @@ from dgnav.profiles import get_profile
 from dgnav.sim.floorplan import generate_house
 from dgnav.sim.navgraph import build_navgraph
 from dgnav.sim.navmesh import NavMesh
+from dgnav.validation import check_field_types
 
 SPLITS = ("train", "val_seen", "val_unseen", "test")
 # Bumped whenever a build of the same profile gives other episodes; the manifest records it and
@@ -79,11 +80,15 @@ class BenchmarkConfig:
     max_follow_steps: int = 2000
 
     def __post_init__(self):
+        check_field_types(self)
         for name, value in asdict(self).items():
-            if isinstance(value, int) and not isinstance(value, bool) and value < 0:
+            if isinstance(value, int) and value < 0:
                 raise ConfigError(f"BenchmarkConfig.{name} must be >= 0, got {value}")
         if self.train_scenes < 1:
             raise ConfigError("BenchmarkConfig.train_scenes must be >= 1")
+        if self.goal_radius_m <= 0 or self.max_follow_steps < 1:
+            raise ConfigError(f"BenchmarkConfig needs goal_radius_m > 0 and max_follow_steps >= 1, got "
+                              f"{self.goal_radius_m} and {self.max_follow_steps}")
         for name in ("r2r_geodesic_m", "rxr_geodesic_m"):
             lo, hi = getattr(self, name)
             if not 0 < lo < hi:

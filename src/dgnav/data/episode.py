@@ -136,7 +136,8 @@ class _Checker:
         self.path, self.episode_id = path, episode_id
 
     def fail(self, field_name: str, problem: str):
-        raise DatasetError(f"{self.path}: episode {self.episode_id!r}: field '{field_name}': {problem}")
+        where = "" if self.episode_id is None else f" episode {self.episode_id!r}:"  # None: a file-level field
+        raise DatasetError(f"{self.path}:{where} field '{field_name}': {problem}")
 
     def get(self, d: Mapping, key: str, prefix: str = ""):
         if not isinstance(d, Mapping):
@@ -267,8 +268,12 @@ def load_gt(path: str | Path) -> dict[str, dict]:
         for k, p in enumerate(locations):
             c.vector(p, f"locations[{k}]", 3)
         actions = c.get(entry, "actions")
-        if not isinstance(actions, list) or any(a not in (0, 1, 2, 3) or isinstance(a, bool) for a in actions):
-            c.fail("actions", "expected a list of actions 0..3")
+        if not isinstance(actions, list) or any(not isinstance(a, int) or isinstance(a, bool) or a not in (0, 1, 2, 3)
+                                                for a in actions):
+            c.fail("actions", "expected a list of integer actions 0..3")
+        steps = entry.get("forward_steps", 0)
+        if not isinstance(steps, int) or isinstance(steps, bool) or steps < 0:
+            c.fail("forward_steps", f"expected an integer >= 0, got {steps!r}")
     return dict(data)
 
 

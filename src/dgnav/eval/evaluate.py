@@ -25,7 +25,7 @@ from tqdm.auto import tqdm
 from dgnav.agent.controller import ControllerConfig
 from dgnav.agent.map_agent import MapAgentConfig, run_episodes
 from dgnav.agent.teacher import GeodesicTeacher, make_teacher
-from dgnav.data.store import PLANNING_STEPS, TEACHERS, Benchmark
+from dgnav.data.store import DATASETS, PLANNING_STEPS, TEACHERS, Benchmark
 from dgnav.errors import ConfigError, DatasetError
 from dgnav.eval.records import append_record, read_records, write_records
 from dgnav.eval.regret import TeacherShadow
@@ -64,6 +64,8 @@ class EvalConfig:
             raise ConfigError(f"EvalConfig.seed must be >= 0, got {self.seed}")
         if self.policy not in POLICIES:
             raise ConfigError(f"EvalConfig.policy must be one of {POLICIES}, got {self.policy!r}")
+        if self.dataset not in DATASETS:
+            raise ConfigError(f"EvalConfig.dataset must be one of {DATASETS}, got {self.dataset!r}")
         if self.teacher_first < 0 or (self.teacher_first and not self.teacher_shadow):
             raise ConfigError(f"EvalConfig.teacher_first must be >= 0 and needs teacher_shadow=True, "
                               f"got {self.teacher_first}")
