@@ -149,7 +149,10 @@ def circular_nms(heat: np.ndarray, config: HeatmapConfig | None = None, threshol
 
 
 class OracleWaypoints:
-    """Waypoint candidates straight from the ground truth (upper bounds, tests).
+    """Waypoint candidates straight from the ground truth (the ceiling of the waypoint metrics; tests).
+
+    Not an upper bound for navigation: the ground truth is the nearest node of each sector, often
+    0.25-0.5 m away, which the map then localizes to the current node (docs/design.md 2.1 step 2).
 
     Same interface as the learned predictor: ``candidates(position, heading_rad, ...)`` returns
     relative angles (rad) and distances (m) of at most ``max_candidates`` waypoints. Peaks below
