@@ -73,21 +73,20 @@ class DynamicEdgeFusion(nn.Module):
     ``forward`` returns E_dynamic and a dict of the three terms and E_dynamic as "E" (for figures).
     """
 
+    TERMS = ("sem", "inst")  # omega[k] weighs E_<TERMS[k]> (eq. 7's omega_1, omega_2)
+
     def __init__(self, hidden: int, use_esem: bool = True, use_einst: bool = True, omega_init: float = 0.1,
                  esem_hidden: int | None = None):
         super().__init__()
         self.use_esem, self.use_einst = use_esem, use_einst
         self.semantic = SemanticEdge(hidden, esem_hidden) if use_esem else None
         self.instruction = InstructionEdge(hidden) if use_einst else None
-        self.omega = nn.Parameter(torch.full((2,), float(omega_init)))  # omega_1, omega_2, weighing TERMS
-
-    TERMS = ("sem", "inst")  # omega[k] weighs E_<TERMS[k]> (eq. 7)
+        self.omega = nn.Parameter(torch.full((2,), float(omega_init)))  # omega_1, omega_2
 
     def active_terms(self) -> list[tuple[int, str]]:
         """(omega index, term name) of each term in use; a switched-off term's omega is in no
         forward (only weight decay moves it)."""
-        used = (self.semantic is not None, self.instruction is not None)
-        return [(k, name) for k, (name, on) in enumerate(zip(self.TERMS, used)) if on]
+        return [(k, name) for k, (name, on) in enumerate(zip(self.TERMS, (self.use_esem, self.use_einst))) if on]
 
     def forward(self, v: torch.Tensor, pooled_text: torch.Tensor, e_geo: torch.Tensor):
         terms = {"E_geo": e_geo}
