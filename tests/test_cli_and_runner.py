@@ -151,3 +151,21 @@ def test_calibrate_writes_the_stats_that_eval_then_reads_by_default(monkeypatch,
     assert (evaluated[-1].strategy, evaluated[-1].gamma_fix) == ("fixed", 0.4)
     assert main(["eval", "--profile", "smoke", "--device", "cpu"]) == 0
     assert (evaluated[-1].strategy, evaluated[-1].gamma_fix) == ("fixed", 0.5)
+
+
+def test_compare_pairs_two_evaluation_folders_by_path_or_by_house(tmp_path, capsys):
+    from dgnav.eval.records import write_records
+
+    for name, srs in (("a", [0, 0, 1, 1]), ("b", [1, 1, 1, 0])):
+        (tmp_path / name).mkdir()
+        write_records(tmp_path / name / "records.jsonl", [
+            {"episode_id": str(k), "trajectory_id": str(k), "scene_id": f"h{k // 2}",
+             "metrics": {"SR": s, "SPL": s, "nDTW": s, "NE": 1.0 - s}} for k, s in enumerate(srs)])
+    assert main(["compare", str(tmp_path / "a"), str(tmp_path / "b")]) == 0
+    out = capsys.readouterr().out
+    assert "B - A on 4 shared episodes, 4 paths, 2 houses" in out and "over whole paths" in out
+    assert "  SR      +25.00" in out
+    assert main(["compare", str(tmp_path / "a"), str(tmp_path / "b"), "--by", "house"]) == 0
+    assert "over whole houses" in capsys.readouterr().out
+    assert main(["compare", str(tmp_path / "a"), str(tmp_path / "missing")]) == 1
+    assert "missing: no records.jsonl (run dgnav eval first)" in capsys.readouterr().err

@@ -63,6 +63,23 @@ def test_compare_runs_pairs_shared_episodes():
     assert (out["paths"], out["houses"]) == (3, 1)
 
 
+def test_compare_runs_by_house_resamples_and_flips_whole_houses():
+    """Two houses, B better by 1 in every episode of house h1 and worse by 1 in house h2's: by path,
+    4 clusters that disagree; by house, 2 clusters, the sign-flip's only outcomes are +-1 and 0 (p = 1)."""
+    def recs(srs):
+        return [{"episode_id": str(k), "trajectory_id": str(k), "scene_id": "h1" if k < 2 else "h2",
+                 "metrics": {"SR": s}} for k, s in enumerate(srs)]
+
+    a, b = recs([0, 0, 1, 1]), recs([1, 1, 0, 0])
+    by_path, by_house = compare_runs(a, b, ("SR",)), compare_runs(a, b, ("SR",), by="house")
+    assert by_path["clustered_by"] == "path" and by_house["clustered_by"] == "house"
+    assert by_path["SR"]["clusters"] == 4 and by_house["SR"]["clusters"] == 2
+    assert by_house["SR"]["diff"] == 0.0 and by_house["SR"]["p_value"] == pytest.approx(1.0)
+    assert (by_house["paths"], by_house["houses"]) == (4, 2)
+    with pytest.raises(ConfigError, match="by must be 'path' or 'house'"):
+        compare_runs(a, b, by="episode")
+
+
 def test_compare_seed_means_averages_each_episode_over_the_seeds_before_pairing():
     def recs(srs, ids="1234"):  # episodes 1, 2 on path p1; 3, 4 on path p2
         return [{"episode_id": i, "trajectory_id": "p1" if i in "12" else "p2", "scene_id": "h",

@@ -135,9 +135,10 @@ def _cmd_compare(args) -> None:
         if not path.exists():
             raise DgnavError(f"{path}: no records.jsonl (run dgnav eval first)")
         runs.append(read_records(path))
-    result = compare_runs(*runs)
-    print(f"B - A on {result['episodes']} shared episodes (only in A: {result['only_a']}, only in B: "
-          f"{result['only_b']}); paired bootstrap 95 % CI, sign-flip permutation p:")
+    result = compare_runs(*runs, by=args.by)
+    print(f"B - A on {result['episodes']} shared episodes, {result['paths']} paths, {result['houses']} houses "
+          f"(only in A: {result['only_a']}, only in B: {result['only_b']}); paired bootstrap 95 % CI and "
+          f"sign-flip permutation p over whole {args.by}s:")
     for k, r in result.items():
         if isinstance(r, dict):
             print(f"  {k:<5} {r['diff']:+8.2f}  [{r['low']:+.2f}, {r['high']:+.2f}]  p = {r['p_value']:.4f}")
@@ -245,6 +246,8 @@ def add_commands(sub) -> None:
     cmp = sub.add_parser("compare", help="paired comparison of two evaluations on their shared episodes")
     cmp.add_argument("run_a", help="an evaluation folder or records.jsonl")
     cmp.add_argument("run_b")
+    cmp.add_argument("--by", choices=("path", "house"), default="path",
+                     help="the cluster resampled and sign-flipped whole (default path; house: over new houses)")
     cmp.set_defaults(func=_cmd_compare)
 
     nbs = sub.add_parser("notebooks", help="execute notebooks/NN_*.ipynb in order (the main job)")

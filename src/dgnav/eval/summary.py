@@ -133,10 +133,14 @@ def power_note(comparisons: list[dict], metric: str = "SR") -> str:
             f"6 discordant paths).")
 
 
-def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE")) -> dict:
+def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "SPL", "nDTW", "NE"),
+                 by: str = "path") -> dict:
     """Paired comparison (b - a) on the episodes both runs hold, per metric (success-type in %),
-    resampling and sign-flipping whole paths; each metric's entry also gives the smallest
-    difference detectable at 80 % power (``detectable``, :func:`~dgnav.eval.stats.paired_comparison`)."""
+    resampling and sign-flipping whole paths (``by="house"``: whole houses, for a difference that is
+    to hold over new houses, with as many clusters as houses); each metric's entry also gives the
+    smallest difference detectable at 80 % power (``detectable``, :func:`~dgnav.eval.stats.paired_comparison`)."""
+    if by not in ("path", "house"):
+        raise ConfigError(f"compare_runs: by must be 'path' or 'house', got {by!r}")
     from dgnav.eval.stats import paired_comparison
 
     a = {r["episode_id"]: r for r in records_a}
@@ -144,9 +148,10 @@ def compare_runs(records_a: list[dict], records_b: list[dict], metrics=("SR", "S
     common = sorted(set(a) & set(b))
     if not common:
         raise DatasetError("compare_runs: the two runs share no episode")
-    clusters = path_clusters([a[e] for e in common])
-    out = {"episodes": len(common), "paths": len(set(clusters)), "houses": len({a[e]["scene_id"] for e in common}),
-           "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
+    paths = path_clusters([a[e] for e in common])
+    clusters = paths if by == "path" else [a[e]["scene_id"] for e in common]
+    out = {"episodes": len(common), "paths": len(set(paths)), "houses": len({a[e]["scene_id"] for e in common}),
+           "clustered_by": by, "only_a": len(set(a) - set(b)), "only_b": len(set(b) - set(a))}
     for k in metrics:
         scale = 100.0 if k in PERCENT else 1.0
         out[k] = paired_comparison([scale * a[e]["metrics"][k] for e in common],
