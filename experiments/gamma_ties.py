@@ -3,9 +3,11 @@
 
 The heatmap's distance bins are centred at multiples of 0.25 m and the gamma rules' bounds are 0.25
 and 0.5 m, so a candidate predicted at bin 0 or 1 lies at gamma from the node it was seen from, up
-to rounding. This counts, over teacher-driven map-agent episodes with the learned waypoint predictor,
-the candidates whose nearest visited node or ghost lies within `TIE_M` of gamma, and how many of those
-`<=` and `<` would treat differently.
+to rounding. This counts, over teacher-driven map-agent episodes with the learned waypoint predictor
+(paths spread over the split's houses), the candidates whose nearest visited node, or nearest ghost
+as the ghosts stood before the update, lies within `TIE_M` of gamma, and how many of those `<=`
+attaches: rounding decides which side of gamma such a tie falls on (`<=` and `<` differ only at exact
+equality).
 
     PYTHONPATH=experiments .venv/bin/python experiments/gamma_ties.py --profile quick --episodes 60
 """
@@ -20,6 +22,7 @@ import numpy as np
 from dgnav.agent.map_agent import MapAgentConfig
 from dgnav.agent.teacher_eval import run_teacher, unique_paths
 from dgnav.data.store import Benchmark
+from dgnav.eval.evaluate import episode_subset
 from dgnav.mapping import topo_graph
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.mapping.waypoints import load_predictor
@@ -56,11 +59,13 @@ def main() -> None:
         return original(self, current, candidates, gamma_m, *a, **k)
 
     topo_graph.TopoGraph.update = update
-    episodes = unique_paths(bench.episodes("R2R_CE", "val_unseen"))[:args.episodes]
+    episodes = episode_subset(unique_paths(bench.episodes("R2R_CE", "val_unseen")), args.episodes)
     cfg = MapAgentConfig(gamma=GammaConfig(strategy="fixed", gamma_fix=args.gamma))
     records = run_teacher(bench, episodes, lambda _: predictor, cfg, "R2R_CE", "val_unseen")
     d = np.round(np.array(dists), 3)
-    print(f"{len(records)} episodes, fixed gamma {args.gamma} m, learned waypoints: {counts['candidates']} candidates")
+    houses = len({e.scene_id for e in episodes})
+    print(f"{len(records)} episodes in {houses} houses, fixed gamma {args.gamma} m, learned waypoints: "
+          f"{counts['candidates']} candidates")
     print("candidate distance from the node it was seen from (m), most common:",
           Counter(d.tolist()).most_common(8))
     for what in ("visited", "ghost"):

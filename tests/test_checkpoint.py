@@ -10,7 +10,7 @@ import torch
 from dgnav.checkpoint import load_checkpoint, restore_rng, rng_state, save_checkpoint
 from dgnav.errors import ConfigError, DgnavError
 from dgnav.mapping.waypoints import WaypointPredictorConfig, load_predictor
-from dgnav.model.policy import DGNavPlanner, PlannerConfig, load_planner
+from dgnav.model.policy import PlannerConfig, load_planner
 from dgnav.model.view_encoder import ViewEncoderConfig, load_view_encoder
 
 
@@ -40,16 +40,6 @@ def test_a_model_config_with_fields_this_code_lacks_is_refused_by_name(tmp_path,
     with pytest.raises(ConfigError, match=rf"{kind}.pt: its model config has field\(s\) \['use_evisit', 'zeta'\] "
                                           rf"that {config.__name__} does not have here"):
         load(path)
-
-
-def test_a_planner_checkpoint_written_before_an_option_existed_still_loads(tmp_path):
-    cfg = PlannerConfig(hidden=16, heads=2, esem_hidden=8)
-    model = DGNavPlanner(cfg)
-    saved = {k: v for k, v in cfg.to_dict().items() if k != "text_layer"}  # an older file: no text_layer
-    save_checkpoint(tmp_path / "p.pt", {"kind": "planner", "model": model.state_dict(), "model_config": saved,
-                                        "step": 1})
-    loaded = load_planner(tmp_path / "p.pt")
-    assert loaded.config.text_layer == -1 and loaded.config.hidden == 16
 
 
 def test_restored_generators_repeat_their_draws():

@@ -146,7 +146,7 @@ def test_calibrate_writes_the_stats_that_eval_then_reads_by_default(monkeypatch,
     capsys.readouterr()
     for rule in ("conditional_linear", "random"):
         assert main(["eval", "--profile", "smoke", "--gamma", rule, "--gamma-fix", "0.4", "--device", "cpu"]) == 1
-        assert f"--gamma-fix sets the fixed rule's gamma; --gamma {rule} takes its range" in capsys.readouterr().err
+        assert f"--gamma-fix sets the fixed rule's gamma; --gamma {rule} takes " in capsys.readouterr().err
     assert main(["eval", "--profile", "smoke", "--gamma", "fixed", "--gamma-fix", "0.4", "--device", "cpu"]) == 0
     assert (evaluated[-1].strategy, evaluated[-1].gamma_fix) == ("fixed", 0.4)
     assert main(["eval", "--profile", "smoke", "--device", "cpu"]) == 0

@@ -25,6 +25,9 @@ def test_a_missing_input_names_its_file_and_the_command_that_makes_it(tmp_path, 
         paths.planner("esem_reading")  # a probe's recipe
     with pytest.raises(DgnavError, match=r"run `dgnav train --config <the run config named 'mine'> "):
         paths.planner("mine")
+    with pytest.raises(DgnavError, match=r"planners/dgnav_reading_seed2/planner.pt is missing: run `dgnav train "
+                                         r"--config configs/dgnav_reading.yaml --seed 2 --profile smoke`"):
+        paths.planner("dgnav_reading_seed2")  # another training seed of a config
     with pytest.raises(DgnavError, match=r"benchmark/manifest.json is missing: run `dgnav build-benchmark "
                                          r"--profile smoke` first$"):
         _ = paths.benchmark

@@ -51,10 +51,13 @@ class RunPaths:
 
     def planner(self, name: str) -> Path:
         """``planners/<name>/planner.pt``; trained by the run config whose ``name`` is ``name`` (the
-        notebooks' in ``configs/``, the probes' in ``experiments/configs/``)."""
-        config = next((f"{d}/{name}.yaml" for d in ("configs", "experiments/configs")
-                       if Path(d, f"{name}.yaml").is_file()), f"<the run config named {name!r}>")
-        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config {config}")
+        notebooks' in ``configs/``, the probes' in ``experiments/configs/``), ``<name>_seed<k>`` by
+        that config with ``--seed k``."""
+        base, _, seed = name.rpartition("_seed")
+        base, seed = (base, f" --seed {seed}") if base and seed.isdigit() else (name, "")
+        config = next((f"{d}/{base}.yaml" for d in ("configs", "experiments/configs")
+                       if Path(d, f"{base}.yaml").is_file()), f"<the run config named {base!r}>")
+        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config {config}{seed}")
 
     def eval_dir(self, name: str, tag: str) -> Path:
         return self.base / "eval" / name / tag

@@ -82,7 +82,7 @@ def test_a_follower_out_of_steps_has_not_reached_even_next_to_the_goal():
     blocked = np.zeros((80, 80), bool)
     blocked[22:, :] = True
     path = [(1.0, 2.02), (1.5, 2.02), (0.9, 2.1)]
-    for max_steps in (1, 2, 3, 4, 8):
+    for max_steps in (1, 2, 3, 4, 8, 500):  # at 500 the old follower gave up next to the goal and "reached"
         result = follow_path(_open_grid(blocked), path[0], 0.0, path, max_steps=max_steps)
         assert not result.reached and STOP not in result.actions
         assert len(result.actions) <= max_steps - 1

@@ -58,7 +58,6 @@ def test_sigkill_mid_run_then_resume_is_bit_identical(tmp_path, monkeypatch):
     assert 2 <= step < 6, "the process should have been killed mid-run"
     assert not (killed / "predictor.pt").exists()
 
-
     torch.set_num_threads(1)
     cfg = WaypointTrainConfig(epochs=6, batch_size=4, model=WaypointPredictorConfig(hidden=16, heads=2, input_px=8,
                                                                                     layers=1))

@@ -34,7 +34,8 @@ def test_collection_is_per_path_sharded_resumable_and_labelled(smoke_benchmark, 
         assert r["views"].shape[1:] == (12, 8) and len(r["views"]) >= len(r["records"])
         assert len(r["records"]) >= 1 and all(rec.label >= 0 for rec in r["records"])
         assert r["records"][0].num_visited == 1
-    with pytest.raises(ConfigError, match="another config"):
+    with pytest.raises(ConfigError, match=r"another config.*\(differs at config.max_planning_steps, "
+                                          r"config.rollouts_per_path, config.shard_size, config.teacher\)"):
         collect_rollouts(root, tmp_path, *models, CollectConfig(split="val_unseen", max_paths=3), progress=False)
     paths[1].unlink()
     with pytest.raises(DatasetError, match="missing rollout shard"):

@@ -199,7 +199,8 @@ def test_a_planner_saved_before_text_layer_existed_reads_minilms_last_layer(tmp_
     assert load_planner(tmp_path / "new.pt").config.text_layer == PLANNER.text_layer == 0
 
 
-@pytest.mark.filterwarnings("error")  # an epoch of skipped batches steps the schedule on purpose: no warning
+# an epoch of skipped batches steps the schedule on purpose: torch's order warning is not raised
+@pytest.mark.filterwarnings("error:Detected call of `lr_scheduler.step\\(\\)` before")
 def test_non_finite_losses_stop_the_run_naming_episodes(rollouts, tmp_path, monkeypatch):
     data, _ = rollouts
     samples = StepSamples(data, words())

@@ -81,6 +81,11 @@ def test_batched_rollouts_give_the_rollouts_of_one_environment(tmp_path):
 
 
 def test_dagger_resumes_at_the_next_iteration(tmp_path, monkeypatch):
+    with pytest.raises(KeyboardInterrupt):
+        run(tmp_path / "c", kill_after=1, monkeypatch=monkeypatch)
+    monkeypatch.undo()
+    with pytest.raises(ConfigError, match=r"another DAgger config \(differs at iterations\)"):
+        run(tmp_path / "c", iterations=2)  # another config in the killed run's folder
     straight = run(tmp_path / "a")
     with pytest.raises(KeyboardInterrupt):
         run(tmp_path / "b", kill_after=1, monkeypatch=monkeypatch)

@@ -79,8 +79,9 @@ def _cmd_eval(args) -> None:
     from dgnav.stages import evaluate_run, sigma_stats_path
 
     if args.gamma_fix is not None and args.gamma != "fixed":
-        raise ConfigError(f"--gamma-fix sets the fixed rule's gamma; --gamma {args.gamma} takes its range from "
-                          f"{'GammaConfig' if args.gamma == 'random' else 'the sigma statistics'}")
+        raise ConfigError(f"--gamma-fix sets the fixed rule's gamma; --gamma {args.gamma} takes "
+                          + ("its range from GammaConfig" if args.gamma == "random" else
+                             "gamma_fix (its top and its fallback) from the sigma statistics, their gamma_max"))
     if args.gamma in ("fixed", "random"):
         gamma = GammaConfig(strategy=args.gamma, gamma_fix=0.5 if args.gamma_fix is None else args.gamma_fix)
     else:

@@ -38,6 +38,7 @@ from dgnav.io import atomic_write_bytes, sha256_file, write_json
 from dgnav.mapping.adaptive import GammaConfig
 from dgnav.model.batch import StepRecord
 from dgnav.sim.env import NavEnv
+from dgnav.validation import differing_keys
 
 
 @dataclass(frozen=True)
@@ -157,9 +158,11 @@ def collect_rollouts(bench_root, out_dir, waypoints_path, view_encoder_path, con
     out_dir = Path(out_dir)
     meta = collection_meta(cfg, bench_root, waypoints_path, view_encoder_path)
     meta_path = out_dir / "collection.json"
-    if meta_path.exists() and json.loads(meta_path.read_text()) != meta:
+    held = json.loads(meta_path.read_text()) if meta_path.exists() else meta
+    if held != meta:
         raise ConfigError(f"{meta_path}: these shards were collected with another config, other episodes or "
-                          f"other model checkpoints; delete the folder to collect again")
+                          f"other model checkpoints (differs at {', '.join(differing_keys(held, meta))}); delete "
+                          f"the folder to collect again")
     write_json(meta_path, meta)
     bench = Benchmark(bench_root)
     ids = list(episodes_by_path(cfg.episodes(bench)))[:cfg.max_paths]

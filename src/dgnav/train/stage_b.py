@@ -42,7 +42,7 @@ from dgnav.sim.env import NavEnv
 from dgnav.train.loop import deterministic_training
 from dgnav.train.run_log import RunLog
 from dgnav.train.step_samples import StepSamples
-from dgnav.validation import check_field_types
+from dgnav.validation import check_field_types, differing_keys
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,9 @@ def dagger(planner, view_encoder, waypoints_for, bench, episodes, words_of, out_
     if last.exists():
         state = ckpt_io.load_checkpoint(last, KIND)
         if state["train_config"] != asdict(cfg):
-            raise ConfigError(f"{last}: written with another DAgger config; use a new run folder or delete it")
+            raise ConfigError(f"{last}: written with another DAgger config (differs at "
+                              f"{', '.join(differing_keys(state['train_config'], asdict(cfg)))}); use a new run "
+                              f"folder or delete it")
         planner.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         ckpt_io.restore_rng(state["rng"], rng)
