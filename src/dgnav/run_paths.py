@@ -53,11 +53,8 @@ class RunPaths:
         """``planners/<name>/planner.pt``; trained by the run config whose ``name`` is ``name`` (the
         notebooks' in ``configs/``, the probes' in ``experiments/configs/``), ``<name>_seed<k>`` by
         that config with ``--seed k``."""
-        base, _, seed = name.rpartition("_seed")
-        base, seed = (base, f" --seed {seed}") if base and seed.isdigit() else (name, "")
-        config = next((f"{d}/{base}.yaml" for d in ("configs", "experiments/configs")
-                       if Path(d, f"{base}.yaml").is_file()), f"<the run config named {base!r}>")
-        return self._need(self.planner_dir(name) / "planner.pt", f"dgnav train --config {config}{seed}")
+        path = self.planner_dir(name) / "planner.pt"
+        return path if path.exists() else self._need(path, _train_command(name))
 
     def eval_dir(self, name: str, tag: str) -> Path:
         return self.base / "eval" / name / tag
@@ -71,3 +68,12 @@ class RunPaths:
             where = "" if path.is_absolute() else f" (a path relative to the working directory, {Path.cwd()})"
             raise DgnavError(f"{path} is missing: run `{producer} --profile {self.profile}` first{where}")
         return path
+
+
+def _train_command(name: str) -> str:
+    """The ``dgnav train`` command that makes planner ``name`` (``<config name>[_seed<k>]``)."""
+    base, _, seed = name.rpartition("_seed")
+    base, seed = (base, f" --seed {seed}") if base and seed.isdigit() else (name, "")
+    config = next((f"{d}/{base}.yaml" for d in ("configs", "experiments/configs")
+                   if Path(d, f"{base}.yaml").is_file()), f"<the run config named {base!r}>")
+    return f"dgnav train --config {config}{seed}"
